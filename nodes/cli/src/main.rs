@@ -1,0 +1,3 @@
+fn main() -> std::process::ExitCode {
+    tendon_cli::cli::main(std::env::args_os())
+}

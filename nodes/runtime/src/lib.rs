@@ -1,0 +1,35 @@
+//! Tendon's node runtime: the only crate that talks to ros2-client. See README.md.
+
+pub mod args;
+pub mod clock;
+pub mod lockstep;
+pub mod names;
+pub mod node;
+pub mod params;
+pub mod qos;
+
+pub use clock::{ns_to_time, time_to_ns, Clock, SimClock, WallClock};
+pub use node::{Pub, Runtime, Sub, Wait};
+pub use params::NodeParams;
+pub use ros2_client::log::LogLevel;
+
+/// Everything that can go wrong setting up or running a node, each naming the culprit.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error("bad command-line arguments: {0}")]
+    BadArgs(String),
+    #[error("invalid name '{name}': {reason}")]
+    BadName { name: String, reason: &'static str },
+    #[error("ROS_DOMAIN_ID '{0}' is not an integer in 0..=232")]
+    BadDomain(String),
+    #[error("params file {path}: {reason}")]
+    ParamsFile { path: String, reason: String },
+    #[error("node {node}: unknown parameter '{name}'")]
+    UnknownParameter { node: String, name: String },
+    #[error("node {node}: parameter '{name}' must be {expected}, got {got}")]
+    ParameterType { node: String, name: String, expected: &'static str, got: &'static str },
+    #[error("node {node}: invalid parameters: {reason}")]
+    InvalidParameters { node: String, reason: String },
+    #[error("DDS: {0}")]
+    Dds(String),
+}

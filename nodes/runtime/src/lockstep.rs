@@ -1,0 +1,137 @@
+//! The lockstep contract, shared by plant and controllers.
+//!
+//! The plant publishes the state for t_k (header.stamp = t_k) and `/clock`, then waits until every
+//! lockstep input that ticks at t_k has delivered a message stamped t_k, then integrates to t_{k+1}.
+//! A controller answers a state stamped t_k with outputs stamped t_k. A chained controller waits for its
+//! own upstream inputs stamped t_k the same way before answering. Nothing depends on arrival timing, so two
+//! runs give the same messages. Stamps are integer nanoseconds, so "the same tick" is exact.
+
+use std::collections::VecDeque;
+
+use tendon_msgs::RosMessage;
+
+use crate::clock::time_to_ns;
+
+/// Messages that carry the t_k they belong to.
+pub trait Stamped {
+    fn stamp_ns(&self) -> i64;
+}
+
+macro_rules! stamped_by_header {
+    ($($t:ty),* $(,)?) => {$(
+        impl Stamped for $t {
+            fn stamp_ns(&self) -> i64 { time_to_ns(&self.header.stamp) }
+        }
+    )*};
+}
+stamped_by_header!(
+    tendon_msgs::msg::SeaState,
+    tendon_msgs::msg::SeaCommand,
+    tendon_msgs::msg::ForceCommand,
+    tendon_msgs::msg::StiffnessCommand,
+    tendon_msgs::diagnostic_msgs::msg::DiagnosticArray,
+);
+
+impl Stamped for tendon_msgs::rosgraph_msgs::msg::Clock {
+    fn stamp_ns(&self) -> i64 {
+        time_to_ns(&self.clock)
+    }
+}
+
+/// Is t a tick of a node running every `period_ns`, counted from t = 0?
+pub fn is_tick(t_ns: i64, period_ns: i64) -> bool {
+    period_ns > 0 && t_ns.rem_euclid(period_ns) == 0
+}
+
+/// Rate in Hz → period in integer ns; refuses rates that do not give a whole number of ns... within 1 ns.
+pub fn period_ns(rate_hz: f64) -> Option<i64> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return None;
+    }
+    let p = (1e9 / rate_hz).round();
+    (p >= 1.0 && p < i64::MAX as f64).then_some(p as i64)
+}
+
+/// Keeps the messages of one input that are not yet consumed, so the waiting side can ask
+/// "has the message for t_k arrived?" regardless of the order it was drained in.
+#[derive(Debug)]
+pub struct Inbox<T> {
+    queue: VecDeque<T>,
+    /// The newest message consumed, for "hold last".
+    pub last: Option<T>,
+}
+
+impl<T> Default for Inbox<T> {
+    fn default() -> Self {
+        Inbox { queue: VecDeque::new(), last: None }
+    }
+}
+
+impl<T: RosMessage + Stamped> Inbox<T> {
+    pub fn push(&mut self, m: T) {
+        self.queue.push_back(m);
+    }
+
+    /// Removes and returns the message stamped exactly `t_ns`, dropping older ones (late answers to a tick
+    /// already given up on). Newer ones stay queued.
+    pub fn take_for(&mut self, t_ns: i64) -> Option<T> {
+        while let Some(front) = self.queue.front() {
+            let s = front.stamp_ns();
+            if s < t_ns {
+                self.queue.pop_front();
+            } else if s == t_ns {
+                let m = self.queue.pop_front();
+                self.last.clone_from(&m);
+                return m;
+            } else {
+                return None;
+            }
+        }
+        None
+    }
+
+    /// Is a message stamped exactly `t_ns` queued (without consuming it)?
+    pub fn queue_has(&self, t_ns: i64) -> bool {
+        self.queue.iter().any(|m| m.stamp_ns() == t_ns)
+    }
+
+    pub fn len(&self) -> usize {
+        self.queue.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.queue.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clock::ns_to_time;
+    use tendon_msgs::msg::SeaCommand;
+
+    fn cmd(t: i64) -> SeaCommand {
+        let mut c = SeaCommand::default();
+        c.header.stamp = ns_to_time(t);
+        c
+    }
+
+    #[test]
+    fn inbox_returns_exact_tick_and_drops_stale() {
+        let mut ib = Inbox::default();
+        for t in [1, 2, 4] {
+            ib.push(cmd(t));
+        }
+        assert!(ib.take_for(3).is_none());
+        assert_eq!(ib.len(), 1);
+        assert_eq!(ib.take_for(4).map(|c| c.stamp_ns()), Some(4));
+        assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(4));
+    }
+
+    #[test]
+    fn ticks_and_periods() {
+        assert_eq!(period_ns(1000.0), Some(1_000_000));
+        assert_eq!(period_ns(0.0), None);
+        assert_eq!(period_ns(f64::NAN), None);
+        assert!(is_tick(20_000_000, 10_000_000) && !is_tick(21_000_000, 10_000_000));
+    }
+}

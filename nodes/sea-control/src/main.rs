@@ -1,0 +1,148 @@
+//! SEA impedance control node: wires `state` → [`sea_control::ForceLoop`] → `command`.
+//!
+//! Answers each state whose stamp is on its tick grid (`rate_hz`) with a command stamped the same t_k —
+//! the lockstep contract; in real time the same rule runs on wall-clock stamps. The force reference is the
+//! configured profile until a `force_command` arrives (then that force, validated and clamped).
+
+use std::time::Duration;
+
+use anyhow::bail;
+use sea_control::{force_reference_n, ForceLoop, ForceLoopParams, ReferenceProfile, SeaMeasurement};
+use serde::{Deserialize, Serialize};
+use tendon_msgs::{
+    msg::{ForceCommand, SeaCommand, SeaState},
+    std_msgs::msg::Header,
+};
+use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime, Wait};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SeaNodeParams {
+    /// Control rate, Hz (1 kHz default, seed 003 ran its loop at 1 kHz... its DAQ at 5 kHz).
+    rate_hz: f64,
+    joint: String,
+    /// `realtime` state QoS is best-effort; `lockstep` is reliable (must match the plant).
+    lockstep: bool,
+    /// |F_ref| above this is clamped with a warning, N (≈ the 30 N m peak torque on the joint disk).
+    max_force_n: f64,
+    /// Wait this long (wall) for the plant before giving up, s.
+    startup_timeout_s: f64,
+    force_loop: ForceLoopParams,
+    reference: ReferenceProfile,
+}
+
+impl Default for SeaNodeParams {
+    fn default() -> Self {
+        SeaNodeParams {
+            rate_hz: 1000.0,
+            joint: "knee".into(),
+            lockstep: true,
+            max_force_n: 1500.0,
+            startup_timeout_s: 30.0,
+            force_loop: sea_control::default_gains_medium_spring(),
+            reference: ReferenceProfile::default_run(),
+        }
+    }
+}
+
+impl NodeParams for SeaNodeParams {
+    fn validate(&self) -> Result<(), String> {
+        period_ns(self.rate_hz).ok_or(format!("rate_hz must be finite and > 0, got {}", self.rate_hz))?;
+        if !(self.max_force_n.is_finite() && self.max_force_n > 0.0) {
+            return Err(format!("max_force_n must be finite and > 0, got {}", self.max_force_n));
+        }
+        self.force_loop.validate().map_err(|e| e.to_string())
+    }
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("[fatal] sea_impedance_node: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> anyhow::Result<()> {
+    let mut rt = Runtime::<SeaNodeParams>::from_env("sea_controller")?;
+    let mut p = rt.params().get();
+    let mut seen_version = rt.params().version();
+    let q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
+    let cmd_q = if p.lockstep { qos::lockstep() } else { qos::command() };
+    let state_sub = rt.subscription::<SeaState>("state", q)?;
+    let force_sub = rt.subscription::<ForceCommand>("force_command", qos::command())?;
+    let cmd_pub = rt.publisher::<SeaCommand>("command", cmd_q)?;
+    rt.info(&format!(
+        "SEA force loop at {} Hz on {} -> {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m",
+        p.rate_hz, state_sub.topic(), cmd_pub.topic(), p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m
+    ));
+
+    // Ready for lockstep once we see the plant's state writer and the plant reads our commands.
+    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1
+    }) {
+        Wait::Ready => rt.announce_ready()?,
+        Wait::Shutdown => return Ok(()),
+        Wait::Timeout => bail!("no plant on {} / {} after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
+    }
+
+    let mut law = ForceLoop::default();
+    let mut override_n: Option<f64> = None;
+    let mut next_tick_ns: Option<i64> = None;
+    let mut t0_ns: Option<i64> = None;
+    let mut last_tick_ns: Option<i64> = None;
+    let mut answered: u64 = 0;
+    while !rt.shutdown_requested() {
+        rt.spin_once(Duration::from_millis(50));
+        if rt.params().version() != seen_version {
+            seen_version = rt.params().version();
+            p = rt.params().get();
+            rt.info(&format!("parameters updated: kp {:.4e}, ki {:.4e}, kd {:.4e}", p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m));
+        }
+        while let Some(fc) = force_sub.take() {
+            if !fc.force_n.is_finite() {
+                rt.warn(&format!("ignored force command {} N for joint '{}': not finite", fc.force_n, fc.joint));
+                continue;
+            }
+            let clamped = fc.force_n.clamp(-p.max_force_n, p.max_force_n);
+            if clamped != fc.force_n {
+                rt.warn(&format!("force command {} N outside ±{} N: clamped to {clamped} N", fc.force_n, p.max_force_n));
+            }
+            override_n = Some(clamped);
+        }
+        let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
+        while let Some(s) = state_sub.take() {
+            let t_ns = s.stamp_ns();
+            let t0 = *t0_ns.get_or_insert(t_ns);
+            // On the tick grid counted from the first state (t = 0 in lockstep).
+            if next_tick_ns.is_some_and(|n| t_ns < n) {
+                continue;
+            }
+            next_tick_ns = Some(t_ns + period);
+            let dt_s = match last_tick_ns {
+                Some(l) if !p.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
+                _ => period as f64 / 1e9,
+            };
+            last_tick_ns = Some(t_ns);
+            let f_ref = override_n.unwrap_or_else(|| force_reference_n(&p.reference, (t_ns - t0) as f64 / 1e9));
+            let meas = SeaMeasurement { spring_deflection_m: s.spring_deflection_m, motor_velocity_m_per_s: s.motor_velocity_m_per_s };
+            let (u, l_ref) = match law.step(&meas, f_ref, &p.force_loop, dt_s) {
+                Ok(o) => (o.motor_command_v, o.spring_length_reference_m),
+                Err(e) => {
+                    // Still answer the tick (the plant is waiting), with the safe command.
+                    rt.warn(&format!("control step at t = {:.6} s refused ({e}); sending 0 V", t_ns as f64 / 1e9));
+                    (0.0, f_ref / p.force_loop.spring_stiffness_n_per_m)
+                }
+            };
+            cmd_pub.publish(SeaCommand {
+                header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
+                joint: p.joint.clone(),
+                motor_command_v: u,
+                force_reference_n: f_ref,
+                spring_length_reference_m: l_ref,
+            })?;
+            answered += 1;
+        }
+    }
+    rt.summary(&serde_json::json!({ "commands_sent": answered }));
+    Ok(())
+}
