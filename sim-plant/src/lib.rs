@@ -2,11 +2,13 @@
 //! No DDS, no clocks, no I/O: time and inputs are arguments.
 
 pub mod amasc;
+pub mod ident;
 pub mod integrate;
 pub mod sea;
+pub mod virtual_leg;
 
 pub use integrate::{rk4_integrate, rk4_step};
 pub use sea::{
-    SeaEffects, SeaError, SeaLoad, SeaParams, SeaParamsError, SeaPlant, SeaPlantState, SpringSet,
-    SpringStiffness,
+    CableCourse, SeaEffects, SeaError, SeaLoad, SeaParams, SeaParamsError, SeaPlant, SeaPlantState,
+    SpringSet, SpringStiffness,
 };

@@ -229,14 +229,23 @@ fn realtime_mode_tracks_and_survives_bad_force_commands() -> Result<()> {
     big.args(["--pub", "/sea/force_command:ForceCommand", "{force_n: 1.0e9}", "--count", "2"]).args(["--ros-args", "-r", "__node:=big_pub"]);
     let mut big = Proc::spawn(&dir, "big_pub", big)?;
     big.wait_success(Duration::from_secs(30))?;
+    // A NaN motor command straight to the plant is rejected, counted, and the loop goes on.
+    let mut bad = ns.command(bin("tendon_probe"));
+    bad.args(["--pub", "/sea/command:SeaCommand", "{motor_command_v: .nan}", "--count", "2"]).args(["--ros-args", "-r", "__node:=bad_cmd"]);
+    let mut bad = Proc::spawn(&dir, "bad_cmd", bad)?;
+    bad.wait_success(Duration::from_secs(30))?;
     l.wait_success(LAUNCH_TIMEOUT)?;
     let err = l.stderr()?;
+    ensure!(err.contains("rejected non-finite motor command NaN"), "NaN motor command is refused with a reason");
     ensure!(err.contains("ignored force command NaN N"), "NaN force command is refused with a reason");
-    ensure!(err.contains("clamped to 1500 N"), "out-of-range force is clamped with a reason");
+    ensure!(err.contains("clamped to 638 N"), "out-of-range force is clamped with a reason");
     let out = l.stdout()?;
     let speed: f64 = out.lines().find_map(|x| x.strip_prefix("plant: lockstep_speed_x_realtime = ")?.trim().parse().ok()).context("speed")?;
     ensure!((0.9..1.1).contains(&speed), "real-time mode runs at wall speed, got {speed}x");
-    ensure!(out.contains("plant: rejected_commands = 0"));
+    ensure!(out.contains("plant: rejected_commands = 2"), "both NaN commands counted:\n{out}");
+    let rms: f64 = out.lines().find_map(|x| x.strip_prefix("plant: force_tracking_rms_error_n = ")?.trim().parse().ok()).context("rms")?;
+    // The run ends at the 638 N clamp, the motor force limit: tracking error is large but finite.
+    ensure!(rms.is_finite(), "tracking error stays finite: {rms}");
     Ok(())
 }
 
@@ -318,5 +327,37 @@ fn sigint_stops_cleanly_and_sigkill_of_the_launcher_leaves_no_orphans() -> Resul
     l.kill()?;
     wait_until(Duration::from_secs(3), Duration::from_millis(50), || ns.pids().map(|p| p.is_empty()).unwrap_or(false))
         .with_context(|| format!("orphans left: {:?}", ns.pids()))?;
+    Ok(())
+}
+
+#[test]
+fn plant_waits_for_a_slower_controller_only_at_its_ticks() -> Result<()> {
+    let _serial = serial();
+    // Controller at 250 Hz, plant publishing at 1 kHz and told the command input runs at 250 Hz:
+    // the plant waits only every 4th tick, never times out, and holds the command in between.
+    let dir = TestDir::new("multirate")?;
+    let ns = Netns::new("multirate")?;
+    let (mut pr, out) = probe(&ns, &dir, "probe", 1001, &["/sea/state:SeaState"])?;
+    let mut l = launch(&ns, &dir, "launch", "default.yaml", &[
+        "sim_duration_s:=1.0",
+        "-p", "plant:lockstep.startup_min_ready=2",
+        "-p", "plant:command_rate_hz=250.0",
+        "-p", "sea_controller:rate_hz=250.0",
+        "-p", "plant:lockstep.timeout_s=5.0",
+        "-p", "sea_controller:reference.segments.0.profile.at_s=0.0",
+    ])?;
+    l.wait_success(LAUNCH_TIMEOUT)?;
+    pr.wait_success(Duration::from_secs(20))?;
+    let out_s = l.stdout()?;
+    ensure!(out_s.contains("plant: command_timeouts = 0") && out_s.contains("plant: control_ticks = 250"), "{out_s}");
+    ensure!(out_s.contains("sea_controller: commands_sent = 251"), "{out_s}");
+    let states: Vec<Value> = std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str::<Value>(s).ok()).map(|l| l["msg"].clone()).collect();
+    ensure!(states.len() == 1001);
+    for k in 0..1000 {
+        // u over [t_k, t_k+1] changes only after a controller tick (k multiple of 4).
+        if k % 4 != 0 {
+            ensure!(f(&states[k + 1], "motor_command_v") == f(&states[k], "motor_command_v"), "tick {k}: command changed off-grid");
+        }
+    }
     Ok(())
 }

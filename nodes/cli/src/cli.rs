@@ -32,6 +32,18 @@ pub struct Cli {
 pub enum Command {
     /// Start the nodes of a launch file, forward their output, stop them cleanly.
     Launch(LaunchArgs),
+    /// Inspect the graph's nodes (`node list`).
+    #[command(subcommand)]
+    Node(crate::ros::node::NodeCmd),
+    /// Inspect and use topics (`topic list|echo|pub|hz`).
+    #[command(subcommand)]
+    Topic(crate::ros::topic::TopicCmd),
+    /// Read and set another node's parameters (`param list|get|set|describe`).
+    #[command(subcommand)]
+    Param(crate::ros::param::ParamCmd),
+    /// Record, inspect, recover and play bags (`bag record|info|recover|play`).
+    #[command(subcommand)]
+    Bag(crate::bag::BagCmd),
 }
 
 /// `tendon launch`.
@@ -96,6 +108,10 @@ pub fn main(args: impl IntoIterator<Item = OsString>) -> ExitCode {
     };
     match cli.command {
         Command::Launch(a) => launch_cmd(&a),
+        Command::Node(c) => crate::ros::finish("node", crate::ros::node::run(&c)),
+        Command::Topic(c) => crate::ros::finish("topic", crate::ros::topic::run(&c)),
+        Command::Param(c) => crate::ros::finish("param", crate::ros::param::run(&c)),
+        Command::Bag(c) => crate::bag::run(c),
     }
 }
 

@@ -80,12 +80,24 @@ fn unknown_key_is_named_with_its_node() {
 }
 
 #[test]
-fn record_section_is_an_unknown_key_until_it_exists() {
+fn bad_record_sections_are_refused_before_anything_starts() {
     let msg = rejected(
-        "launch:\n  - node: {exec: ./ok.sh, name: a}\nrecord: {topics: [/x]}\n",
+        "launch:\n  - node: {exec: ./ok.sh, name: a}\nrecord: {topics: [/x], bogus: 1}\n",
         &[],
     );
-    assert_has(&msg, &["top level", "unknown key 'record'"]);
+    assert_has(&msg, &["record", "unknown key 'bogus'"]);
+    let msg = rejected("launch:\n  - node: {exec: ./ok.sh, name: a}\nrecord: {}\n", &[]);
+    assert_has(&msg, &["record", "'all: true'"]);
+    let msg = rejected(
+        "launch:\n  - node: {exec: ./ok.sh, name: a}\nrecord: {regex: '('}\n",
+        &[],
+    );
+    assert_has(&msg, &["record.regex", "not a valid regex"]);
+    let msg = rejected(
+        "launch:\n  - node: {exec: ./ok.sh, name: a}\nrecord: {all: true, max_bag_duration_s: -1}\n",
+        &[],
+    );
+    assert_has(&msg, &["record.max_bag_duration_s", "positive"]);
 }
 
 #[test]

@@ -59,6 +59,10 @@ struct PlantNodeParams {
     publish_rate_hz: f64,
     /// Rate of the command input, Hz; a divisor of publish_rate_hz.
     command_rate_hz: f64,
+    /// `/clock` rate, Hz; a divisor of publish_rate_hz. Lockstep controllers use the state's stamp, so
+    /// `/clock` only serves `use_sim_time` observers; at 1 kHz it halved the lockstep speed (every
+    /// ros2-client node's spinner wakes for each `/clock` sample).
+    clock_rate_hz: f64,
     /// Stop (exit 0) after this much simulated time, s; 0 = run until stopped.
     sim_duration_s: f64,
     joint: String,
@@ -73,6 +77,7 @@ impl Default for PlantNodeParams {
             plant_rate_hz: 5000.0,
             publish_rate_hz: 1000.0,
             command_rate_hz: 1000.0,
+            clock_rate_hz: 100.0,
             sim_duration_s: 10.0,
             joint: "knee".into(),
             sea: SeaParams::default(),
@@ -87,6 +92,15 @@ impl Default for PlantNodeParams {
 }
 
 impl PlantNodeParams {
+    fn clock_period(&self) -> Result<i64, String> {
+        let (_, publish, _) = self.periods()?;
+        let c = period_ns(self.clock_rate_hz).ok_or(format!("clock_rate_hz must be finite and > 0, got {}", self.clock_rate_hz))?;
+        if c % publish != 0 {
+            return Err(format!("clock_rate_hz {} must divide publish_rate_hz {}", self.clock_rate_hz, self.publish_rate_hz));
+        }
+        Ok(c)
+    }
+
     fn periods(&self) -> Result<(i64, i64, i64), String> {
         let p = |r: f64, n: &str| period_ns(r).ok_or(format!("{n} must be finite and > 0, got {r}"));
         let (plant, publish, command) =
@@ -103,7 +117,7 @@ impl PlantNodeParams {
 
 impl NodeParams for PlantNodeParams {
     fn validate(&self) -> Result<(), String> {
-        self.periods()?;
+        self.clock_period()?;
         self.sea.validate().map_err(|e| e.to_string())?;
         if !(self.sim_duration_s.is_finite() && self.sim_duration_s >= 0.0) {
             return Err(format!("sim_duration_s must be finite and >= 0, got {}", self.sim_duration_s));
@@ -184,6 +198,7 @@ fn run() -> anyhow::Result<()> {
     let mut rt = Runtime::<PlantNodeParams>::from_env("plant")?;
     let p = rt.params().get();
     let (plant_ns, publish_ns, command_ns) = p.periods().map_err(anyhow::Error::msg)?;
+    let clock_ns = p.clock_period().map_err(anyhow::Error::msg)?;
     let substeps = publish_ns / plant_ns;
     let dt_s = plant_ns as f64 * 1e-9;
     let mut plant = SeaPlant::new(p.sea.clone()).context("plant parameters")?;
@@ -248,7 +263,9 @@ fn run() -> anyhow::Result<()> {
         let s = plant.state();
         let published_at = Instant::now();
         state_pub.publish(state_msg(&p.joint, stamp_ns, &s, u_v))?;
-        clock_pub.publish(ClockMsg { clock: ns_to_time(stamp_ns) })?;
+        if t_ns % clock_ns == 0 {
+            clock_pub.publish(ClockMsg { clock: ns_to_time(stamp_ns) })?;
+        }
         if t_ns >= next_diag_ns {
             let speed = t_ns as f64 * 1e-9 / wall0.elapsed().as_secs_f64().max(1e-9);
             diag_pub.publish(diagnostics(stamp_ns, &node, &stats, speed))?;
@@ -284,9 +301,15 @@ fn run() -> anyhow::Result<()> {
             }
             Mode::Lockstep => None,
             Mode::Realtime => {
+                // Newest usable command; every unusable one is still counted and logged.
                 let mut newest = None;
                 while let Some(c) = cmd_sub.take() {
-                    newest = Some(c);
+                    if c.motor_command_v.is_finite() {
+                        newest = Some(c);
+                    } else {
+                        stats.rejected += 1;
+                        rt.warn(&format!("rejected non-finite motor command {} at t = {:.6} s", c.motor_command_v, t_ns as f64 * 1e-9));
+                    }
                 }
                 newest
             }

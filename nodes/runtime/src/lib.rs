@@ -2,11 +2,16 @@
 
 pub mod args;
 pub mod clock;
+pub mod graph;
+pub mod discovery;
 pub mod lockstep;
 pub mod names;
 pub mod node;
+pub mod param_client;
 pub mod params;
 pub mod qos;
+pub mod raw;
+pub mod trigger;
 
 pub use clock::{ns_to_time, time_to_ns, Clock, SimClock, WallClock};
 pub use node::{Pub, Runtime, Sub, Wait};

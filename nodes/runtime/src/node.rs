@@ -456,8 +456,11 @@ impl<P: NodeParams> Runtime<P> {
         Ok(())
     }
 
-    /// Waits until `n` distinct other nodes have announced readiness.
+    /// Waits until `n` distinct other nodes have announced readiness, plus `TENDON_EXTRA_READY`
+    /// more: the launcher sets it to the number of recorders it starts, so a lockstep plant
+    /// waits for them without its config knowing.
     pub fn wait_for_ready(&mut self, n: usize, timeout: Duration) -> Result<Wait, RuntimeError> {
+        let n = n + extra_ready()?;
         if self.ready_sub.is_none() {
             self.ready_sub = Some(self.subscription::<ReadyMsg>(READY_TOPIC, qos::ready())?);
         }
@@ -493,6 +496,15 @@ impl<P: NodeParams> Drop for Runtime<P> {
         if let Some(h) = self.spinner.take() {
             let _ = h.join();
         }
+    }
+}
+
+/// `TENDON_EXTRA_READY` (unset or empty = 0).
+pub fn extra_ready() -> Result<usize, RuntimeError> {
+    match std::env::var("TENDON_EXTRA_READY") {
+        Err(_) => Ok(0),
+        Ok(s) if s.trim().is_empty() => Ok(0),
+        Ok(s) => s.trim().parse().map_err(|_| RuntimeError::BadArgs(format!("TENDON_EXTRA_READY '{s}' is not a count"))),
     }
 }
 

@@ -34,6 +34,9 @@ use serde::{Deserialize, Serialize};
 use sim_plant::{SeaError, SeaLoad, SeaParams, SeaPlant, SeaPlantState};
 use thiserror::Error;
 
+pub mod impedance;
+pub mod virtual_leg;
+
 // ---------------------------------------------------------------------------------------------
 // Parameters
 // ---------------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ struct SeaNodeParams {
     joint: String,
     /// `realtime` state QoS is best-effort; `lockstep` is reliable (must match the plant).
     lockstep: bool,
-    /// |F_ref| above this is clamped with a warning, N (≈ the 30 N m peak torque on the joint disk).
+    /// |F_ref| above this is clamped with a warning, N: 30 N m peak torque (seed 003 §3) on the 0.047 m disk.
     max_force_n: f64,
     /// Wait this long (wall) for the plant before giving up, s.
     startup_timeout_s: f64,
@@ -37,7 +37,7 @@ impl Default for SeaNodeParams {
             rate_hz: 1000.0,
             joint: "knee".into(),
             lockstep: true,
-            max_force_n: 1500.0,
+            max_force_n: 638.0,
             startup_timeout_s: 30.0,
             force_loop: sea_control::default_gains_medium_spring(),
             reference: ReferenceProfile::default_run(),

@@ -24,8 +24,9 @@ pub struct LaunchConfig {
     pub nodes: Vec<NodeSpec>,
     /// Top-level `duration_s`: wall-clock limit, then a clean stop.
     pub duration_s: Option<f64>,
-    // Extension point: the top-level `record:` section (next issue) becomes a field here, parsed in
-    // `parse` and turned into one more planned process by `runner::plan`.
+    /// The top-level `record:` section became the last node (`bag_recorder`, `stop_last`); this
+    /// is its index in `nodes`.
+    pub recorder: Option<usize>,
 }
 
 /// One node of the launch, fully resolved.
@@ -57,11 +58,29 @@ pub struct NodeSpec {
     pub env: Vec<(String, String)>,
     /// Key path of the node in the file (`launch[1].node`).
     pub at: String,
+    /// The node's own arguments, before `--ros-args` (the recorder's flags).
+    pub args: Vec<String>,
+    /// Asked to stop only after every other node has exited (the recorder, so it records their
+    /// final messages).
+    pub stop_last: bool,
 }
 
-/// Top-level keys. Extension point: `record` (next issue) is added here and parsed in `parse`;
-/// until then it is rejected as an unknown key like any other.
-const TOP_KEYS: &[&str] = &["launch", "duration_s"];
+/// Top-level keys. `record` is parsed by [`parse_record`].
+const TOP_KEYS: &[&str] = &["launch", "duration_s", "record"];
+/// Keys of the `record:` section.
+const RECORD_KEYS: &[&str] = &[
+    "enabled",
+    "name",
+    "topics",
+    "all",
+    "regex",
+    "exclude",
+    "output",
+    "max_bag_size_bytes",
+    "max_bag_duration_s",
+    "discovery_settle_s",
+    "include_hidden_topics",
+];
 const ENTRY_KEYS: &[&str] = &["arg", "node"];
 const ARG_KEYS: &[&str] = &["name", "default", "description"];
 const NODE_KEYS: &[&str] = &[
@@ -567,6 +586,25 @@ pub(crate) fn parse(
         }
         nodes.push(node);
     }
+    let mut recorder = None;
+    if let Some(v) = top.get("record") {
+        if let Some(rec) = parse_record(&ctx, v, &launch_dir)? {
+            if let Some(first) = nodes.iter().find(|n| n.fq_name == rec.fq_name) {
+                return Err(LaunchError::DuplicateNode {
+                    file: file.to_path_buf(),
+                    fq_name: rec.fq_name,
+                    first_at: first.at.clone(),
+                    second_at: "record".into(),
+                });
+            }
+            // The lockstep start barrier (`Runtime::wait_for_ready`) waits for the recorder too.
+            for n in &mut nodes {
+                n.env.push(("TENDON_EXTRA_READY".into(), "1".into()));
+            }
+            recorder = Some(nodes.len());
+            nodes.push(rec);
+        }
+    }
     // Executables are resolved only once the whole file is known to be valid.
     for node in &mut nodes {
         node.exe_path = resolve_exe(&node.exec, &launch_dir, &node.name)?;
@@ -589,6 +627,7 @@ pub(crate) fn parse(
         args: resolved_args,
         nodes,
         duration_s,
+        recorder,
     })
 }
 
@@ -774,7 +813,138 @@ fn parse_node(
         remaps,
         env,
         at: at.to_string(),
+        args: Vec::new(),
+        stop_last: false,
     })
+}
+
+/// The `record:` section → a `bag_recorder` node (flags as its own arguments), or `None` when
+/// `enabled: false`. `output` is relative to the launch file's folder; ending in `/` it is the
+/// folder in which a `<launch file stem>_<UTC time>` bag is created, otherwise the bag itself.
+fn parse_record(ctx: &Ctx<'_>, v: &Value, launch_dir: &Path) -> Result<Option<NodeSpec>, LaunchError> {
+    let at = "record";
+    let file = ctx.file();
+    let keys = ctx.keys(ctx.map(v, at)?, at, RECORD_KEYS)?;
+    if let Some(e) = keys.get("enabled") {
+        if !ctx.bool(e, "record.enabled")? {
+            return Ok(None);
+        }
+    }
+    let invalid = |at: &str, reason: String| LaunchError::InvalidValue { file: file.clone(), at: at.to_string(), reason };
+    let mut args = Vec::new();
+    let all = keys.get("all").map(|v| ctx.bool(v, "record.all")).transpose()?.unwrap_or(false);
+    if all {
+        args.push("--all".to_string());
+    }
+    if let Some(list) = keys.get("topics") {
+        let topics = ctx.list(list, "record.topics")?;
+        if !topics.is_empty() {
+            args.push("--topics".into());
+        }
+        for (i, t) in topics.iter().enumerate() {
+            let tat = format!("record.topics[{i}]");
+            let t = ctx.string(t, &tat)?;
+            check_topic(&t).map_err(|reason| LaunchError::InvalidName {
+                file: file.clone(),
+                at: tat.clone(),
+                kind: "topic name",
+                value: t.clone(),
+                reason,
+            })?;
+            args.push(t);
+        }
+    }
+    for (key, flag) in [("regex", "--regex"), ("exclude", "--exclude")] {
+        if let Some(v) = keys.get(key) {
+            let kat = format!("record.{key}");
+            let re = ctx.string(v, &kat)?;
+            regex::Regex::new(&re).map_err(|e| invalid(&kat, format!("not a valid regex: {e}")))?;
+            args.push(flag.into());
+            args.push(re);
+        }
+    }
+    if !all && !keys.contains_key("regex") && !args.iter().any(|a| a == "--topics") {
+        return Err(invalid(at, "give 'all: true', a non-empty 'topics' list or a 'regex'".into()));
+    }
+    if keys.get("include_hidden_topics").map(|v| ctx.bool(v, "record.include_hidden_topics")).transpose()? == Some(true) {
+        args.push("--include-hidden-topics".into());
+    }
+    if let Some(v) = keys.get("output") {
+        let out = ctx.string(v, "record.output")?;
+        if out.is_empty() {
+            return Err(invalid("record.output", "must not be empty".into()));
+        }
+        let dir_only = out.ends_with('/');
+        // Lexically normalised (`launch-configs/../bags` → `bags`) so the summary path reads well.
+        let mut path = PathBuf::new();
+        for c in launch_dir.join(&out).components() {
+            match c {
+                std::path::Component::ParentDir => {
+                    path.pop();
+                }
+                std::path::Component::CurDir => {}
+                other => path.push(other),
+            }
+        }
+        args.push(if dir_only { "--output-dir" } else { "--output" }.into());
+        args.push(path.display().to_string());
+    }
+    let positive = |key: &str| -> Result<Option<f64>, LaunchError> {
+        let kat = format!("record.{key}");
+        match keys.get(key) {
+            None => Ok(None),
+            Some(v) => {
+                let x = match v {
+                    Value::Number(n) => n.as_f64(),
+                    Value::String(s) => ctx.subst(s, &kat)?.0.trim().parse::<f64>().ok(),
+                    _ => None,
+                }
+                .ok_or_else(|| ctx.wrong_type(&kat, "a number", v))?;
+                if !(x.is_finite() && x > 0.0) {
+                    return Err(invalid(&kat, format!("must be a positive number, got {x}")));
+                }
+                Ok(Some(x))
+            }
+        }
+    };
+    if let Some(b) = positive("max_bag_size_bytes")? {
+        args.push("--max-bag-size".into());
+        args.push(format!("{}", b.round() as u64));
+    }
+    if let Some(d) = positive("max_bag_duration_s")? {
+        args.push("--max-bag-duration".into());
+        args.push(d.to_string());
+    }
+    if let Some(d) = positive("discovery_settle_s")? {
+        args.push("--discovery-settle-s".into());
+        args.push(d.to_string());
+    }
+    let name = keys.get("name").map(|v| ctx.string(v, "record.name")).transpose()?.unwrap_or_else(|| "bag_recorder".into());
+    check_node_name(&name).map_err(|reason| LaunchError::InvalidName {
+        file: file.clone(),
+        at: "record.name".into(),
+        kind: "node name",
+        value: name.clone(),
+        reason,
+    })?;
+    let stem = ctx.file.file_stem().and_then(|s| s.to_str()).unwrap_or("tendon").to_string();
+    Ok(Some(NodeSpec {
+        pkg: None,
+        exec: "bag_recorder".into(),
+        exe_path: PathBuf::new(),
+        fq_name: format!("/{name}"),
+        label: name.clone(),
+        name,
+        namespace: "/".into(),
+        required: true,
+        shutdown_on_exit: false,
+        params: Mapping::new(),
+        remaps: Vec::new(),
+        env: vec![("TENDON_LAUNCH_NAME".into(), stem)],
+        at: at.into(),
+        args,
+        stop_last: true,
+    }))
 }
 
 /// Reads a ROS 2 params file and merges (in file order) every section that applies to `fq_name`.

@@ -253,7 +253,8 @@ fn plan_node(
             message,
         }
     })?;
-    let mut args = vec![
+    let mut args = n.args.clone();
+    args.extend([
         "--ros-args".to_string(),
         "-r".into(),
         format!("__node:={}", n.name),
@@ -261,7 +262,7 @@ fn plan_node(
         format!("__ns:={}", n.namespace),
         "--params-file".into(),
         params_file.display().to_string(),
-    ];
+    ]);
     for (from, to) in &n.remaps {
         args.push("-r".into());
         args.push(format!("{from}:={to}"));
@@ -385,6 +386,7 @@ struct Running {
     exit: Option<ExitKind>,
     before_stop: bool,
     asked: bool,
+    asked_at: Option<Instant>,
     killed_after_grace: bool,
 }
 
@@ -581,6 +583,7 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
             exit: None,
             before_stop: false,
             asked: false,
+            asked_at: None,
             killed_after_grace: false,
         });
     }
@@ -643,32 +646,42 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
                 stop = Some((reason, Instant::now()));
             }
         }
-        let Some((_, since)) = &stop else {
+        if stop.is_none() {
             std::thread::sleep(poll);
             continue;
-        };
+        }
+        // `stop_last` nodes (the recorder) are asked only once every other node is gone, so
+        // they see the others' final messages; each node's grace counts from its own SIGINT.
+        let others_running = children
+            .iter()
+            .any(|r| r.exit.is_none() && !r.killed_after_grace && !cfg.nodes[r.idx].stop_last);
         for r in children.iter_mut().filter(|r| r.exit.is_none() && !r.asked) {
+            if cfg.nodes[r.idx].stop_last && others_running {
+                continue;
+            }
             signal_group(&r.child, Signal::SIGINT);
             r.asked = true;
+            r.asked_at = Some(Instant::now());
         }
         if all_done {
             break;
         }
-        if kill_time.is_none() && since.elapsed() >= grace {
-            for r in children.iter_mut().filter(|r| r.exit.is_none()) {
-                launcher_note(
-                    opts.quiet,
-                    &format!(
-                        "node '{}' still running {} s after SIGINT: sending SIGKILL",
-                        cfg.nodes[r.idx].label, opts.grace_s
-                    ),
-                );
-                signal_group(&r.child, Signal::SIGKILL);
-                r.killed_after_grace = true;
-            }
+        for r in children.iter_mut().filter(|r| {
+            r.exit.is_none() && !r.killed_after_grace && r.asked_at.is_some_and(|a| a.elapsed() >= grace)
+        }) {
+            launcher_note(
+                opts.quiet,
+                &format!(
+                    "node '{}' still running {} s after SIGINT: sending SIGKILL",
+                    cfg.nodes[r.idx].label, opts.grace_s
+                ),
+            );
+            signal_group(&r.child, Signal::SIGKILL);
+            r.killed_after_grace = true;
             kill_time = Some(Instant::now());
         }
-        if kill_time.is_some_and(|k| k.elapsed() >= Duration::from_secs(2)) {
+        let all_killed = children.iter().all(|r| r.exit.is_some() || r.killed_after_grace);
+        if all_killed && kill_time.is_some_and(|k| k.elapsed() >= Duration::from_secs(2)) {
             break; // Unkillable (D state): give up waiting; reported as not reaped.
         }
         std::thread::sleep(poll);

@@ -1,0 +1,118 @@
+//! Load generator: N topics at R Hz for D s, std_msgs/String payloads of B bytes carrying a sequence
+//! number, reliable keep-last `--depth`. Waits until every topic has `--subscribers` matched readers
+//! (then `--settle-s` more, so the readers see it too), publishes on a fixed grid, and prints
+//! `TENDON_SUMMARY {"published": {topic: n}, "total": n, "rate_achieved_hz": f}`.
+//!
+//! `tendon_blaster [--topics N] [--rate-hz R] [--duration-s D] [--bytes B] [--subscribers M]
+//!                 [--settle-s S] [--depth K] [--prefix /blast] [--raw-type pkg/msg/T]`
+//! `--raw-type` publishes the same CDR bytes through a raw writer announcing type T (a type no
+//! definition exists for, to test the recorder's refusal).
+
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+use tendon_msgs::std_msgs::msg::String as StringMsg;
+use tendon_runtime::{qos, NodeParams, Pub, Runtime, Wait};
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoParams {}
+impl NodeParams for NoParams {
+    fn validate(&self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let mut rt = Runtime::<NoParams>::from_env("blaster")?;
+    let args: Vec<String> = rt.node_args().to_vec();
+    let (mut topics, mut rate, mut dur, mut bytes, mut subs, mut settle, mut depth) = (10usize, 1000.0f64, 2.0f64, 100usize, 1usize, 1.0f64, 100usize);
+    let mut prefix = "/blast".to_string();
+    let mut raw_type: Option<String> = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut v = || it.next().with_context(|| format!("{a} needs a value"));
+        match a.as_str() {
+            "--topics" => topics = v()?.parse()?,
+            "--rate-hz" => rate = v()?.parse()?,
+            "--duration-s" => dur = v()?.parse()?,
+            "--bytes" => bytes = v()?.parse()?,
+            "--subscribers" => subs = v()?.parse()?,
+            "--settle-s" => settle = v()?.parse()?,
+            "--depth" => depth = v()?.parse()?,
+            "--prefix" => prefix = v()?.clone(),
+            "--raw-type" => raw_type = Some(v()?.clone()),
+            other => bail!("unknown argument {other}"),
+        }
+    }
+    if !(rate > 0.0 && dur > 0.0) {
+        bail!("--rate-hz and --duration-s must be > 0");
+    }
+    let mut q = qos::command();
+    q.history = tendon_runtime::raw::QosHistory::KeepLast { depth };
+    if let Some(t) = raw_type {
+        return raw(&mut rt, &prefix, &t, &q, dur, rate);
+    }
+    let pubs: Vec<Pub<StringMsg>> = (0..topics)
+        .map(|i| rt.publisher::<StringMsg>(&format!("{prefix}/t{i}"), q.clone()))
+        .collect::<Result<_, _>>()?;
+    match rt.wait_until(Duration::from_secs(60), |rt| pubs.iter().all(|p| p.subscription_count(rt) >= subs)) {
+        Wait::Ready => {}
+        Wait::Shutdown => return Ok(()),
+        Wait::Timeout => bail!("fewer than {subs} subscribers after 60 s"),
+    }
+    std::thread::sleep(Duration::from_secs_f64(settle));
+    let n = (rate * dur).round() as u64;
+    let period = Duration::from_secs_f64(1.0 / rate);
+    let pad = "x".repeat(bytes.saturating_sub(12));
+    let start = Instant::now();
+    let mut sent = vec![0u64; topics];
+    for k in 0..n {
+        if rt.shutdown_requested() {
+            break;
+        }
+        let due = start + period * (k as u32);
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+        for (i, p) in pubs.iter().enumerate() {
+            p.publish(StringMsg { data: format!("{k:010} {pad}") })?;
+            sent[i] += 1;
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    // Let reliable readers catch up before the writers disappear.
+    std::thread::sleep(Duration::from_millis(500));
+    let published: serde_json::Map<String, serde_json::Value> =
+        pubs.iter().zip(&sent).map(|(p, n)| (p.topic().to_string(), serde_json::Value::from(*n))).collect();
+    let total: u64 = sent.iter().sum();
+    rt.summary(&serde_json::json!({
+        "published": published,
+        "total": total,
+        "elapsed_s": elapsed,
+        "rate_achieved_hz": sent.first().copied().unwrap_or(0) as f64 / elapsed.max(1e-9),
+    }));
+    Ok(())
+}
+
+/// One topic `<prefix>/raw` of type `type_name`, std_msgs/String CDR bytes, until `dur` s pass.
+fn raw(rt: &mut Runtime<NoParams>, prefix: &str, type_name: &str, q: &tendon_runtime::raw::QosProfile, dur: f64, rate: f64) -> anyhow::Result<()> {
+    let mut p = tendon_runtime::raw::RawPublisher::new(rt, &format!("{prefix}/raw"), type_name, q)?;
+    let start = Instant::now();
+    let mut n = 0u64;
+    while start.elapsed().as_secs_f64() < dur && !rt.shutdown_requested() {
+        let s = format!("{n:010}");
+        let mut cdr = vec![0u8, 1, 0, 0];
+        cdr.extend_from_slice(&((s.len() + 1) as u32).to_le_bytes());
+        cdr.extend_from_slice(s.as_bytes());
+        cdr.push(0);
+        p.publish(&cdr)?;
+        n += 1;
+        std::thread::sleep(Duration::from_secs_f64(1.0 / rate));
+    }
+    let matched = p.subscription_count();
+    rt.summary(&serde_json::json!({ "published": { p.topic(): n }, "total": n, "matched": matched }));
+    Ok(())
+}
