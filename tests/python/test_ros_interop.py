@@ -173,6 +173,12 @@ def test_tendon_topic_tools_round_trip_with_rclpy(netns, tendon_bin, python_exe)
                    timeout=40).stdout
     rates = [float(l.split(":")[1]) for l in hz.splitlines() if l.startswith("average rate:")]
     assert rates and abs(rates[-1] - 50.0) < 5.0, hz
+    # param: the same client works against rclpy's own parameter services (Fast DDS, Enhanced mapping).
+    assert netns.run([tendon_bin, "param", "get", "/roundtrip", "use_sim_time"]).stdout.strip() == "Boolean value is: False"
+    assert "Set parameter successful" in netns.run([tendon_bin, "param", "set", "/roundtrip", "use_sim_time", "true"]).stdout
+    assert netns.run([tendon_bin, "param", "get", "/roundtrip", "use_sim_time"]).stdout.strip() == "Boolean value is: True"
+    refused = netns.run([tendon_bin, "param", "set", "/roundtrip", "use_sim_time", "3"], check=False)
+    assert refused.returncode == 1 and "'use_sim_time'" in refused.stderr and "Wrong parameter type" in refused.stderr, refused
     # pub: a std_msgs/String three times, and the custom tendon_msgs type once.
     netns.run([tendon_bin, "topic", "pub", "/roundtrip/from_tendon", "std_msgs/msg/String", "{data: hi-from-tendon}",
                "--times", "3", "--rate", "10"], timeout=40)

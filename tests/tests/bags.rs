@@ -481,3 +481,48 @@ fn bad_input_fails_cleanly() -> Result<()> {
     ensure!(s["messages"]["/blast/t0"] == 50, "the known topic is recorded: {s}");
     Ok(())
 }
+
+#[test]
+fn player_pauses_steps_and_resumes_over_trigger_services_from_rclpy() -> Result<()> {
+    let _s = serial();
+    if tendon_tests::venv_python().is_none() {
+        eprintln!("skipping: no test venv (scripts/setup-venv.sh)");
+        return Ok(());
+    }
+    let dir = TestDir::new("bag_pause")?;
+    let ns = Netns::new("bagpause")?;
+    ns.assert_isolated()?;
+    let (bag1, published, _) = record_blast(&ns, &dir, "src", 1, 50.0, 1.0, &[])?;
+    ensure!(published.get("/blast/t0") == Some(&50));
+    let bag2 = dir.path().join("seen");
+    let b2 = bag2.display().to_string();
+    let mut rec = recorder(&ns, &dir, "rec", &["--topics", "/blast/t0", "-o", &b2])?;
+    let b1 = bag1.display().to_string();
+    let mut play = tendon(&ns, &dir, "play", &["bag", "play", &b1, "--start-paused", "--wait-for-subscribers", "1", "--disable-keyboard-controls"])?;
+    play.wait_for_output("paused: resume with", Duration::from_secs(30))?;
+    let script = repo_root().join("tests/python/rclpy_scripts/call_trigger.py");
+    let mut calls = tendon_tests::run_python_in(
+        &ns,
+        &dir,
+        "rclpy",
+        &script,
+        &["/bag_player/play_next@0.2", "/bag_player/play_next@1.5", "/bag_player/resume"],
+    )?;
+    calls.wait_success(Duration::from_secs(60))?;
+    play.wait_success(TIMEOUT)?;
+    std::thread::sleep(Duration::from_millis(300));
+    rec.interrupt()?;
+    rec.wait_success(Duration::from_secs(20))?;
+    let replies: Vec<Value> = calls.stdout()?.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
+    ensure!(replies.len() == 3 && replies.iter().all(|r| r["success"] == true), "replies: {replies:?}");
+    let f = MessageFilter { topics: Some(vec!["/blast/t0".into()]), ..Default::default() };
+    let times: Vec<u64> = Bag::open(&bag2)?.messages(&f)?.map(|m| m.map(|m| m.log_time_ns)).collect::<Result<_, _>>()?;
+    ensure!(times.len() == 50, "{} messages after step, step, resume", times.len());
+    let gap_ms = |i: usize| (times[i + 1] - times[i]) as f64 * 1e-6;
+    eprintln!("gaps: after step 1 {:.0} ms, after step 2 {:.0} ms, then {:.0} ms", gap_ms(0), gap_ms(1), gap_ms(2));
+    // Two single steps while paused (the second ~1.5 s before the resume), then the bag's 20 ms spacing.
+    ensure!(gap_ms(0) >= 150.0, "first step to second step {:.0} ms", gap_ms(0));
+    ensure!(gap_ms(1) >= 1200.0, "second step to resume {:.0} ms", gap_ms(1));
+    ensure!((10.0..60.0).contains(&gap_ms(10)), "after resume the bag's 20 ms spacing, got {:.0} ms", gap_ms(10));
+    Ok(())
+}

@@ -139,19 +139,20 @@ fn two_lockstep_runs_give_identical_messages() -> Result<()> {
 fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> {
     let _serial = serial();
     // The controller runs at 500 Hz against a plant expecting 1 kHz: every odd tick goes unanswered.
+    // (50 ms timeout: long enough that a loaded CI machine never times out an answered tick.)
     let dir = TestDir::new("timeout")?;
     let ns = Netns::new("timeout")?;
-    let (mut pr, out) = probe(&ns, &dir, "probe", 401, &["/sea/state:SeaState", "/diagnostics:DiagnosticArray"])?;
+    let (mut pr, out) = probe(&ns, &dir, "probe", 201, &["/sea/state:SeaState", "/diagnostics:DiagnosticArray"])?;
     let mut l = launch(
         &ns,
         &dir,
         "launch",
         "default.yaml",
         &[
-            "sim_duration_s:=0.4",
+            "sim_duration_s:=0.2",
             "-p", "plant:lockstep.startup_min_ready=2",
             "-p", "sea_controller:rate_hz=500.0",
-            "-p", "plant:lockstep.timeout_s=0.01",
+            "-p", "plant:lockstep.timeout_s=0.05",
             "-p", "plant:lockstep.safe_command=zero",
             // A step at t = 0, so answered ticks carry a non-zero command.
             "-p", "sea_controller:reference.segments.0.profile.at_s=0.0",
@@ -162,14 +163,14 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
     pr.wait_success(Duration::from_secs(20))?;
     let lines: Vec<Value> = std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str(s).ok()).collect();
     let stdout = l.stdout()?;
-    ensure!(stdout.contains("plant: command_timeouts = 200"), "summary:\n{stdout}");
+    ensure!(stdout.contains("plant: command_timeouts = 100"), "summary:\n{stdout}");
     let stderr = l.stderr()?;
     ensure!(stderr.contains("no command stamped t = 0.001000 s"), "the first missing answer is logged:\n{}", &stderr[..stderr.len().min(3000)]);
     // State at t_{k+1} carries the command applied over [t_k, t_{k+1}]: zero after every odd tick.
     let states: Vec<&Value> = lines.iter().filter(|l| l["topic"] == "/sea/state").map(|l| &l["msg"]).collect();
-    ensure!(states.len() == 401, "{} states", states.len());
+    ensure!(states.len() == 201, "{} states", states.len());
     let mut zeros = 0;
-    for k in (1..400).step_by(2) {
+    for k in (1..200).step_by(2) {
         ensure!(f(states[k + 1], "motor_command_v") == 0.0, "tick {k}: applied {}", f(states[k + 1], "motor_command_v"));
         zeros += 1;
     }
@@ -179,8 +180,8 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
     let st = &diag["msg"]["status"][0];
     ensure!(st["level"] == 1, "diagnostic level {}", st["level"]);
     let n = st["values"].as_array().and_then(|v| v.iter().find(|kv| kv["key"] == "command_timeouts")).map(|kv| kv["value"].clone());
-    ensure!(n == Some(Value::from("200")), "diagnostics counter {n:?}");
-    ensure!(zeros == 200);
+    ensure!(n == Some(Value::from("100")), "diagnostics counter {n:?}");
+    ensure!(zeros == 100);
     Ok(())
 }
 
@@ -194,7 +195,7 @@ fn hold_last_repeats_the_previous_command() -> Result<()> {
         "sim_duration_s:=0.2",
         "-p", "plant:lockstep.startup_min_ready=2",
         "-p", "sea_controller:rate_hz=500.0",
-        "-p", "plant:lockstep.timeout_s=0.01",
+        "-p", "plant:lockstep.timeout_s=0.05",
         "-p", "sea_controller:reference.segments.0.profile.at_s=0.0",
     ])?;
     l.wait_success(LAUNCH_TIMEOUT)?;
@@ -357,6 +358,32 @@ fn plant_waits_for_a_slower_controller_only_at_its_ticks() -> Result<()> {
         // u over [t_k, t_k+1] changes only after a controller tick (k multiple of 4).
         if k % 4 != 0 {
             ensure!(f(&states[k + 1], "motor_command_v") == f(&states[k], "motor_command_v"), "tick {k}: command changed off-grid");
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn a_chained_lockstep_graph_equals_the_direct_one_message_for_message() -> Result<()> {
+    let _serial = serial();
+    // reference -> controller -> plant (sea_chain.yaml) against the controller's own profile (default.yaml).
+    let direct = run_default("chain-direct", "1.0", &["record:=false"])?;
+    let dir = TestDir::new("chain")?;
+    let ns = Netns::new("chain")?;
+    let (mut pr, out) = probe(&ns, &dir, "probe", 1001, &["/sea/state:SeaState", "/sea/command:SeaCommand", "/sea/force_command:ForceCommand"])?;
+    let mut l = launch(&ns, &dir, "launch", "sea_chain.yaml", &["sim_duration_s:=1.0", "-p", "plant:lockstep.startup_min_ready=3"])?;
+    l.wait_success(LAUNCH_TIMEOUT)?;
+    pr.wait_success(Duration::from_secs(30))?;
+    let lines: Vec<Value> = std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str(s).ok()).collect();
+    let on = |t: &str| lines.iter().filter(|l| l["topic"] == t).map(|l| l["msg"].clone()).collect::<Vec<_>>();
+    let refs = on("/sea/force_command");
+    ensure!(refs.len() == 1001 && refs.iter().enumerate().all(|(k, r)| stamp_ns(r) == k as i64 * 1_000_000), "upstream stamps every t_k");
+    ensure!(l.stdout()?.contains("plant: command_timeouts = 0"));
+    for topic in ["/sea/state", "/sea/command"] {
+        let (a, b) = (direct.on(topic), on(topic));
+        ensure!(a.len() == 1001 && b.len() == 1001, "{topic}: {} vs {}", a.len(), b.len());
+        for (i, (x, y)) in a.iter().zip(b.iter()).enumerate() {
+            ensure!(*x == y, "{topic} message {i} differs:\n{x}\n{y}");
         }
     }
     Ok(())

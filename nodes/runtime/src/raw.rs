@@ -360,7 +360,7 @@ pub struct RawMessage {
     pub data: Vec<u8>,
     /// The writer's source timestamp (ns since the Unix epoch), if it sent one.
     pub source_timestamp_ns: Option<u64>,
-    /// When this process took it (ns since the Unix epoch).
+    /// When this process's DDS stack received it (ns since the Unix epoch).
     pub receive_time_ns: u64,
     pub writer_guid: GUID,
     /// The writer's RTPS sequence number (1, 2, ...).
@@ -450,7 +450,8 @@ impl RawSubscription {
                     w.last_sequence = w.last_sequence.max(seq);
                     return Some(RawMessage {
                         source_timestamp_ns: dcc.source_timestamp().map(timestamp_to_ns),
-                        receive_time_ns: timestamp_to_ns(Timestamp::now()),
+                        // When rustdds received it, not when we took it (the recorder batches takes).
+                        receive_time_ns: timestamp_to_ns(dcc.receive_instant),
                         writer_guid: dcc.writer_guid,
                         sequence_number: seq,
                         data: dcc.into_value().0,

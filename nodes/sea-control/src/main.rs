@@ -13,7 +13,7 @@ use tendon_msgs::{
     msg::{ForceCommand, SeaCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime, Wait};
+use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -29,6 +29,18 @@ struct SeaNodeParams {
     startup_timeout_s: f64,
     force_loop: ForceLoopParams,
     reference: ReferenceProfile,
+    /// Where F_ref comes from: `profile` (the `reference` parameter; a `force_command` overrides it) or
+    /// `upstream` (a chained lockstep node: wait for the `force_command` stamped with the state's t_k).
+    reference_source: ReferenceSource,
+    /// In `upstream` mode: give up waiting for the t_k reference after this long (wall), hold the last, s.
+    upstream_timeout_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum ReferenceSource {
+    Profile,
+    Upstream,
 }
 
 impl Default for SeaNodeParams {
@@ -41,6 +53,8 @@ impl Default for SeaNodeParams {
             startup_timeout_s: 30.0,
             force_loop: sea_control::default_gains_medium_spring(),
             reference: ReferenceProfile::default_run(),
+            reference_source: ReferenceSource::Profile,
+            upstream_timeout_s: 1.0,
         }
     }
 }
@@ -50,6 +64,9 @@ impl NodeParams for SeaNodeParams {
         period_ns(self.rate_hz).ok_or(format!("rate_hz must be finite and > 0, got {}", self.rate_hz))?;
         if !(self.max_force_n.is_finite() && self.max_force_n > 0.0) {
             return Err(format!("max_force_n must be finite and > 0, got {}", self.max_force_n));
+        }
+        if !(self.upstream_timeout_s.is_finite() && self.upstream_timeout_s > 0.0) {
+            return Err(format!("upstream_timeout_s must be finite and > 0, got {}", self.upstream_timeout_s));
         }
         self.force_loop.validate().map_err(|e| e.to_string())
     }
@@ -69,7 +86,10 @@ fn run() -> anyhow::Result<()> {
     let q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
     let cmd_q = if p.lockstep { qos::lockstep() } else { qos::command() };
     let state_sub = rt.subscription::<SeaState>("state", q)?;
-    let force_sub = rt.subscription::<ForceCommand>("force_command", qos::command())?;
+    let upstream = p.reference_source == ReferenceSource::Upstream;
+    let force_q = if upstream { qos::lockstep() } else { qos::command() };
+    let force_sub = rt.subscription::<ForceCommand>("force_command", force_q)?;
+    let mut force_inbox = Inbox::<ForceCommand>::default();
     let cmd_pub = rt.publisher::<SeaCommand>("command", cmd_q)?;
     rt.info(&format!(
         "SEA force loop at {} Hz on {} -> {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m",
@@ -78,7 +98,7 @@ fn run() -> anyhow::Result<()> {
 
     // Ready for lockstep once we see the plant's state writer and the plant reads our commands.
     match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1
+        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || force_sub.publisher_count(rt) >= 1)
     }) {
         Wait::Ready => rt.announce_ready()?,
         Wait::Shutdown => return Ok(()),
@@ -98,7 +118,7 @@ fn run() -> anyhow::Result<()> {
             p = rt.params().get();
             rt.info(&format!("parameters updated: kp {:.4e}, ki {:.4e}, kd {:.4e}", p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m));
         }
-        while let Some(fc) = force_sub.take() {
+        while let Some(fc) = if upstream { None } else { force_sub.take() } {
             if !fc.force_n.is_finite() {
                 rt.warn(&format!("ignored force command {} N for joint '{}': not finite", fc.force_n, fc.joint));
                 continue;
@@ -123,7 +143,26 @@ fn run() -> anyhow::Result<()> {
                 _ => period as f64 / 1e9,
             };
             last_tick_ns = Some(t_ns);
-            let f_ref = override_n.unwrap_or_else(|| force_reference_n(&p.reference, (t_ns - t0) as f64 / 1e9));
+            let f_ref = if upstream {
+                // Chained lockstep: answer t_k only with the upstream's reference for t_k.
+                let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
+                    while let Some(fc) = force_sub.take() {
+                        force_inbox.push(fc);
+                    }
+                    force_inbox.queue_has(t_ns)
+                });
+                match (w, force_inbox.take_for(t_ns)) {
+                    (Wait::Ready, Some(fc)) if fc.force_n.is_finite() => fc.force_n.clamp(-p.max_force_n, p.max_force_n),
+                    (Wait::Shutdown, _) => break,
+                    _ => {
+                        let held = force_inbox.last.as_ref().map_or(0.0, |f| f.force_n);
+                        rt.warn(&format!("no usable upstream force reference for t = {:.6} s; holding {held} N", t_ns as f64 / 1e9));
+                        if held.is_finite() { held } else { 0.0 }
+                    }
+                }
+            } else {
+                override_n.unwrap_or_else(|| force_reference_n(&p.reference, (t_ns - t0) as f64 / 1e9))
+            };
             let meas = SeaMeasurement { spring_deflection_m: s.spring_deflection_m, motor_velocity_m_per_s: s.motor_velocity_m_per_s };
             let (u, l_ref) = match law.step(&meas, f_ref, &p.force_loop, dt_s) {
                 Ok(o) => (o.motor_command_v, o.spring_length_reference_m),

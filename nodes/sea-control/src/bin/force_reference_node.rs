@@ -1,0 +1,78 @@
+//! Force reference node: the upstream link of a chained lockstep graph (reference → SEA controller →
+//! plant). Answers each state on its tick grid with a `ForceCommand` stamped with the same t_k, the
+//! force taken from a [`ReferenceProfile`]. The SEA controller (`reference_source: upstream`) waits for
+//! it before answering the plant, so the chain stays deterministic.
+
+use std::time::Duration;
+
+use anyhow::bail;
+use sea_control::{force_reference_n, ReferenceProfile};
+use serde::{Deserialize, Serialize};
+use tendon_msgs::{
+    msg::{ForceCommand, SeaState},
+    std_msgs::msg::Header,
+};
+use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime, Wait};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RefParams {
+    rate_hz: f64,
+    joint: String,
+    startup_timeout_s: f64,
+    reference: ReferenceProfile,
+}
+
+impl Default for RefParams {
+    fn default() -> Self {
+        RefParams { rate_hz: 1000.0, joint: "knee".into(), startup_timeout_s: 30.0, reference: ReferenceProfile::default_run() }
+    }
+}
+
+impl NodeParams for RefParams {
+    fn validate(&self) -> Result<(), String> {
+        period_ns(self.rate_hz).map(|_| ()).ok_or(format!("rate_hz must be finite and > 0, got {}", self.rate_hz))
+    }
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("[fatal] force_reference_node: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> anyhow::Result<()> {
+    let mut rt = Runtime::<RefParams>::from_env("force_reference")?;
+    let p = rt.params().get();
+    let state_sub = rt.subscription::<SeaState>("state", qos::lockstep())?;
+    let out = rt.publisher::<ForceCommand>("force_command", qos::lockstep())?;
+    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+        state_sub.publisher_count(rt) >= 1 && out.subscription_count(rt) >= 1
+    }) {
+        Wait::Ready => rt.announce_ready()?,
+        Wait::Shutdown => return Ok(()),
+        Wait::Timeout => bail!("no plant on {} or no reader of {} after {} s", state_sub.topic(), out.topic(), p.startup_timeout_s),
+    }
+    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
+    let (mut next, mut t0, mut sent) = (None::<i64>, None::<i64>, 0u64);
+    while !rt.shutdown_requested() {
+        rt.spin_once(Duration::from_millis(50));
+        while let Some(s) = state_sub.take() {
+            let t = s.stamp_ns();
+            let t0 = *t0.get_or_insert(t);
+            if next.is_some_and(|n| t < n) {
+                continue;
+            }
+            next = Some(t + period);
+            out.publish(ForceCommand {
+                header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
+                joint: p.joint.clone(),
+                force_n: force_reference_n(&p.reference, (t - t0) as f64 / 1e9),
+            })?;
+            sent += 1;
+        }
+    }
+    rt.summary(&serde_json::json!({ "references_sent": sent }));
+    Ok(())
+}
