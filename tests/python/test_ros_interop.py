@@ -212,6 +212,7 @@ def test_bag_play_reaches_rclpy(netns, tendon_bin, python_exe):
     netns.wait_for_output("bag_listener", "READY", timeout=30)
     # As with `ros2 bag play`, a player that starts before its reader must wait for it; the extra
     # half second lets the reader match the writer from its side too (NOTES pitfall 3).
-    netns.run([tendon_bin, "bag", "play", BAG, "--wait-for-subscribers", "1", "--delay-s", "0.5"], timeout=90)
+    netns.run([tendon_bin, "bag", "play", BAG, "--wait-for-subscribers", "1", "--delay-s", "0.5",
+               "--rate", "5", "--topics", "/topic"], timeout=90)
     got = last_json(netns.wait("bag_listener", listener, timeout=70))["got"]
     assert got == expected, f"sent {expected}\ngot {got}"

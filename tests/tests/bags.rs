@@ -500,6 +500,8 @@ fn player_pauses_steps_and_resumes_over_trigger_services_from_rclpy() -> Result<
     let b1 = bag1.display().to_string();
     let mut play = tendon(&ns, &dir, "play", &["bag", "play", &b1, "--start-paused", "--wait-for-subscribers", "1", "--disable-keyboard-controls"])?;
     play.wait_for_output("paused: resume with", Duration::from_secs(30))?;
+    // The recorder must see the player's writer from its own side before the first step.
+    rec.wait_for_output("ready: recording 1 topic(s)", Duration::from_secs(30))?;
     let script = repo_root().join("tests/python/rclpy_scripts/call_trigger.py");
     let mut calls = tendon_tests::run_python_in(
         &ns,
@@ -516,8 +518,10 @@ fn player_pauses_steps_and_resumes_over_trigger_services_from_rclpy() -> Result<
     let replies: Vec<Value> = calls.stdout()?.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
     ensure!(replies.len() == 3 && replies.iter().all(|r| r["success"] == true), "replies: {replies:?}");
     let f = MessageFilter { topics: Some(vec!["/blast/t0".into()]), ..Default::default() };
-    let times: Vec<u64> = Bag::open(&bag2)?.messages(&f)?.map(|m| m.map(|m| m.log_time_ns)).collect::<Result<_, _>>()?;
-    ensure!(times.len() == 50, "{} messages after step, step, resume", times.len());
+    let msgs: Vec<_> = Bag::open(&bag2)?.messages(&f)?.collect::<Result<_, _>>()?;
+    let times: Vec<u64> = msgs.iter().map(|m| m.log_time_ns).collect();
+    let seqs: Vec<u64> = msgs.iter().filter_map(|m| blast_seq(&m.data)).collect();
+    ensure!(times.len() == 50, "{} messages after step, step, resume: {seqs:?}", times.len());
     let gap_ms = |i: usize| (times[i + 1] - times[i]) as f64 * 1e-6;
     eprintln!("gaps: after step 1 {:.0} ms, after step 2 {:.0} ms, then {:.0} ms", gap_ms(0), gap_ms(1), gap_ms(2));
     // Two single steps while paused (the second ~1.5 s before the resume), then the bag's 20 ms spacing.

@@ -150,6 +150,7 @@ struct Stats {
     ticks: u64,
     timeouts: u64,
     rejected: u64,
+    publish_failures: u64,
     err_sq_sum: f64,
     err_max: f64,
     err_n: u64,
@@ -169,7 +170,7 @@ fn quantile_us(v: &mut [u64], q: f64) -> f64 {
 
 fn diagnostics(t_ns: i64, node: &str, st: &Stats, speed: f64) -> DiagnosticArray {
     let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
-    let level = if st.timeouts > 0 || st.rejected > 0 { 1 } else { 0 };
+    let level = if st.timeouts > 0 || st.rejected > 0 || st.publish_failures > 0 { 1 } else { 0 };
     DiagnosticArray {
         header: Header { stamp: ns_to_time(t_ns), frame_id: String::new() },
         status: vec![DiagnosticStatus {
@@ -181,6 +182,7 @@ fn diagnostics(t_ns: i64, node: &str, st: &Stats, speed: f64) -> DiagnosticArray
                 kv("ticks", st.ticks.to_string()),
                 kv("command_timeouts", st.timeouts.to_string()),
                 kv("rejected_commands", st.rejected.to_string()),
+                kv("publish_failures", st.publish_failures.to_string()),
                 kv("sim_seconds_per_wall_second", format!("{speed:.3}")),
             ],
         }],
@@ -262,13 +264,22 @@ fn run() -> anyhow::Result<()> {
         }
         let s = plant.state();
         let published_at = Instant::now();
-        state_pub.publish(state_msg(&p.joint, stamp_ns, &s, u_v))?;
+        // A reader that cannot keep up makes a reliable publish fail (WouldBlock): count it, go on. In
+        // lockstep the controller then misses t_k and the timeout/safe-command path takes over.
+        if let Err(e) = state_pub.publish(state_msg(&p.joint, stamp_ns, &s, u_v)) {
+            stats.publish_failures += 1;
+            rt.warn(&format!("state for t = {:.6} s not published: {e}", t_ns as f64 * 1e-9));
+        }
         if t_ns % clock_ns == 0 {
-            clock_pub.publish(ClockMsg { clock: ns_to_time(stamp_ns) })?;
+            if clock_pub.publish(ClockMsg { clock: ns_to_time(stamp_ns) }).is_err() {
+                stats.publish_failures += 1;
+            }
         }
         if t_ns >= next_diag_ns {
             let speed = t_ns as f64 * 1e-9 / wall0.elapsed().as_secs_f64().max(1e-9);
-            diag_pub.publish(diagnostics(stamp_ns, &node, &stats, speed))?;
+            if diag_pub.publish(diagnostics(stamp_ns, &node, &stats, speed)).is_err() {
+                stats.publish_failures += 1;
+            }
             next_diag_ns += 1_000_000_000;
         }
         if end_ns > 0 && t_ns >= end_ns {
@@ -351,7 +362,9 @@ fn run() -> anyhow::Result<()> {
         Mode::Lockstep => k * publish_ns,
         Mode::Realtime => wall_epoch_ns + k * publish_ns,
     };
-    diag_pub.publish(diagnostics(t_end_ns, &node, &stats, speed))?;
+    if diag_pub.publish(diagnostics(t_end_ns, &node, &stats, speed)).is_err() {
+        stats.publish_failures += 1;
+    }
     let rms = if stats.err_n > 0 { (stats.err_sq_sum / stats.err_n as f64).sqrt() } else { f64::NAN };
     rt.summary(&serde_json::json!({
         "simulated_s": sim_s,
@@ -364,6 +377,7 @@ fn run() -> anyhow::Result<()> {
         "round_trip_p99_us": quantile_us(&mut stats.round_trip_ns, 0.99),
         "command_timeouts": stats.timeouts,
         "rejected_commands": stats.rejected,
+        "publish_failures": stats.publish_failures,
     }));
     rt.info(&format!("done: {sim_s:.3} s simulated in {wall_s:.3} s ({speed:.2}x real time), force RMS error {rms:.3} N, {} timeouts", stats.timeouts));
     // Give reliable writers a moment to deliver the last samples before the participant goes away.

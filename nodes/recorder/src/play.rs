@@ -492,9 +492,16 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &PlayArgs, ctl: &PlayContro
     let linger = Duration::from_secs_f64(args.linger_s.max(0.0));
     for o in outs.values() {
         for p in [&o.le, &o.be].into_iter().flatten() {
-            p.wait_for_acknowledgments(linger);
+            let t = Instant::now();
+            let acked = p.wait_for_acknowledgments(linger);
+            if std::env::var_os("TENDON_RAW_DEBUG").is_some() {
+                eprintln!("[debug] {}: acked {acked} after {:?}", p.topic(), t.elapsed());
+            }
         }
     }
+    // Acknowledged is not yet taken: a rustdds reader cannot take the samples of a writer that is
+    // gone, so keep the writers alive a moment for readers that poll.
+    std::thread::sleep(Duration::from_millis(300));
     errors_us.sort_by(f64::total_cmp);
     let summary = PlaySummary {
         bag: args.bag.clone(),

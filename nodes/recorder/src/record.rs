@@ -382,10 +382,13 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                 }
             }
         }
-        // Batch: wake every 5 ms rather than per sample (readers buffer `--reader-depth`); per-sample
-        // wake-ups cost the lockstep loop ~25 % of its speed on two cores.
-        std::thread::sleep(Duration::from_millis(5));
+        // Take as soon as data arrives: a rustdds reliable reader can no longer take samples of a
+        // writer that has gone (its reliability marker is dropped), so a writer that exits right
+        // after its last sample would lose it to a sleeping recorder. The short sleep after a
+        // drain batches bursts (per-sample wake-ups slow a lockstep loop on two cores).
+        rt.spin_once(Duration::from_millis(10));
         drain(rt, &mut recorded, &mut writer);
+        std::thread::sleep(Duration::from_micros(500));
         if let Err(e) = writer.tick(now_ns()) {
             rt.error(&format!("bag flush failed: {e}"));
         }

@@ -55,3 +55,15 @@ pub fn diagnostics() -> QosProfile {
 pub fn ready() -> QosProfile {
     base(reliable(), Durability::TransientLocal, 1)
 }
+
+/// A recorder's or test probe's reader of lockstep traffic: like [`lockstep`] but a deep history, so a reader
+/// that takes in bursts never has an untaken sample overwritten (a keep-last-10 reader lost 4–23 % of the
+/// states of a plant running 12× real time).
+pub fn capture() -> QosProfile {
+    base(reliable(), Durability::TransientLocal, 100_000)
+}
+
+/// Like [`capture`] but volatile, so it also matches volatile writers (rclpy's default, `tendon topic pub`).
+pub fn capture_volatile() -> QosProfile {
+    base(reliable(), Durability::Volatile, 100_000)
+}

@@ -172,13 +172,17 @@ fn run() -> anyhow::Result<()> {
                     (0.0, f_ref / p.force_loop.spring_stiffness_n_per_m)
                 }
             };
-            cmd_pub.publish(SeaCommand {
+            // A reader that cannot keep up makes a reliable publish fail: warn and go on (the plant's
+            // timeout path covers the missing answer).
+            if let Err(e) = cmd_pub.publish(SeaCommand {
                 header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
                 joint: p.joint.clone(),
                 motor_command_v: u,
                 force_reference_n: f_ref,
                 spring_length_reference_m: l_ref,
-            })?;
+            }) {
+                rt.warn(&format!("command for t = {:.6} s not published: {e}", t_ns as f64 / 1e9));
+            }
             answered += 1;
         }
     }

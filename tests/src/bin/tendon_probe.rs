@@ -73,14 +73,14 @@ fn main() -> anyhow::Result<()> {
     let mut subs: Vec<Box<dyn Drain>> = Vec::new();
     for spec in &specs {
         let (topic, ty) = spec.split_once(':').with_context(|| format!("'{spec}' is not TOPIC:TYPE"))?;
-        let q = qos::lockstep();
+        let q = qos::capture();
         subs.push(match ty {
             "SeaState" => Box::new(Typed(rt.subscription::<SeaState>(topic, q)?)),
             "SeaCommand" => Box::new(Typed(rt.subscription::<SeaCommand>(topic, q)?)),
-            "ForceCommand" => Box::new(Typed(rt.subscription::<ForceCommand>(topic, qos::command())?)),
-            "StiffnessCommand" => Box::new(Typed(rt.subscription::<StiffnessCommand>(topic, qos::command())?)),
+            "ForceCommand" => Box::new(Typed(rt.subscription::<ForceCommand>(topic, qos::capture_volatile())?)),
+            "StiffnessCommand" => Box::new(Typed(rt.subscription::<StiffnessCommand>(topic, qos::capture_volatile())?)),
             "Clock" => Box::new(Typed(rt.subscription::<Clock>(topic, qos::clock())?)),
-            "DiagnosticArray" => Box::new(Typed(rt.subscription::<DiagnosticArray>(topic, qos::diagnostics())?)),
+            "DiagnosticArray" => Box::new(Typed(rt.subscription::<DiagnosticArray>(topic, qos::capture_volatile())?)),
             other => bail!("unknown type '{other}'"),
         });
     }
