@@ -70,7 +70,7 @@ fn main() -> Result<()> {
 
     println!("recorder throughput, 10 topics x 100 B std_msgs/String, 2 s per step:");
     let mut best = 0.0f64;
-    for hz in [500.0, 1000.0, 2000.0, 3000.0, 4000.0, 6000.0] {
+    for hz in [1000.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0] {
         let (published, recorded, drops, achieved) = record_once(&ns, &dir, &format!("thr{hz}"), 10, hz, 2.0)?;
         let total_pub: u64 = published.values().sum();
         let total_rec: u64 = recorded.values().sum();

@@ -12,13 +12,15 @@ use clap::{Args, Subcommand};
 /// `tendon bag ...`.
 #[derive(Debug, Subcommand)]
 pub enum BagCmd {
-    /// Record topics into a bag (flags as `bag_recorder --help`; stop with Ctrl-C).
+    /// Record topics into a bag (`tendon bag record --help` for the flags; stop with Ctrl-C).
+    #[command(disable_help_flag = true)]
     Record(PassThrough),
     /// Print a bag's files, duration, topics, types and counts (like `ros2 bag info`).
     Info(InfoArgs),
     /// Rewrite damaged/unfinished .mcap files from their readable chunks; rewrite metadata.yaml.
     Recover(RecoverArgs),
-    /// Republish a bag with its original timing and QoS (flags as `bag_player --help`).
+    /// Republish a bag with its original timing and QoS (`tendon bag play --help` for the flags).
+    #[command(disable_help_flag = true)]
     Play(PassThrough),
 }
 
