@@ -229,8 +229,8 @@ fn sigkill_loses_at_most_the_last_100_ms() -> Result<()> {
     }
     let lost_ms = kill_ns.saturating_sub(last_log) as f64 * 1e-6;
     eprintln!("recovered {total} messages; the last one was received {lost_ms:.1} ms before SIGKILL");
-    // 100 ms chunk window plus the 10 ms loop period and scheduling slack on two shared cores.
-    ensure!(lost_ms <= 130.0, "lost the last {lost_ms:.1} ms (> 100 ms + slack)");
+    // The bound: at most the last 100 ms (50 ms chunk window + the 10 ms loop period + slack).
+    ensure!(lost_ms <= 100.0, "lost the last {lost_ms:.1} ms (> 100 ms)");
     ensure!(total >= 10 * 1500, "only {total} messages recovered from ~2.5 s at 10 kHz");
     Ok(())
 }

@@ -60,7 +60,8 @@ pub struct WriterOptions {
     /// Target uncompressed chunk size. 100 KiB ≈ 80 ms of 10 topics × 1 kHz × 100 B (with
     /// MCAP record overhead), so a kill loses at most that much even between duration flushes.
     pub chunk_size_bytes: u64,
-    /// Close the current chunk once it spans this much log time (ns). 0 disables.
+    /// Close the current chunk once it spans this much log time (ns; default 50 ms, so a killed writer
+    /// loses at most 50 ms plus its tick period). 0 disables.
     pub max_chunk_duration_ns: u64,
     /// Start a new file once the current one reaches this size (`ros2 bag record -b`).
     pub max_bag_size_bytes: Option<u64>,
@@ -77,7 +78,7 @@ impl Default for WriterOptions {
     fn default() -> Self {
         Self {
             chunk_size_bytes: 100 * 1024,
-            max_chunk_duration_ns: 100_000_000,
+            max_chunk_duration_ns: 50_000_000,
             max_bag_size_bytes: None,
             max_bag_duration_s: None,
             compression: ChunkCompression::Zstd,

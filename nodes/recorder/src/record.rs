@@ -4,8 +4,8 @@
 //! discovered writers offered; the type hash is computed by tendon_bag from the definitions.
 //!
 //! Timing: log time = receive time (what `ros2 bag record` stores), publish time = the writer's
-//! source timestamp. Durability: tendon_bag closes a chunk at least every 100 ms of log time and
-//! `tick` is called every loop, so a SIGKILL loses at most the last ~100 ms.
+//! source timestamp. Durability: tendon_bag closes a chunk at least every 50 ms of log time and
+//! `tick` is called every loop, so a SIGKILL loses at most the last 50 ms plus one loop period.
 //!
 //! Drops: per writer, sequence numbers skipped between received samples (a reliable writer that
 //! overwrote unacknowledged samples, or best-effort loss), plus writes the bag refused.
