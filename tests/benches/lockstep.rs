@@ -16,7 +16,8 @@ fn main() -> anyhow::Result<()> {
     let ns = Netns::new("bench")?;
     ns.assert_isolated()?;
     let mut cmd = ns.command(bin("tendon"));
-    cmd.arg("launch").arg(repo_root().join("launch-configs/default.yaml")).arg(format!("sim_duration_s:={sim_s}"));
+    // The 2-process loop the issue names: no recorder (recording it costs about half the speed, see README).
+    cmd.arg("launch").arg(repo_root().join("launch-configs/default.yaml")).arg(format!("sim_duration_s:={sim_s}")).arg("record:=false");
     cmd.args(["-p", "plant:lockstep.timeout_s=5.0"]);
     let mut l = Proc::spawn(&dir, "launch", cmd)?;
     l.wait_success(Duration::from_secs_f64(60.0 + sim_s * 2.0))?;
