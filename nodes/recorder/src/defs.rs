@@ -1,6 +1,5 @@
 //! Where message definitions come from: Tendon's generated types first, then `.msg`/`.srv` files
-//! of installed ROS packages (`<prefix>/share` of every `AMENT_PREFIX_PATH` entry, then the repo
-//! venv's `.venv/share`), then tendon_bag's builtins.
+//! of installed ROS packages ([`share_roots`]), then tendon_bag's builtins. The CLI tools use the same.
 
 use std::path::{Path, PathBuf};
 
@@ -13,26 +12,33 @@ pub struct Definitions {
     installed: DirSource,
 }
 
-/// Share directories searched for `.msg` files, in order.
+/// Share directories searched for `.msg` files, in order: `TENDON_MSG_PATH` share dirs, `<prefix>/share` of
+/// every `AMENT_PREFIX_PATH` entry, the active venv, then the repo venv's `.venv/share` found above the
+/// binary (target/<profile>/) or above the current directory. One list for the recorder and the CLI tools,
+/// so `bag record` and `topic echo` resolve a type the same way.
 pub fn share_roots() -> Vec<PathBuf> {
     let mut roots = Vec::new();
+    let split = |v: &std::ffi::OsStr| std::env::split_paths(v).filter(|p| !p.as_os_str().is_empty()).collect::<Vec<_>>();
+    if let Some(v) = std::env::var_os("TENDON_MSG_PATH") {
+        roots.extend(split(&v));
+    }
     if let Some(p) = std::env::var_os("AMENT_PREFIX_PATH") {
-        roots.extend(std::env::split_paths(&p).filter(|p| !p.as_os_str().is_empty()).map(|p| p.join("share")));
+        roots.extend(split(&p).into_iter().map(|p| p.join("share")));
     }
     if let Some(v) = std::env::var_os("VIRTUAL_ENV") {
         roots.push(Path::new(&v).join("share"));
     }
-    // The repo venv (scripts/setup-venv.sh), found from the binary's location in target/<profile>/.
-    if let Ok(exe) = std::env::current_exe() {
-        for dir in exe.ancestors().skip(1).take(5) {
-            let share = dir.join(".venv").join("share");
-            if share.is_dir() {
-                roots.push(share);
-                break;
-            }
-        }
+    let venv_above = |start: &Path, levels: usize| {
+        start.ancestors().take(levels).map(|d| d.join(".venv").join("share")).find(|s| s.is_dir())
+    };
+    if let Some(share) = std::env::current_exe().ok().and_then(|exe| venv_above(exe.parent()?, 5)) {
+        roots.push(share);
     }
-    roots.dedup();
+    if let Some(share) = std::env::current_dir().ok().and_then(|d| venv_above(&d, usize::MAX)) {
+        roots.push(share);
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    roots.retain(|r| seen.insert(r.clone()));
     roots
 }
 
