@@ -731,6 +731,16 @@ fn gen_msg(out: &mut String, ctx: &Ctx, spec: &MsgSpec, indent: &str) -> Result<
     out.push_str(&checks);
     let _ = writeln!(out, "{indent}        Ok(())\n{indent}    }}");
     let _ = writeln!(out, "{indent}}}\n");
+    // Lockstep matching needs each message's t_k: every message whose first field is
+    // `std_msgs/Header header` gets it from there, so a new .msg needs no hand-written impl.
+    if let Some(f) = spec.fields.first() {
+        let is_header = matches!(&f.base, Base::Msg { package, name } if package == "std_msgs" && name == "Header");
+        if f.name == "header" && f.array == Array::Single && is_header {
+            let _ = writeln!(out, "{indent}impl ::tendon_msgs::Stamped for {} {{", spec.name);
+            let _ = writeln!(out, "{indent}    fn stamp_ns(&self) -> i64 {{ ::tendon_msgs::time_to_ns(&self.header.stamp) }}");
+            let _ = writeln!(out, "{indent}}}\n");
+        }
+    }
     Ok(())
 }
 

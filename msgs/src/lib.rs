@@ -21,6 +21,23 @@ pub use time::TimeError;
 
 include!(concat!(env!("OUT_DIR"), "/tendon_msgs.rs"));
 
+/// Messages that carry the simulation tick t_k they belong to (lockstep matching). build.rs
+/// implements it for every message whose first field is `std_msgs/Header header`.
+pub trait Stamped {
+    fn stamp_ns(&self) -> i64;
+}
+
+/// `builtin_interfaces/Time` as integer ns since the epoch (exact).
+pub fn time_to_ns(t: &builtin_interfaces::msg::Time) -> i64 {
+    i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
+}
+
+impl Stamped for rosgraph_msgs::msg::Clock {
+    fn stamp_ns(&self) -> i64 {
+        time_to_ns(&self.clock)
+    }
+}
+
 /// Implemented by every generated message type.
 pub trait RosMessage:
     serde::Serialize + serde::de::DeserializeOwned + Clone + Default + std::fmt::Debug + Send + 'static

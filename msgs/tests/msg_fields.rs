@@ -19,7 +19,10 @@ fn every_msg_file_has_a_generated_type_and_vice_versa() {
     let on_disk: BTreeSet<String> = lib_files().iter().map(|(p, n, _)| format!("{p}/msg/{n}")).collect();
     let generated: BTreeSet<String> = tendon_msgs::all_definitions().iter().map(|(t, _)| t.to_string()).collect();
     assert_eq!(on_disk, generated);
-    assert_eq!(on_disk.len(), 15, "4 tendon_msgs + 11 standard types");
+    // The set equality above covers every file; these guard against a directory silently not read.
+    let std_count = on_disk.iter().filter(|t| !t.starts_with("tendon_msgs/")).count();
+    assert_eq!(std_count, 11, "the 11 standard types in ros_std/");
+    assert!(on_disk.len() - std_count >= 4, "tendon_msgs has at least the 4 foundation messages");
     let info_names: BTreeSet<String> = tendon_msgs::all_types().iter().map(|t| t.type_name.to_string()).collect();
     assert_eq!(info_names, generated);
 }

@@ -6,7 +6,7 @@ use sim_plant::amasc::{
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
-    for (name, mode) in [("full", PlantMode::Full), ("bench", PlantMode::Bench)] {
+    for (name, mode) in [("full", PlantMode::Full), ("bench", PlantMode::Bench), ("leg_imposed", PlantMode::LegImposed)] {
         let Ok(mut plant) = AmascPlant::new(AmascParams {
             mode,
             ..AmascParams::default()
@@ -36,6 +36,7 @@ fn bench(c: &mut Criterion) {
                     motor_velocity_rad_per_s: 0.2 * std::f64::consts::TAU * phase.cos(),
                     pretension_command_m: 0.06,
                     external_torque_n_m: 0.0,
+                    ..AmascInput::default()
                 };
                 black_box(plant.step(black_box(&input), black_box(1e-3)).is_ok())
             })

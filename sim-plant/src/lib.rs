@@ -2,8 +2,12 @@
 //! No DDS, no clocks, no I/O: time and inputs are arguments.
 
 pub mod amasc;
+pub mod effects;
+pub mod hopper;
 pub mod ident;
 pub mod integrate;
+pub mod optimize;
+pub mod quadruped;
 pub mod sea;
 pub mod virtual_leg;
 

@@ -363,3 +363,37 @@ fn pretension_friction_gives_the_fig11_loop_width() {
         assert!(off < 0.2, "{off}");
     }
 }
+
+/// LegImposed (Fig. 14 test rig): the leg follows the input exactly (linear within a step) and the
+/// motor feels `+r1 F_eff`; energy flows only through the imposed leg.
+#[test]
+fn leg_imposed_mode_moves_the_leg_as_commanded() {
+    let params = AmascParams {
+        mode: PlantMode::LegImposed,
+        ..AmascParams::default()
+    };
+    let mut plant = AmascPlant::new(params).unwrap();
+    plant
+        .set_state(AmascState {
+            pretension_m: 0.08,
+            ..AmascState::default()
+        })
+        .unwrap();
+    let dt = 2e-4;
+    let (th, w) = (0.05, 0.3);
+    let input = AmascInput {
+        leg_angle_rad: th,
+        leg_velocity_rad_per_s: w,
+        pretension_command_m: 0.08,
+        ..AmascInput::default()
+    };
+    plant.step(&input, dt).unwrap();
+    let s = *plant.state();
+    assert!((s.leg_angle_rad - (th + w * dt)).abs() < 1e-15, "{}", s.leg_angle_rad);
+    assert!((s.leg_velocity_rad_per_s - w).abs() < 1e-15);
+    // Motor starts at rest: ω1 ≈ r1 F_eff dt / J1 (F_eff ≈ K_eff Δx, Δx = r2 θ2).
+    let p = plant.params();
+    let f = plant.cable_spring().f_eff_n(0.08, th * p.leg_radius_m);
+    let expect = p.motor_radius_m * f / p.motor_inertia_kg_m2 * dt;
+    assert!((s.motor_velocity_rad_per_s / expect - 1.0).abs() < 0.02, "{} vs {expect}", s.motor_velocity_rad_per_s);
+}

@@ -146,3 +146,35 @@ fn seventy_kg_body_stands_in_static_equilibrium() {
     assert!((s1.hip_height_m - s0.hip_height_m).abs() < 1e-5);
     assert!((2.0 * s1.foot_force_n / w - 1.0).abs() < 1e-3);
 }
+
+/// Seed 004 §4.2 drop: no ground force in flight (free fall, touchdown at sqrt(2 c / g)), then the
+/// legs carry the body (GRF → m g).
+#[test]
+fn dropped_body_falls_freely_then_lands_on_the_legs() {
+    let p = VirtualLegParams::default();
+    let (xd, c) = (0.03, 0.03);
+    let mut pl = VirtualLegPlant::new_dropped(p, xd, c).unwrap();
+    let free = p.geometry.free_leg_length_m(&p.vseu, xd).unwrap();
+    assert!((pl.state().unwrap().hip_height_m - (free + c)).abs() < 1e-12);
+    let dt = 2e-4;
+    let mut touchdown = None;
+    for k in 0..10_000 {
+        let s = pl.state().unwrap();
+        if touchdown.is_none() {
+            if s.in_contact {
+                touchdown = Some(k as f64 * dt);
+            } else {
+                assert_eq!(s.ground_force_n, 0.0);
+                assert_eq!(s.vseu_length_m, p.vseu.rest_length_m);
+            }
+        }
+        pl.step(xd, dt).unwrap();
+    }
+    let t_td = touchdown.unwrap();
+    let expect = (2.0 * c / 9.81).sqrt();
+    assert!((t_td - expect).abs() < 2.0 * dt, "touchdown at {t_td} s, free fall predicts {expect} s");
+    let s = pl.state().unwrap();
+    let w = p.body_mass_kg * 9.81;
+    assert!((s.ground_force_n - w).abs() < 0.01 * w, "GRF {} N vs m g {w} N", s.ground_force_n);
+    assert!(s.in_contact && s.vseu_in_range);
+}

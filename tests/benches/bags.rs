@@ -32,8 +32,8 @@ fn spawn(ns: &Netns, dir: &TestDir, exe: &str, name: &str, args: &[&str]) -> Res
     Proc::spawn(dir, name, cmd)
 }
 
-/// (published per topic, recorded per topic, recorder drops, achieved per-topic Hz)
-type Step = (BTreeMap<String, u64>, BTreeMap<String, u64>, u64, f64);
+/// (published per topic, recorded per topic, recorder drops, achieved per-topic Hz, suspected tail loss)
+type Step = (BTreeMap<String, u64>, BTreeMap<String, u64>, u64, f64, u64);
 
 fn record_once(ns: &Netns, dir: &TestDir, tag: &str, topics: usize, hz: f64, secs: f64) -> Result<Step> {
     let bag = dir.path().join(tag);
@@ -49,7 +49,13 @@ fn record_once(ns: &Netns, dir: &TestDir, tag: &str, topics: usize, hz: f64, sec
     let rs = summary_of(&rec)?;
     let recorded = Bag::open(&bag)?.info().topics.iter().map(|t| (t.name.clone(), t.message_count)).collect();
     std::fs::remove_dir_all(&bag).ok();
-    Ok((published, recorded, rs["drops"].as_u64().unwrap_or(u64::MAX), s["rate_achieved_hz"].as_f64().unwrap_or(0.0)))
+    Ok((
+        published,
+        recorded,
+        rs["drops"].as_u64().unwrap_or(u64::MAX),
+        s["rate_achieved_hz"].as_f64().unwrap_or(0.0),
+        rs["suspected_tail_loss"].as_u64().unwrap_or(0),
+    ))
 }
 
 fn pct(v: &mut [f64], q: f64) -> f64 {
@@ -70,12 +76,22 @@ fn main() -> Result<()> {
 
     println!("recorder throughput, 10 topics x 100 B std_msgs/String, 2 s per step:");
     let mut best = 0.0f64;
-    for hz in [1000.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0] {
-        let (published, recorded, drops, achieved) = record_once(&ns, &dir, &format!("thr{hz}"), 10, hz, 2.0)?;
+    // TENDON_BENCH_RATES="8000,10000" picks the per-topic rates (default: a rising ladder).
+    let rates: Vec<f64> = match std::env::var("TENDON_BENCH_RATES") {
+        Ok(s) => s.split(',').filter_map(|x| x.trim().parse().ok()).collect(),
+        Err(_) => vec![1000.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0],
+    };
+    for hz in rates {
+        let (published, recorded, drops, achieved, suspected) = record_once(&ns, &dir, &format!("thr{hz}"), 10, hz, 2.0)?;
         let total_pub: u64 = published.values().sum();
         let total_rec: u64 = recorded.values().sum();
         let lossless = total_rec == total_pub && drops == 0;
-        println!("  {hz:>6} Hz per topic (achieved {achieved:.0}): published {total_pub}, recorded {total_rec}, drops {drops} -> {}", if lossless { "lossless" } else { "LOSS" });
+        // Loss the recorder did not report is the figure that must stay 0.
+        let unreported = total_pub.saturating_sub(total_rec).saturating_sub(drops);
+        println!(
+            "  {hz:>6} Hz per topic (achieved {achieved:.0}): published {total_pub}, recorded {total_rec}, drops reported {drops}, loss beyond them {unreported} (recorder's tail-loss estimate {suspected}) -> {}",
+            if lossless { "lossless" } else { "LOSS" }
+        );
         if !lossless {
             break;
         }

@@ -2,6 +2,8 @@
 //! pretension feed-forward ([`setpoint`]) and the stiffness scheduler's AMASC part ([`scheduler`]).
 //! Pure: no DDS, no clock, no I/O; time is the `dt_s` argument.
 
+pub mod calibration;
+pub mod profile;
 pub mod scheduler;
 pub mod setpoint;
 pub mod spring;

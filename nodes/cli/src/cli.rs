@@ -26,8 +26,7 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// Subcommands. `bag`, `topic`, `node`, `param`, `experiment` and `gap` are added here as they are
-/// implemented.
+/// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Start the nodes of a launch file, forward their output, stop them cleanly.
@@ -44,6 +43,10 @@ pub enum Command {
     /// Record, inspect, recover and play bags (`bag record|info|recover|play`).
     #[command(subcommand)]
     Bag(crate::bag::BagCmd),
+    /// Reproduce a paper figure through the stack (`experiment list`, `experiment NAME --out DIR`).
+    Experiment(crate::experiment::ExperimentArgs),
+    /// Find where a model and measured data disagree, name the missing effect, add it (`gap --model M --measured CSV|BAG --out DIR`).
+    Gap(crate::gap::GapArgs),
 }
 
 /// `tendon launch`.
@@ -112,6 +115,8 @@ pub fn main(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         Command::Topic(c) => crate::ros::finish("topic", crate::ros::topic::run(&c)),
         Command::Param(c) => crate::ros::finish("param", crate::ros::param::run(&c)),
         Command::Bag(c) => crate::bag::run(c),
+        Command::Experiment(a) => crate::experiment::run(&a),
+        Command::Gap(a) => crate::gap::run(&a),
     }
 }
 

@@ -3,5 +3,7 @@
 
 pub mod bag;
 pub mod cli;
+pub mod experiment;
+pub mod gap;
 pub mod launch;
 pub mod ros;

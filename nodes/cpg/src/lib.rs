@@ -14,6 +14,7 @@
 
 mod cpg;
 mod diagram;
+pub mod frequency_schedule;
 mod gait;
 mod params;
 

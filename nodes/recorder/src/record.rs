@@ -8,7 +8,10 @@
 //! `tick` is called every loop, so a SIGKILL loses at most the last 50 ms plus one loop period.
 //!
 //! Drops: per writer, sequence numbers skipped between received samples (a reliable writer that
-//! overwrote unacknowledged samples, or best-effort loss), plus writes the bag refused.
+//! overwrote unacknowledged samples, or best-effort loss), plus writes the bag refused. One loss leaves
+//! no gap: rustdds discards the samples a reader holds but has not taken when their reliable writer
+//! leaves. When a writer leaves while the recorder is more than 20 ms behind, the recorder warns and
+//! reports `suspected_tail_loss` ≈ receive rate × backlog (an estimate, kept apart from `drops`).
 
 use std::{
     collections::BTreeMap,
@@ -195,6 +198,8 @@ pub struct TopicResult {
     pub type_name: String,
     pub messages: u64,
     pub drops: u64,
+    /// Estimated samples lost when a writer left while the recorder was behind (see module doc).
+    pub suspected_tail_loss: u64,
     pub publishers: usize,
 }
 
@@ -207,6 +212,7 @@ pub struct RecordSummary {
     pub skipped: BTreeMap<String, String>,
     pub total_messages: u64,
     pub total_drops: u64,
+    pub total_suspected_tail_loss: u64,
     pub files: usize,
 }
 
@@ -227,6 +233,9 @@ impl RecordSummary {
         if !drops.is_empty() {
             v["drops_per_topic"] = serde_json::Value::Object(drops);
         }
+        if self.total_suspected_tail_loss > 0 {
+            v["suspected_tail_loss"] = serde_json::Value::from(self.total_suspected_tail_loss);
+        }
         if !self.skipped.is_empty() {
             v["skipped"] = serde_json::to_value(&self.skipped).unwrap_or_default();
         }
@@ -240,6 +249,14 @@ struct Recorded {
     messages: u64,
     write_errors: u64,
     drops_logged: u64,
+    /// How far behind the newest sample of the last drain was (now − receive time), ns.
+    backlog_ns: u64,
+    /// Receive rate over the last full ~1 s window, Hz, and the window being counted.
+    rate_hz: f64,
+    window_start_ns: u64,
+    window_count: u64,
+    writers_lost_seen: u64,
+    suspected_tail_loss: u64,
 }
 
 fn now_ns() -> u64 {
@@ -287,8 +304,19 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
     let drain = |rt: &mut Runtime<P>, recorded: &mut BTreeMap<String, Recorded>, writer: &mut BagWriter| -> u64 {
         let mut n = 0;
         for r in recorded.values_mut() {
+            let mut newest_rx = None;
             while let Some(m) = r.sub.take() {
                 n += 1;
+                newest_rx = Some(m.receive_time_ns);
+                if r.window_count == 0 {
+                    r.window_start_ns = m.receive_time_ns;
+                }
+                r.window_count += 1;
+                let span = m.receive_time_ns.saturating_sub(r.window_start_ns);
+                if span >= 1_000_000_000 {
+                    r.rate_hz = r.window_count as f64 / (span as f64 * 1e-9);
+                    r.window_count = 0;
+                }
                 let publish = m.source_timestamp_ns.unwrap_or(m.receive_time_ns);
                 let seq = (m.sequence_number & 0xFFFF_FFFF) as u32;
                 match writer.write(r.channel, m.receive_time_ns, publish, &m.data, seq) {
@@ -301,7 +329,22 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                     }
                 }
             }
+            r.backlog_ns = newest_rx.map_or(0, |rx| now_ns().saturating_sub(rx));
             r.sub.poll_status();
+            // A writer left while we were behind: what it had delivered but we had not taken is gone
+            // without a trace (rustdds forgets a lost reliable writer's samples), so estimate it.
+            if r.sub.writers_lost() > r.writers_lost_seen {
+                r.writers_lost_seen = r.sub.writers_lost();
+                if r.backlog_ns > 20_000_000 {
+                    let est = (r.rate_hz * r.backlog_ns as f64 * 1e-9).round() as u64;
+                    r.suspected_tail_loss += est;
+                    rt.warn(&format!(
+                        "{}: a writer left while the recorder was {:.0} ms behind; about {est} of its last samples may be lost",
+                        r.sub.topic(),
+                        r.backlog_ns as f64 * 1e-6
+                    ));
+                }
+            }
             let d = r.sub.drops();
             if d > r.drops_logged {
                 rt.warn(&format!("{}: {} sample(s) lost (sequence gaps), {} so far", r.sub.topic(), d - r.drops_logged, d));
@@ -355,7 +398,19 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                 match RawSubscription::new(rt, &t.name, &type_name, &qos) {
                     Ok(sub) => {
                         rt.info(&format!("recording {} [{type_name}] from {} writer(s)", t.name, t.publishers.len()));
-                        recorded.insert(t.name.clone(), Recorded { sub, channel, messages: 0, write_errors: 0, drops_logged: 0 });
+                        recorded.insert(t.name.clone(), Recorded {
+                            sub,
+                            channel,
+                            messages: 0,
+                            write_errors: 0,
+                            drops_logged: 0,
+                            backlog_ns: 0,
+                            rate_hz: 0.0,
+                            window_start_ns: 0,
+                            window_count: 0,
+                            writers_lost_seen: 0,
+                            suspected_tail_loss: 0,
+                        });
                     }
                     Err(e) => {
                         rt.warn(&format!("not recording {}: {e}", t.name));
@@ -410,6 +465,7 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
             type_name: r.sub.type_name().to_string(),
             messages: r.messages,
             drops: r.sub.drops() + r.write_errors,
+            suspected_tail_loss: r.suspected_tail_loss,
             publishers: r.sub.publisher_count(),
         })
         .collect();
@@ -417,6 +473,7 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
         bag: absolute(&dir),
         total_messages: topics.iter().map(|t| t.messages).sum(),
         total_drops: topics.iter().map(|t| t.drops).sum(),
+        total_suspected_tail_loss: topics.iter().map(|t| t.suspected_tail_loss).sum(),
         topics,
         skipped,
         files: md.relative_file_paths.len(),

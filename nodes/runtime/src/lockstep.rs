@@ -10,33 +10,9 @@ use std::collections::VecDeque;
 
 use tendon_msgs::RosMessage;
 
-use crate::clock::time_to_ns;
 
-/// Messages that carry the t_k they belong to.
-pub trait Stamped {
-    fn stamp_ns(&self) -> i64;
-}
-
-macro_rules! stamped_by_header {
-    ($($t:ty),* $(,)?) => {$(
-        impl Stamped for $t {
-            fn stamp_ns(&self) -> i64 { time_to_ns(&self.header.stamp) }
-        }
-    )*};
-}
-stamped_by_header!(
-    tendon_msgs::msg::SeaState,
-    tendon_msgs::msg::SeaCommand,
-    tendon_msgs::msg::ForceCommand,
-    tendon_msgs::msg::StiffnessCommand,
-    tendon_msgs::diagnostic_msgs::msg::DiagnosticArray,
-);
-
-impl Stamped for tendon_msgs::rosgraph_msgs::msg::Clock {
-    fn stamp_ns(&self) -> i64 {
-        time_to_ns(&self.clock)
-    }
-}
+/// Messages that carry the t_k they belong to; generated in `tendon_msgs` for every header-first message.
+pub use tendon_msgs::Stamped;
 
 /// Is t a tick of a node running every `period_ns`, counted from t = 0?
 pub fn is_tick(t_ns: i64, period_ns: i64) -> bool {

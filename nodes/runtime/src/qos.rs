@@ -3,10 +3,9 @@
 
 use std::time::Duration;
 
-use ros2_client::{
-    qos::{Durability, History, Liveliness, Reliability, WhenFull},
-    QosProfile,
-};
+use ros2_client::qos::{Durability, History, Liveliness, Reliability, WhenFull};
+/// Re-exported so node crates name QoS without depending on ros2-client.
+pub use ros2_client::QosProfile;
 
 fn base(reliability: Reliability, durability: Durability, depth: usize) -> QosProfile {
     QosProfile {

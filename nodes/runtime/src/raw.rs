@@ -386,6 +386,7 @@ pub struct RawSubscription {
     matched: usize,
     sample_lost: u64,
     incompatible_qos: u64,
+    writers_lost: u64,
 }
 
 impl std::fmt::Debug for RawSubscription {
@@ -432,6 +433,7 @@ impl RawSubscription {
             matched: 0,
             sample_lost: 0,
             incompatible_qos: 0,
+            writers_lost: 0,
         })
     }
 
@@ -472,6 +474,9 @@ impl RawSubscription {
             match s {
                 DataReaderStatus::SubscriptionMatched { current, .. } => {
                     self.matched = current.count().max(0) as usize;
+                    if current.count_change() < 0 {
+                        self.writers_lost += u64::from(current.count_change().unsigned_abs());
+                    }
                 }
                 DataReaderStatus::SampleLost { count } => self.sample_lost = count.count().max(0) as u64,
                 DataReaderStatus::RequestedIncompatibleQos { count, .. } => {
@@ -495,6 +500,11 @@ impl RawSubscription {
     }
     pub fn incompatible_qos_count(&self) -> u64 {
         self.incompatible_qos
+    }
+    /// Writers that went away (unmatched) so far. rustdds discards the samples of a reliable writer
+    /// that this reader had received but not yet taken when the writer left, without a sequence gap.
+    pub fn writers_lost(&self) -> u64 {
+        self.writers_lost
     }
     pub fn writer_stats(&self) -> &BTreeMap<GUID, WriterStats> {
         &self.writers

@@ -35,6 +35,8 @@ use sim_plant::{SeaError, SeaLoad, SeaParams, SeaPlant, SeaPlantState};
 use thiserror::Error;
 
 pub mod impedance;
+pub mod modes;
+pub mod phase_profile;
 pub mod virtual_leg;
 
 // ---------------------------------------------------------------------------------------------

@@ -1,16 +1,26 @@
-//! SEA impedance control node: wires `state` → [`sea_control::ForceLoop`] → `command`.
+//! SEA impedance control node: wires `state` → [`sea_control::modes::SeaController`] → `command`.
 //!
 //! Answers each state whose stamp is on its tick grid (`rate_hz`) with a command stamped the same t_k —
-//! the lockstep contract; in real time the same rule runs on wall-clock stamps. The force reference is the
-//! configured profile until a `force_command` arrives (then that force, validated and clamped).
+//! the lockstep contract; in real time the same rule runs on wall-clock stamps.
+//!
+//! Modes (`mode` parameter, or an `impedance_command` message at runtime): `force` (F_ref from the
+//! `reference` profile, a `force_command`, or the `excitation`), `stiffness` (robot in charge: render
+//! `impedance.stiffness_n_per_m`, `impedance.damping_n_s_per_m` about `impedance.rest_position_m`),
+//! `zero_force` (patient in charge) and `open_loop` (u = the excitation in V, or 0). An unknown mode
+//! name, a NaN/inf value or an out-of-range one is refused or clamped, with the reason logged.
 
 use std::time::Duration;
 
 use anyhow::bail;
-use sea_control::{force_reference_n, ForceLoop, ForceLoopParams, ReferenceProfile, SeaMeasurement};
+use sea_control::{
+    force_reference_n,
+    impedance::ImpedanceOptions,
+    modes::{resolve, ActiveMode, Excitation, ExcitationParams, ExcitationTarget, ModeLimits, ModeRequest, SeaController, SeaReading},
+    ForceLoopParams, ReferenceProfile,
+};
 use serde::{Deserialize, Serialize};
 use tendon_msgs::{
-    msg::{ForceCommand, SeaCommand, SeaState},
+    msg::{ForceCommand, ImpedanceCommand, SeaCommand, SeaState},
     std_msgs::msg::Header,
 };
 use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
@@ -27,13 +37,51 @@ struct SeaNodeParams {
     max_force_n: f64,
     /// Wait this long (wall) for the plant before giving up, s.
     startup_timeout_s: f64,
+    /// `force` | `stiffness` | `zero_force` | `open_loop` (see the module doc). A set to another name is refused.
+    mode: String,
+    /// The stiffness mode's rendered impedance and the ranges commands are clamped to.
+    impedance: ImpedanceParams,
     force_loop: ForceLoopParams,
     reference: ReferenceProfile,
+    /// Identification signal: F_ref in force mode (`target: force_reference`) or u in open_loop
+    /// (`target: motor_command`); `kind: none` = off.
+    excitation: ExcitationParams,
     /// Where F_ref comes from: `profile` (the `reference` parameter; a `force_command` overrides it) or
     /// `upstream` (a chained lockstep node: wait for the `force_command` stamped with the state's t_k).
     reference_source: ReferenceSource,
     /// In `upstream` mode: give up waiting for the t_k reference after this long (wall), hold the last, s.
     upstream_timeout_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ImpedanceParams {
+    /// K_d, N/m, in [0, max_stiffness_n_per_m].
+    stiffness_n_per_m: f64,
+    /// B_d, N s/m, in [0, max_damping_n_s_per_m].
+    damping_n_s_per_m: f64,
+    /// x3_0, m.
+    rest_position_m: f64,
+    /// Topic commands above this are clamped, N/m.
+    max_stiffness_n_per_m: f64,
+    /// Topic commands above this are clamped, N s/m.
+    max_damping_n_s_per_m: f64,
+    /// In stiffness/zero_force, feed the D term x1' − x3' (see `sea_control::impedance`).
+    d_term_on_spring_rate: bool,
+}
+
+impl Default for ImpedanceParams {
+    fn default() -> Self {
+        let l = ModeLimits::default();
+        ImpedanceParams {
+            stiffness_n_per_m: 10e3,
+            damping_n_s_per_m: 50.0,
+            rest_position_m: 0.0,
+            max_stiffness_n_per_m: l.max_stiffness_n_per_m,
+            max_damping_n_s_per_m: l.max_damping_n_s_per_m,
+            d_term_on_spring_rate: ImpedanceOptions::default().d_term_on_spring_rate,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -51,11 +99,40 @@ impl Default for SeaNodeParams {
             lockstep: true,
             max_force_n: 638.0,
             startup_timeout_s: 30.0,
+            mode: "force".into(),
+            impedance: ImpedanceParams::default(),
             force_loop: sea_control::default_gains_medium_spring(),
             reference: ReferenceProfile::default_run(),
+            excitation: ExcitationParams::default(),
             reference_source: ReferenceSource::Profile,
             upstream_timeout_s: 1.0,
         }
+    }
+}
+
+impl SeaNodeParams {
+    fn limits(&self) -> ModeLimits {
+        ModeLimits {
+            max_stiffness_n_per_m: self.impedance.max_stiffness_n_per_m,
+            max_damping_n_s_per_m: self.impedance.max_damping_n_s_per_m,
+            max_force_n: self.max_force_n,
+        }
+    }
+
+    /// The mode the parameters ask for; as a parameter, out-of-range values are refused (not clamped).
+    fn param_mode(&self) -> Result<ActiveMode, String> {
+        let req = ModeRequest {
+            mode: &self.mode,
+            stiffness_n_per_m: self.impedance.stiffness_n_per_m,
+            damping_n_s_per_m: self.impedance.damping_n_s_per_m,
+            rest_position_m: self.impedance.rest_position_m,
+        };
+        let (m, clamps) = resolve(&req, &self.limits()).map_err(|e| e.to_string())?;
+        if let Some(c) = clamps.first() {
+            let max = if c.field == "stiffness_n_per_m" { self.impedance.max_stiffness_n_per_m } else { self.impedance.max_damping_n_s_per_m };
+            return Err(format!("impedance.{} = {} outside [0, {max}]", c.field, c.requested));
+        }
+        Ok(m)
     }
 }
 
@@ -68,6 +145,8 @@ impl NodeParams for SeaNodeParams {
         if !(self.upstream_timeout_s.is_finite() && self.upstream_timeout_s > 0.0) {
             return Err(format!("upstream_timeout_s must be finite and > 0, got {}", self.upstream_timeout_s));
         }
+        self.param_mode()?;
+        self.excitation.build()?;
         self.force_loop.validate().map_err(|e| e.to_string())
     }
 }
@@ -77,6 +156,10 @@ fn main() {
         eprintln!("[fatal] sea_impedance_node: {e:#}");
         std::process::exit(1);
     }
+}
+
+fn stamp_of(h: &Header) -> i64 {
+    i64::from(h.stamp.sec) * 1_000_000_000 + i64::from(h.stamp.nanosec)
 }
 
 fn run() -> anyhow::Result<()> {
@@ -89,11 +172,14 @@ fn run() -> anyhow::Result<()> {
     let upstream = p.reference_source == ReferenceSource::Upstream;
     let force_q = if upstream { qos::lockstep() } else { qos::command() };
     let force_sub = rt.subscription::<ForceCommand>("force_command", force_q)?;
+    let mode_sub = rt.subscription::<ImpedanceCommand>("impedance_command", qos::command())?;
     let mut force_inbox = Inbox::<ForceCommand>::default();
     let cmd_pub = rt.publisher::<SeaCommand>("command", cmd_q)?;
+    let mut excitation: Option<Excitation> = p.excitation.build().map_err(anyhow::Error::msg)?;
+    let mut ctrl = SeaController::new(p.param_mode().map_err(anyhow::Error::msg)?);
     rt.info(&format!(
-        "SEA force loop at {} Hz on {} -> {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m",
-        p.rate_hz, state_sub.topic(), cmd_pub.topic(), p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m
+        "SEA controller at {} Hz on {} -> {}, mode {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m",
+        p.rate_hz, state_sub.topic(), cmd_pub.topic(), ctrl.mode.name(), p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m
     ));
 
     // Ready for lockstep once we see the plant's state writer and the plant reads our commands.
@@ -105,18 +191,46 @@ fn run() -> anyhow::Result<()> {
         Wait::Timeout => bail!("no plant on {} / {} after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
     }
 
-    let mut law = ForceLoop::default();
     let mut override_n: Option<f64> = None;
+    let mut pending_modes: Vec<(i64, ActiveMode)> = Vec::new();
     let mut next_tick_ns: Option<i64> = None;
     let mut t0_ns: Option<i64> = None;
     let mut last_tick_ns: Option<i64> = None;
     let mut answered: u64 = 0;
+    let (mut switches, mut refused_modes, mut clamped_forces) = (0u64, 0u64, 0u64);
     while !rt.shutdown_requested() {
         rt.spin_once(Duration::from_millis(50));
         if rt.params().version() != seen_version {
             seen_version = rt.params().version();
+            let old_mode = (p.mode.clone(), p.impedance.stiffness_n_per_m, p.impedance.damping_n_s_per_m, p.impedance.rest_position_m);
             p = rt.params().get();
-            rt.info(&format!("parameters updated: kp {:.4e}, ki {:.4e}, kd {:.4e}", p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m));
+            match p.excitation.build() {
+                Ok(e) => excitation = e,
+                Err(e) => rt.warn(&format!("excitation not changed: {e}")),
+            }
+            let new_mode = (p.mode.clone(), p.impedance.stiffness_n_per_m, p.impedance.damping_n_s_per_m, p.impedance.rest_position_m);
+            if new_mode != old_mode {
+                // Validated by the parameter server already; a refused set never reaches here.
+                if let Ok(m) = p.param_mode() {
+                    pending_modes.push((0, m));
+                }
+            }
+            rt.info(&format!("parameters updated: mode {}, kp {:.4e}, ki {:.4e}, kd {:.4e}", p.mode, p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m));
+        }
+        while let Some(mc) = mode_sub.take() {
+            let req = ModeRequest { mode: &mc.mode, stiffness_n_per_m: mc.stiffness_n_per_m, damping_n_s_per_m: mc.damping_n_s_per_m, rest_position_m: mc.rest_position_m };
+            match resolve(&req, &p.limits()) {
+                Ok((m, clamps)) => {
+                    for c in clamps {
+                        rt.warn(&format!("impedance command {} = {} outside its range: clamped to {}", c.field, c.requested, c.applied));
+                    }
+                    pending_modes.push((stamp_of(&mc.header), m));
+                }
+                Err(e) => {
+                    refused_modes += 1;
+                    rt.warn(&format!("refused impedance command (mode {:?}): {e}; keeping mode {}", mc.mode, ctrl.mode.name()));
+                }
+            }
         }
         while let Some(fc) = if upstream { None } else { force_sub.take() } {
             if !fc.force_n.is_finite() {
@@ -143,33 +257,69 @@ fn run() -> anyhow::Result<()> {
                 _ => period as f64 / 1e9,
             };
             last_tick_ns = Some(t_ns);
-            let f_ref = if upstream {
-                // Chained lockstep: answer t_k only with the upstream's reference for t_k.
-                let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
-                    while let Some(fc) = force_sub.take() {
-                        force_inbox.push(fc);
+            // Mode commands due at this tick, in arrival order.
+            let mut i = 0;
+            while i < pending_modes.len() {
+                if pending_modes[i].0 <= t_ns {
+                    let (_, m) = pending_modes.remove(i);
+                    if m != ctrl.mode {
+                        rt.info(&format!("mode {} -> {} at t = {:.6} s", ctrl.mode.name(), m.name(), t_ns as f64 / 1e9));
+                        switches += 1;
                     }
-                    force_inbox.queue_has(t_ns)
-                });
-                match (w, force_inbox.take_for(t_ns)) {
-                    (Wait::Ready, Some(fc)) if fc.force_n.is_finite() => fc.force_n.clamp(-p.max_force_n, p.max_force_n),
-                    (Wait::Shutdown, _) => break,
-                    _ => {
-                        let held = force_inbox.last.as_ref().map_or(0.0, |f| f.force_n);
-                        rt.warn(&format!("no usable upstream force reference for t = {:.6} s; holding {held} N", t_ns as f64 / 1e9));
-                        if held.is_finite() { held } else { 0.0 }
+                    ctrl.mode = m;
+                } else {
+                    i += 1;
+                }
+            }
+            let t_rel_s = (t_ns - t0) as f64 / 1e9;
+            let exc = |target: ExcitationTarget| excitation.as_ref().filter(|e| e.target == target).map(|e| e.at(t_rel_s));
+            let reference = match ctrl.mode {
+                ActiveMode::OpenLoop => exc(ExcitationTarget::MotorCommand).unwrap_or(0.0),
+                ActiveMode::Impedance(_) => 0.0,
+                ActiveMode::Force if upstream => {
+                    // Chained lockstep: answer t_k only with the upstream's reference for t_k.
+                    let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
+                        while let Some(fc) = force_sub.take() {
+                            force_inbox.push(fc);
+                        }
+                        force_inbox.queue_has(t_ns)
+                    });
+                    match (w, force_inbox.take_for(t_ns)) {
+                        (Wait::Ready, Some(fc)) if fc.force_n.is_finite() => fc.force_n.clamp(-p.max_force_n, p.max_force_n),
+                        (Wait::Shutdown, _) => break,
+                        _ => {
+                            let held = force_inbox.last.as_ref().map_or(0.0, |f| f.force_n);
+                            rt.warn(&format!("no usable upstream force reference for t = {:.6} s; holding {held} N", t_ns as f64 / 1e9));
+                            if held.is_finite() { held } else { 0.0 }
+                        }
                     }
                 }
-            } else {
-                override_n.unwrap_or_else(|| force_reference_n(&p.reference, (t_ns - t0) as f64 / 1e9))
+                ActiveMode::Force => exc(ExcitationTarget::ForceReference)
+                    .or(override_n)
+                    .unwrap_or_else(|| force_reference_n(&p.reference, t_rel_s)),
             };
-            let meas = SeaMeasurement { spring_deflection_m: s.spring_deflection_m, motor_velocity_m_per_s: s.motor_velocity_m_per_s };
-            let (u, l_ref) = match law.step(&meas, f_ref, &p.force_loop, dt_s) {
-                Ok(o) => (o.motor_command_v, o.spring_length_reference_m),
+            let reading = SeaReading {
+                spring_deflection_m: s.spring_deflection_m,
+                motor_velocity_m_per_s: s.motor_velocity_m_per_s,
+                output_position_m: s.output_position_m,
+                output_velocity_m_per_s: s.output_velocity_m_per_s,
+            };
+            let opts = ImpedanceOptions { d_term_on_spring_rate: p.impedance.d_term_on_spring_rate };
+            let (u, f_ref, l_ref) = match ctrl.step(&reading, reference, &p.force_loop, &opts, p.max_force_n, dt_s) {
+                Ok(o) => {
+                    if o.force_clamped {
+                        clamped_forces += 1;
+                        if clamped_forces == 1 || clamped_forces.is_power_of_two() {
+                            rt.warn(&format!("force reference clamped to ±{} N at t = {:.6} s ({clamped_forces} ticks so far)", p.max_force_n, t_ns as f64 / 1e9));
+                        }
+                    }
+                    (o.motor_command_v, o.force_reference_n, o.spring_length_reference_m)
+                }
                 Err(e) => {
                     // Still answer the tick (the plant is waiting), with the safe command.
                     rt.warn(&format!("control step at t = {:.6} s refused ({e}); sending 0 V", t_ns as f64 / 1e9));
-                    (0.0, f_ref / p.force_loop.spring_stiffness_n_per_m)
+                    let f = if reference.is_finite() && ctrl.mode == ActiveMode::Force { reference } else { 0.0 };
+                    (0.0, f, f / p.force_loop.spring_stiffness_n_per_m)
                 }
             };
             // A reader that cannot keep up makes a reliable publish fail: warn and go on (the plant's
@@ -186,6 +336,12 @@ fn run() -> anyhow::Result<()> {
             answered += 1;
         }
     }
-    rt.summary(&serde_json::json!({ "commands_sent": answered }));
+    rt.summary(&serde_json::json!({
+        "commands_sent": answered,
+        "mode": ctrl.mode.name(),
+        "mode_switches": switches,
+        "refused_mode_commands": refused_modes,
+        "clamped_force_ticks": clamped_forces,
+    }));
     Ok(())
 }

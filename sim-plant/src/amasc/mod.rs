@@ -13,13 +13,17 @@
 //!   B1 = 0.0517 N m s/rad, r1 = 0.00474 m, J2 = 0.085 kg m², B2 = 0.38 N m s/rad, r2 = 0.1 m`):
 //!   `Δx = θ2 r2 − θ1 r1`, `F_eff = F_z(x3+Δx) − F_z(x3−Δx)` (eq. 1),
 //!   `J1 θ1'' = τ1 − B1 θ1' + r1 F_eff`, `J2 θ2'' = τext − B2 θ2' − r2 F_eff`. Modes
-//!   ([`PlantMode`]): `full` (motor torque), `bench` (motor angle imposed, Fig. 13(b)), `linear`
+//!   ([`PlantMode`]): `full` (motor torque), `bench` (motor angle imposed, Fig. 13(b)),
+//!   `leg_imposed` (leg angle imposed, motor torque: the Fig. 14 impedance test), `linear`
 //!   (Fig. 4(b), `F_eff = K_eff(x3) Δx` from the 3-term fit). Pretension `x3`: the §4.2
 //!   constant-velocity trajectory, limited by `pretension_range_m` and `pretension_rate_limit_m_per_s`;
 //!   the holding force `F_z(x3+Δx) + F_z(x3−Δx)` is the §3.2 feed-forward. Effects of a measured
 //!   robot, off by default ([`AmascEffects`]): `pretension_friction.force_per_pretension_n_per_m`,
 //!   `stiction.{static_n, coulomb_n, stribeck_velocity_m_per_s}`, `spring_nonlinearity.cubic_n_per_m3`
 //!   (plus `smoothing_velocity_m_per_s`, the `tanh` regularisation of the friction laws).
+//! * [`imposed`] — imposed motions for the bench experiments (sine, downward stepped sine with
+//!   whole-cycle segments, Schroeder multisine), applied to the motor (`bench`) or the leg
+//!   (`leg_imposed`) by the plant node.
 //! * [`fit`] — §4.1: a simulated load-cell experiment (noise, optional hysteresis) and the three fits
 //!   of Fig. 12 (3-term, 14-term polynomial, eq. (11) linear plate through the pulleys) with mean
 //!   absolute errors; closed-form (3-term) and numerical (eq. 11) stiffness → pretension inversions.
@@ -59,12 +63,14 @@
 //! Must not: read a clock, touch DDS/files, or depend on `sim_plant::integrate` (own RK4).
 
 pub mod fit;
+pub mod imposed;
 pub mod model;
 pub mod pulley;
 
 pub use fit::{
     FitError, FitReport, LoadCellExperiment, LoadCellSample, Poly14Fit, PulleyFit, ThreeTermFit,
 };
+pub use imposed::{ImposedKind, ImposedMotion, Segment};
 pub use model::{
     AmascEffects, AmascError, AmascInput, AmascParams, AmascParamsError, AmascPlant, AmascState,
     PlantMode, PretensionFriction, SpringNonlinearity, Stiction,

@@ -40,6 +40,10 @@ pub enum PlantMode {
     /// Motor position `θ1(t)` and velocity imposed (Fig. 13(b) bench test), leg free.
     /// Within a step `θ1` is extrapolated linearly from the input.
     Bench,
+    /// Leg angle `θ2(t)` and velocity imposed (the impedance experiment of Fig. 14: "leg position
+    /// imposed as a sine"), motor torque input, nonlinear springs. Within a step `θ2` is
+    /// extrapolated linearly from the input; the force the leg feels is `F_eff`.
+    LegImposed,
     /// Fig. 4(b): `F_eff = K_eff(x3) Δx`, `K_eff` from the 3-term fit; motor torque input.
     Linear {
         /// `K_eff(x3) = a0 + a1 x3 + a2 x3²` (§4.1 3-term fit; default [`ThreeTermFit::BENCH`]).
@@ -484,6 +488,10 @@ pub struct AmascInput {
     pub pretension_command_m: f64,
     /// `τext`, external torque on the leg, N m.
     pub external_torque_n_m: f64,
+    /// `θ2`, imposed leg angle (LegImposed), rad.
+    pub leg_angle_rad: f64,
+    /// `θ2'`, imposed leg velocity (LegImposed), rad/s.
+    pub leg_velocity_rad_per_s: f64,
 }
 
 /// AMASC plant, fixed-step RK4.
@@ -610,7 +618,9 @@ impl AmascPlant {
         let dx = s.deflection_m(p);
         let pot = match p.mode {
             PlantMode::Linear { k_eff } => 0.5 * k_eff.k_eff_n_per_m(s.pretension_m) * dx * dx,
-            PlantMode::Full | PlantMode::Bench => self.spring.pair_energy_j(s.pretension_m, dx),
+            PlantMode::Full | PlantMode::Bench | PlantMode::LegImposed => {
+                self.spring.pair_energy_j(s.pretension_m, dx)
+            }
         };
         kin + pot
     }
@@ -619,7 +629,9 @@ impl AmascPlant {
     fn f_eff(&self, x3_m: f64, dx_m: f64) -> f64 {
         match self.params.mode {
             PlantMode::Linear { k_eff } => k_eff.k_eff_n_per_m(x3_m) * dx_m,
-            PlantMode::Full | PlantMode::Bench => self.spring.f_eff_n(x3_m, dx_m),
+            PlantMode::Full | PlantMode::Bench | PlantMode::LegImposed => {
+                self.spring.f_eff_n(x3_m, dx_m)
+            }
         }
     }
 
@@ -634,11 +646,16 @@ impl AmascPlant {
             let v = w2 * p.leg_radius_m - w1 * p.motor_radius_m;
             f += p.effects.friction_force_n(x3, v);
         }
-        let a2 = (d.external_torque_n_m - p.leg_damping_n_m_s_per_rad * w2 - p.leg_radius_m * f)
-            / p.leg_inertia_kg_m2;
+        let a2 = match p.mode {
+            PlantMode::LegImposed => 0.0,
+            _ => {
+                (d.external_torque_n_m - p.leg_damping_n_m_s_per_rad * w2 - p.leg_radius_m * f)
+                    / p.leg_inertia_kg_m2
+            }
+        };
         let a1 = match p.mode {
             PlantMode::Bench => 0.0,
-            PlantMode::Full | PlantMode::Linear { .. } => {
+            PlantMode::Full | PlantMode::Linear { .. } | PlantMode::LegImposed => {
                 (d.motor_torque_n_m - p.motor_damping_n_m_s_per_rad * w1 + p.motor_radius_m * f)
                     / p.motor_inertia_kg_m2
             }
@@ -658,6 +675,8 @@ impl AmascPlant {
             ("motor_velocity_rad_per_s", input.motor_velocity_rad_per_s),
             ("pretension_command_m", input.pretension_command_m),
             ("external_torque_n_m", input.external_torque_n_m),
+            ("leg_angle_rad", input.leg_angle_rad),
+            ("leg_velocity_rad_per_s", input.leg_velocity_rad_per_s),
         ];
         for (field, value) in fields {
             if !value.is_finite() {
@@ -676,17 +695,15 @@ impl AmascPlant {
         };
         let (th1, w1) = match self.params.mode {
             PlantMode::Bench => (input.motor_angle_rad, input.motor_velocity_rad_per_s),
-            PlantMode::Full | PlantMode::Linear { .. } => {
+            PlantMode::Full | PlantMode::Linear { .. } | PlantMode::LegImposed => {
                 (s.motor_angle_rad, s.motor_velocity_rad_per_s)
             }
         };
-        let y0 = [
-            th1,
-            w1,
-            s.leg_angle_rad,
-            s.leg_velocity_rad_per_s,
-            s.pretension_m,
-        ];
+        let (th2, w2) = match self.params.mode {
+            PlantMode::LegImposed => (input.leg_angle_rad, input.leg_velocity_rad_per_s),
+            _ => (s.leg_angle_rad, s.leg_velocity_rad_per_s),
+        };
+        let y0 = [th1, w1, th2, w2, s.pretension_m];
         self.check_cables(
             y0[4],
             y0[2] * self.params.leg_radius_m - y0[0] * self.params.motor_radius_m,

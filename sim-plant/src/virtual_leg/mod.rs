@@ -305,6 +305,17 @@ impl KneeGeometry {
         Ok(self.sea_torque_n_m(vseu, alpha_rad, x_d_m)? / (self.shank_m * s))
     }
 
+    /// Knee angle of the unloaded leg (VSEU at its free length x_l0) at actuator x_d, rad.
+    pub fn free_knee_angle_rad(&self, vseu: &Vseu, x_d_m: f64) -> Result<f64, VirtualLegError> {
+        self.knee_angle_rad(vseu.rest_length_m, x_d_m)
+    }
+
+    /// Length of the unloaded (massless, in flight) leg at actuator x_d, m: the foot touches
+    /// the ground when the hip is lower than this.
+    pub fn free_leg_length_m(&self, vseu: &Vseu, x_d_m: f64) -> Result<f64, VirtualLegError> {
+        Ok(self.leg_length_m(self.free_knee_angle_rad(vseu, x_d_m)?))
+    }
+
     /// K_virtual(x_d, x_l), eq. (7), N/m.
     pub fn k_virtual_n_per_m(
         &self,
@@ -332,8 +343,9 @@ pub struct VirtualLegParams {
     pub body_mass_kg: f64,
     /// Legs sharing the load (2: standing, §4.1).
     pub legs: u32,
-    /// Viscous damping of the vertical hip motion, N s/m (bearing/hydraulic losses; the
-    /// paper gives none; 1500 N s/m lets the stance settle in ~1 s).
+    /// Viscous damping of the vertical hip motion while the feet are on the ground, N s/m
+    /// (bearing/hydraulic losses in the legs; the paper gives none; 1500 N s/m lets the stance
+    /// settle in ~1 s). Zero in flight.
     pub body_damping_n_s_per_m: f64,
     /// Time constant of the position-servoed hydraulic actuator, s (x_d' = (x_d* − x_d)/τ;
     /// 10 ms, a ~16 Hz servo).
@@ -375,6 +387,10 @@ pub struct VirtualLegState {
     pub k_virtual_n_per_m: f64,
     /// x_l inside Table 2's range.
     pub vseu_in_range: bool,
+    /// Foot on the ground (hip below the free leg length).
+    pub in_contact: bool,
+    /// Ground reaction force summed over the legs, N (0 in flight).
+    pub ground_force_n: f64,
 }
 
 /// A body of mass m on `legs` identical virtual legs, foot under the hip, massless legs
@@ -425,7 +441,13 @@ impl VirtualLegParams {
     }
 
     /// Total leg force legs · F_virtual at hip height h and actuator x_d, N.
+    ///
+    /// Unilateral contact: with the hip at or above the free leg length the foot is off the
+    /// ground and the force is 0 (the leg is massless, §3.1, so it takes its free shape).
     pub fn support_force_n(&self, h_m: f64, x_d_m: f64) -> Result<f64, VirtualLegError> {
+        if h_m >= self.geometry.free_leg_length_m(&self.vseu, x_d_m)? {
+            return Ok(0.0);
+        }
         let a = self.geometry.knee_angle_for_leg_length_rad(h_m)?;
         Ok(self.legs as f64 * self.geometry.foot_force_n(&self.vseu, a, x_d_m)?)
     }
@@ -470,6 +492,24 @@ impl VirtualLegPlant {
         })
     }
 
+    /// Start at rest in the air: actuator at `x_d_m`, foot `clearance_m` above the ground
+    /// (the drop of seed 004 §4.2; touchdown after sqrt(2 clearance / g)).
+    pub fn new_dropped(params: VirtualLegParams, x_d_m: f64, clearance_m: f64) -> Result<Self, VirtualLegError> {
+        params.validate()?;
+        if !(clearance_m.is_finite() && clearance_m >= 0.0) {
+            return Err(VirtualLegError::OutOfRange {
+                name: "clearance_m",
+                value: clearance_m,
+            });
+        }
+        let h = params.geometry.free_leg_length_m(&params.vseu, x_d_m)? + clearance_m;
+        Ok(VirtualLegPlant {
+            params,
+            x: Vector3::new(h, 0.0, x_d_m),
+            t_s: 0.0,
+        })
+    }
+
     /// Parameters.
     pub fn params(&self) -> &VirtualLegParams {
         &self.params
@@ -484,9 +524,13 @@ impl VirtualLegPlant {
     pub fn state(&self) -> Result<VirtualLegState, VirtualLegError> {
         let (h, v, xd) = (self.x[0], self.x[1], self.x[2]);
         let g = &self.params.geometry;
-        let a = g.knee_angle_for_leg_length_rad(h)?;
-        let xl = g.vseu_length_m(a, xd)?;
-        let f = g.foot_force_n(&self.params.vseu, a, xd)?;
+        let in_contact = h < g.free_leg_length_m(&self.params.vseu, xd)?;
+        let (a, xl, f) = if in_contact {
+            let a = g.knee_angle_for_leg_length_rad(h)?;
+            (a, g.vseu_length_m(a, xd)?, g.foot_force_n(&self.params.vseu, a, xd)?)
+        } else {
+            (g.free_knee_angle_rad(&self.params.vseu, xd)?, self.params.vseu.rest_length_m, 0.0)
+        };
         Ok(VirtualLegState {
             hip_height_m: h,
             hip_velocity_m_per_s: v,
@@ -497,6 +541,8 @@ impl VirtualLegPlant {
             foot_force_n: f,
             k_virtual_n_per_m: f / (g.rest_leg_length_m() - h),
             vseu_in_range: self.params.vseu.in_range(xl),
+            in_contact,
+            ground_force_n: self.params.legs as f64 * f,
         })
     }
 
@@ -526,9 +572,11 @@ impl VirtualLegPlant {
                         0.0
                     }
                 };
+                // The losses are in the legs: none in flight (free fall).
+                let c = if f > 0.0 { p.body_damping_n_s_per_m } else { 0.0 };
                 Vector3::new(
                     x[1],
-                    (f - p.body_damping_n_s_per_m * x[1]) / p.body_mass_kg - GRAVITY_M_PER_S2,
+                    (f - c * x[1]) / p.body_mass_kg - GRAVITY_M_PER_S2,
                     (target - x[2]) / p.servo_time_constant_s,
                 )
             },

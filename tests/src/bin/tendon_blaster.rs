@@ -4,7 +4,7 @@
 //! `TENDON_SUMMARY {"published": {topic: n}, "total": n, "rate_achieved_hz": f}`.
 //!
 //! `tendon_blaster [--topics N] [--rate-hz R] [--duration-s D] [--bytes B] [--subscribers M]
-//!                 [--settle-s S] [--depth K] [--prefix /blast] [--raw-type pkg/msg/T]`
+//!                 [--settle-s S] [--depth K] [--prefix /blast] [--raw-type pkg/msg/T] [--best-effort]`
 //! `--raw-type` publishes the same CDR bytes through a raw writer announcing type T (a type no
 //! definition exists for, to test the recorder's refusal).
 
@@ -13,7 +13,8 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 use tendon_msgs::std_msgs::msg::String as StringMsg;
-use tendon_runtime::{qos, NodeParams, Pub, Runtime, Wait};
+use tendon_msgs::RosMessage as _;
+use tendon_runtime::{qos, raw::RawPublisher, NodeParams, Runtime, Wait};
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -30,6 +31,7 @@ fn main() -> anyhow::Result<()> {
     let (mut topics, mut rate, mut dur, mut bytes, mut subs, mut settle, mut depth) = (10usize, 1000.0f64, 2.0f64, 100usize, 1usize, 1.0f64, 100usize);
     let mut prefix = "/blast".to_string();
     let mut raw_type: Option<String> = None;
+    let mut best_effort = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut v = || it.next().with_context(|| format!("{a} needs a value"));
@@ -43,6 +45,7 @@ fn main() -> anyhow::Result<()> {
             "--depth" => depth = v()?.parse()?,
             "--prefix" => prefix = v()?.clone(),
             "--raw-type" => raw_type = Some(v()?.clone()),
+            "--best-effort" => best_effort = true,
             other => bail!("unknown argument {other}"),
         }
     }
@@ -51,13 +54,19 @@ fn main() -> anyhow::Result<()> {
     }
     let mut q = qos::command();
     q.history = tendon_runtime::raw::QosHistory::KeepLast { depth };
+    if best_effort {
+        q.reliability = tendon_runtime::qos::sensor_data().reliability;
+    }
     if let Some(t) = raw_type {
         return raw(&mut rt, &prefix, &t, &q, dur, rate);
     }
-    let pubs: Vec<Pub<StringMsg>> = (0..topics)
-        .map(|i| rt.publisher::<StringMsg>(&format!("{prefix}/t{i}"), q.clone()))
+    // Raw writers (std_msgs/String CDR built here) so the end can wait for every reader's
+    // acknowledgment: a writer that exits with unacknowledged samples loses them at the tail, where no
+    // reader can see a sequence gap. Then any loss the recorder does not report is the recorder's.
+    let mut pubs: Vec<RawPublisher> = (0..topics)
+        .map(|i| RawPublisher::new(&rt, &format!("{prefix}/t{i}"), StringMsg::TYPE_NAME, &q))
         .collect::<Result<_, _>>()?;
-    match rt.wait_until(Duration::from_secs(60), |rt| pubs.iter().all(|p| p.subscription_count(rt) >= subs)) {
+    match rt.wait_until(Duration::from_secs(60), |_| pubs.iter_mut().all(|p| p.subscription_count() >= subs)) {
         Wait::Ready => {}
         Wait::Shutdown => return Ok(()),
         Wait::Timeout => bail!("fewer than {subs} subscribers after 60 s"),
@@ -68,6 +77,7 @@ fn main() -> anyhow::Result<()> {
     let pad = "x".repeat(bytes.saturating_sub(12));
     let start = Instant::now();
     let mut sent = vec![0u64; topics];
+    let mut blocked = 0u64;
     for k in 0..n {
         if rt.shutdown_requested() {
             break;
@@ -77,14 +87,27 @@ fn main() -> anyhow::Result<()> {
         if due > now {
             std::thread::sleep(due - now);
         }
+        let cdr = string_cdr(&format!("{k:010} {pad}"));
         for (i, p) in pubs.iter().enumerate() {
-            p.publish(StringMsg { data: format!("{k:010} {pad}") })?;
+            // A reliable writer whose readers have not acknowledged a full history refuses (WouldBlock):
+            // that is DDS flow control, so wait and retry (bounded) instead of losing the sample.
+            let t_block = Instant::now();
+            loop {
+                match p.publish(&cdr) {
+                    Ok(()) => break,
+                    Err(e) if e.to_string().contains("WouldBlock") && t_block.elapsed() < Duration::from_secs(5) => {
+                        blocked += 1;
+                        std::thread::sleep(Duration::from_micros(200));
+                    }
+                    Err(e) => return Err(e.into()),
+                }
+            }
             sent[i] += 1;
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
-    // Let reliable readers catch up before the writers disappear.
-    std::thread::sleep(Duration::from_millis(500));
+    // Let reliable readers catch up before the writers disappear (bounded: 10 s per writer at most).
+    let acked = pubs.iter().all(|p| p.wait_for_acknowledgments(Duration::from_secs(10)));
     let published: serde_json::Map<String, serde_json::Value> =
         pubs.iter().zip(&sent).map(|(p, n)| (p.topic().to_string(), serde_json::Value::from(*n))).collect();
     let total: u64 = sent.iter().sum();
@@ -93,8 +116,19 @@ fn main() -> anyhow::Result<()> {
         "total": total,
         "elapsed_s": elapsed,
         "rate_achieved_hz": sent.first().copied().unwrap_or(0) as f64 / elapsed.max(1e-9),
+        "all_acknowledged": acked,
+        "would_block_retries": blocked,
     }));
     Ok(())
+}
+
+/// std_msgs/String as a serialized message (little-endian CDR header, u32 length with the NUL, bytes, NUL).
+fn string_cdr(s: &str) -> Vec<u8> {
+    let mut cdr = vec![0u8, 1, 0, 0];
+    cdr.extend_from_slice(&((s.len() + 1) as u32).to_le_bytes());
+    cdr.extend_from_slice(s.as_bytes());
+    cdr.push(0);
+    cdr
 }
 
 /// One topic `<prefix>/raw` of type `type_name`, std_msgs/String CDR bytes, until `dur` s pass.
@@ -103,12 +137,7 @@ fn raw(rt: &mut Runtime<NoParams>, prefix: &str, type_name: &str, q: &tendon_run
     let start = Instant::now();
     let mut n = 0u64;
     while start.elapsed().as_secs_f64() < dur && !rt.shutdown_requested() {
-        let s = format!("{n:010}");
-        let mut cdr = vec![0u8, 1, 0, 0];
-        cdr.extend_from_slice(&((s.len() + 1) as u32).to_le_bytes());
-        cdr.extend_from_slice(s.as_bytes());
-        cdr.push(0);
-        p.publish(&cdr)?;
+        p.publish(&string_cdr(&format!("{n:010}")))?;
         n += 1;
         std::thread::sleep(Duration::from_secs_f64(1.0 / rate));
     }

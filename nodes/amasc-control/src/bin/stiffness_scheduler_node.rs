@@ -1,0 +1,267 @@
+//! Stiffness scheduler node (AMASC part): `stiffness_command` (`tendon_msgs/msg/StiffnessCommand`, from
+//! any publisher — rclpy, `tendon topic pub`, `tendon_probe`) and the `profile`'s own requests →
+//! [`amasc_control::StiffnessScheduler`] → `impedance` (`tendon_msgs/msg/AmascImpedance`: ramped K*,
+//! b*, x2*, the rate-limited pretension target, scheduled and achieved stiffness).
+//!
+//! Chained lockstep: answers each `state` on its tick grid with an `impedance` stamped the same t_k
+//! (the set-point node waits for it). A command with NaN/inf fields, K* ≤ 0, negative damping or
+//! ramp is refused with a logged reason (the schedule continues); a K* outside the mechanism's range
+//! is accepted, its pretension clamped to the range with a logged warning, and handed to the set-point
+//! law to emulate (eq. 7).
+
+use std::time::Duration;
+
+use amasc_control::{
+    calibration::{self, Calibration},
+    profile::{DirectParams, DirectProfile, ProfileKind},
+    ScheduleStatus, SchedulerParams, StiffnessRequest, StiffnessScheduler,
+};
+use anyhow::{bail, Context as _};
+use serde::{Deserialize, Serialize};
+use tendon_msgs::{
+    msg::{AmascImpedance, AmascState, StiffnessCommand},
+    std_msgs::msg::Header,
+};
+use tendon_runtime::{
+    lockstep::{period_ns, Stamped},
+    qos, NodeParams, Runtime, Wait,
+};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SchedulerNodeParams {
+    /// Tick rate, Hz (1 kHz: the set-point law's rate).
+    rate_hz: f64,
+    /// Lockstep (reliable state, answer every tick) or real time.
+    lockstep: bool,
+    /// Wait this long (wall) for the plant before giving up, s.
+    startup_timeout_s: f64,
+    /// Where requests come from besides live commands.
+    profile: ProfileKind,
+    /// `direct` profile: timed requests.
+    direct: DirectParams,
+    /// Which fits to use (`small_deflection` default; `bench_fit`; `params` = `scheduler.*` as given).
+    calibration: Calibration,
+    /// `a1` of the plant's fiberglass plates for the calibration, N/m (bench 3000, running 30000).
+    fiberglass_rate_n_per_m: f64,
+    /// The scheduler law (joint, fits, inversion `closed_form` | `numerical`, range, rate limit).
+    scheduler: SchedulerParams,
+}
+
+impl Default for SchedulerNodeParams {
+    fn default() -> Self {
+        SchedulerNodeParams {
+            rate_hz: 1000.0,
+            lockstep: true,
+            startup_timeout_s: 30.0,
+            profile: ProfileKind::Direct,
+            direct: DirectParams::default(),
+            calibration: Calibration::SmallDeflection,
+            fiberglass_rate_n_per_m: sim_plant::amasc::BENCH_FIBERGLASS_RATE_N_PER_M,
+            scheduler: SchedulerParams::default(),
+        }
+    }
+}
+
+impl SchedulerNodeParams {
+    /// The scheduler params with the calibration applied.
+    fn law(&self) -> Result<SchedulerParams, String> {
+        let mut s = self.scheduler.clone();
+        if let Some((three, plate)) =
+            calibration::fits(self.calibration, self.fiberglass_rate_n_per_m, s.pretension_range_m).map_err(|e| e.to_string())?
+        {
+            s.k_eff_fit = three;
+            s.spring_fit = plate;
+        }
+        Ok(s)
+    }
+}
+
+impl NodeParams for SchedulerNodeParams {
+    fn validate(&self) -> Result<(), String> {
+        period_ns(self.rate_hz).ok_or(format!("rate_hz must be finite and > 0, got {}", self.rate_hz))?;
+        if !(self.fiberglass_rate_n_per_m.is_finite() && self.fiberglass_rate_n_per_m > 0.0) {
+            return Err(format!("fiberglass_rate_n_per_m must be finite and > 0, got {}", self.fiberglass_rate_n_per_m));
+        }
+        self.direct.validate()?;
+        self.law()?.validate().map_err(|e| e.to_string())
+    }
+}
+
+fn status_name(s: &ScheduleStatus) -> &'static str {
+    match s {
+        ScheduleStatus::InRange => "in_range",
+        ScheduleStatus::ClampedLow { .. } => "clamped_low",
+        ScheduleStatus::ClampedHigh { .. } => "clamped_high",
+    }
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("[fatal] stiffness_scheduler_node: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+/// Accept one request; logs why it was refused or clamped.
+fn accept(
+    rt: &Runtime<SchedulerNodeParams>,
+    sched: &mut StiffnessScheduler,
+    law: &SchedulerParams,
+    req: &StiffnessRequest,
+    source: &str,
+    requested: &mut f64,
+) {
+    match sched.request(req, law) {
+        Ok(st) => {
+            *requested = req.stiffness_n_per_m;
+            match st {
+                ScheduleStatus::InRange => rt.info(&format!(
+                    "{source}: K* {:.1} N/m, b* {:.1} N s/m, x2* {:.4} m, ramp {} s",
+                    req.stiffness_n_per_m, req.damping_n_s_per_m, req.setpoint_m, req.ramp_time_s
+                )),
+                ScheduleStatus::ClampedLow { requested_n_per_m, achievable_n_per_m }
+                | ScheduleStatus::ClampedHigh { requested_n_per_m, achievable_n_per_m } => rt.warn(&format!(
+                    "{source}: K* {requested_n_per_m:.1} N/m outside the mechanism's range {:.1}..{:.1} N/m: pretension clamped \
+                     (springs give {achievable_n_per_m:.1} N/m), the set-point law emulates the rest",
+                    law.stiffness_range_n_per_m()[0],
+                    law.stiffness_range_n_per_m()[1]
+                )),
+            }
+        }
+        Err(e) => rt.warn(&format!("{source}: refused ({e}); keeping the current schedule")),
+    }
+}
+
+fn run() -> anyhow::Result<()> {
+    let mut rt = Runtime::<SchedulerNodeParams>::from_env("stiffness_scheduler")?;
+    let p = rt.params().get();
+    let law = p.law().map_err(anyhow::Error::msg).context("scheduler parameters")?;
+    let state_q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
+    let out_q = if p.lockstep { qos::lockstep() } else { qos::command() };
+    let state_sub = rt.subscription::<AmascState>("state", state_q)?;
+    let cmd_sub = rt.subscription::<StiffnessCommand>("stiffness_command", qos::command())?;
+    let imp_pub = rt.publisher::<AmascImpedance>("impedance", out_q)?;
+    let [k_lo, k_hi] = law.stiffness_range_n_per_m();
+    rt.info(&format!(
+        "stiffness scheduler '{}' at {} Hz, profile {:?}, {:?} inversion, calibration {:?}: K_eff = {:.1} + {:.1} x3 + {:.1} x3^2, \
+         pretension {:?} m (<= {} m/s), stiffness range {k_lo:.1}..{k_hi:.1} N/m; {} -> {}",
+        law.joint,
+        p.rate_hz,
+        p.profile,
+        law.inversion,
+        p.calibration,
+        law.k_eff_fit.a0_n_per_m,
+        law.k_eff_fit.a1_n_per_m2,
+        law.k_eff_fit.a2_n_per_m3,
+        law.pretension_range_m,
+        law.pretension_rate_limit_m_per_s,
+        cmd_sub.topic(),
+        imp_pub.topic()
+    ));
+
+    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+        state_sub.publisher_count(rt) >= 1 && imp_pub.subscription_count(rt) >= 1
+    }) {
+        Wait::Ready => rt.announce_ready()?,
+        Wait::Shutdown => return Ok(()),
+        Wait::Timeout => bail!("no plant on {} or no set-point law on {} after {} s", state_sub.topic(), imp_pub.topic(), p.startup_timeout_s),
+    }
+
+    let mut sched = StiffnessScheduler::new();
+    let mut direct = DirectProfile::new();
+    let mut requested = f64::NAN;
+    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
+    let mut next_tick_ns: Option<i64> = None;
+    let mut t0_ns: Option<i64> = None;
+    let mut last_tick_ns: Option<i64> = None;
+    let mut last_status = "";
+    let mut answered: u64 = 0;
+    let mut refused_steps: u64 = 0;
+    while !rt.shutdown_requested() {
+        rt.spin_once(Duration::from_millis(50));
+        while let Some(c) = cmd_sub.take() {
+            let req = StiffnessRequest {
+                joint: c.joint.clone(),
+                stiffness_n_per_m: c.stiffness_n_per_m,
+                damping_n_s_per_m: c.damping_n_s_per_m,
+                setpoint_m: c.setpoint_m,
+                ramp_time_s: c.ramp_time_s,
+            };
+            accept(&rt, &mut sched, &law, &req, &format!("stiffness_command from {}", cmd_sub.topic()), &mut requested);
+        }
+        while let Some(s) = state_sub.take() {
+            let t_ns = s.stamp_ns();
+            let t0 = *t0_ns.get_or_insert(t_ns);
+            if next_tick_ns.is_some_and(|n| t_ns < n) {
+                continue;
+            }
+            next_tick_ns = Some(t_ns + period);
+            let dt_s = match last_tick_ns {
+                Some(l) if !p.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
+                _ => period as f64 / 1e9,
+            };
+            last_tick_ns = Some(t_ns);
+            let x3 = s.pretension_m;
+            let [lo, hi] = law.pretension_range_m;
+            let k_now = law.model_stiffness_n_per_m(if x3.is_finite() { x3.clamp(lo, hi) } else { lo });
+            match p.profile {
+                ProfileKind::Direct => {
+                    for req in direct.due(&p.direct, &law.joint, (t_ns - t0) as f64 / 1e9, k_now) {
+                        accept(&rt, &mut sched, &law, &req, "direct profile", &mut requested);
+                    }
+                }
+            }
+            let mut msg = AmascImpedance {
+                header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
+                joint: law.joint.clone(),
+                profile: "direct".into(),
+                ..AmascImpedance::default()
+            };
+            match sched.step(x3, &law, dt_s) {
+                Ok(o) => {
+                    let st = status_name(&o.status);
+                    if st != last_status {
+                        rt.info(&format!("t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m", t_ns as f64 / 1e9, o.stiffness_n_per_m, o.pretension_goal_m));
+                        last_status = st;
+                    }
+                    msg.stiffness_n_per_m = o.stiffness_n_per_m;
+                    msg.damping_n_s_per_m = o.damping_n_s_per_m;
+                    msg.setpoint_m = o.setpoint_m;
+                    msg.setpoint_velocity_m_per_s = o.setpoint_velocity_m_per_s;
+                    msg.pretension_target_m = o.pretension_target_m;
+                    msg.pretension_goal_m = o.pretension_goal_m;
+                    msg.requested_stiffness_n_per_m = requested;
+                    msg.scheduled_stiffness_n_per_m = o.scheduled_stiffness_n_per_m;
+                    msg.achieved_stiffness_n_per_m = o.achieved_stiffness_n_per_m;
+                    msg.settled = o.settled;
+                    msg.clamped = o.status != ScheduleStatus::InRange;
+                    msg.schedule_status = st.into();
+                }
+                Err(e) => {
+                    // Still answer the tick (the set-point law waits): tuned at the measured pretension.
+                    refused_steps += 1;
+                    if refused_steps == 1 || refused_steps.is_power_of_two() {
+                        rt.warn(&format!("schedule step at t = {:.6} s refused ({e}); holding x3 (count {refused_steps})", t_ns as f64 / 1e9));
+                    }
+                    let x3c = if x3.is_finite() { x3.clamp(lo, hi) } else { lo };
+                    msg.stiffness_n_per_m = k_now;
+                    msg.damping_n_s_per_m = 38.0;
+                    msg.setpoint_m = if s.leg_position_m.is_finite() { s.leg_position_m } else { 0.0 };
+                    msg.pretension_target_m = x3c;
+                    msg.pretension_goal_m = x3c;
+                    msg.requested_stiffness_n_per_m = requested;
+                    msg.scheduled_stiffness_n_per_m = k_now;
+                    msg.achieved_stiffness_n_per_m = k_now;
+                    msg.schedule_status = "no_request".into();
+                }
+            }
+            if let Err(e) = imp_pub.publish(msg) {
+                rt.warn(&format!("impedance for t = {:.6} s not published: {e}", t_ns as f64 / 1e9));
+            }
+            answered += 1;
+        }
+    }
+    rt.summary(&serde_json::json!({ "impedances_sent": answered, "refused_steps": refused_steps }));
+    Ok(())
+}

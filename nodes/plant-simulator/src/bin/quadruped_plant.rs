@@ -1,0 +1,270 @@
+//! Quadruped plant node (seed 002): `sim_plant::quadruped::QuadrupedPlant` — the planar 0.396 kg
+//! robot on four compliant laminate legs (S1/S2/S3), 8 servos, Coulomb ground μ = 0.39 — on the
+//! generic loop [`plant_simulator::run_plant`]. Publishes `state` (`tendon_msgs/msg/QuadrupedState`),
+//! reads `joint_command` (`sensor_msgs/msg/JointState`, 8 positions: hips FL FR RL RR then knees FL FR
+//! RL RR, by `name` if names are given — see [`JOINT_NAMES`] — else by position).
+//!
+//! Before t = 0 the robot settles for `settle_s` (simulated) on `initial_joint_commands_rad`, so runs
+//! start from a standing robot. A command with a wrong length, an unknown name or a non-finite value
+//! is refused (logged, counted) and the safe command applies (`hold_last`; `zero` = all servos to 0).
+//! The run ends early if the robot falls (|pitch| > 1.2 rad or hips below 1 cm).
+
+use anyhow::Context as _;
+use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, LoopParams, Mode, Plant, SafeCommand};
+use serde::{Deserialize, Serialize};
+use sim_plant::quadruped::{
+    cost_of_transport, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, QuadrupedState as PlantState,
+};
+use tendon_msgs::{msg::QuadrupedState, sensor_msgs::msg::JointState, std_msgs::msg::Header};
+use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
+
+/// Joint names accepted in `JointState.name`, in command order.
+const JOINT_NAMES: [&str; 8] = ["fl_hip", "fr_hip", "rl_hip", "rr_hip", "fl_knee", "fr_knee", "rl_knee", "rr_knee"];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+enum Variant {
+    S1,
+    S2,
+    S3,
+    /// Use `quadruped.springs` as given.
+    #[serde(rename = "custom")]
+    Custom,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct QuadrupedPlantParams {
+    mode: Mode,
+    /// Integration rate, Hz; sets `quadruped.time_step_s` (10 kHz: the plant's stiff contacts).
+    plant_rate_hz: f64,
+    publish_rate_hz: f64,
+    /// The CPG's rate (seed 002: 100 Hz).
+    command_rate_hz: f64,
+    clock_rate_hz: f64,
+    sim_duration_s: f64,
+    lockstep: LockstepParams,
+    /// S1 | S2 | S3 (seed 002 §V-A springs, `sim_plant::quadruped::LegVariant`) | custom.
+    leg_variant: Variant,
+    /// Simulated settling time before t = 0, s, on `initial_joint_commands_rad`.
+    settle_s: f64,
+    /// 8 servo angles, rad, held while settling (default: Table I trot offsets, knees 0).
+    initial_joint_commands_rad: Vec<f64>,
+    /// Body, legs, springs (overwritten by `leg_variant` unless `custom`), servos, contact.
+    quadruped: QuadrupedParams,
+}
+
+impl Default for QuadrupedPlantParams {
+    fn default() -> Self {
+        QuadrupedPlantParams {
+            mode: Mode::Lockstep,
+            plant_rate_hz: 10_000.0,
+            publish_rate_hz: 100.0,
+            command_rate_hz: 100.0,
+            clock_rate_hz: 100.0,
+            sim_duration_s: 10.0,
+            lockstep: LockstepParams::default(),
+            leg_variant: Variant::S1,
+            settle_s: 0.5,
+            initial_joint_commands_rad: vec![0.1, 0.1, -0.1, -0.1, 0.0, 0.0, 0.0, 0.0],
+            quadruped: QuadrupedParams::default(),
+        }
+    }
+}
+
+impl QuadrupedPlantParams {
+    fn loop_params(&self) -> LoopParams {
+        LoopParams {
+            mode: self.mode,
+            plant_rate_hz: self.plant_rate_hz,
+            publish_rate_hz: self.publish_rate_hz,
+            command_rate_hz: self.command_rate_hz,
+            clock_rate_hz: self.clock_rate_hz,
+            sim_duration_s: self.sim_duration_s,
+            lockstep: self.lockstep.clone(),
+        }
+    }
+
+    /// The plant parameters in force: variant springs, time step from `plant_rate_hz`.
+    fn plant_params(&self) -> QuadrupedParams {
+        let mut q = self.quadruped;
+        match self.leg_variant {
+            Variant::S1 => q.springs = LegVariant::S1.springs(),
+            Variant::S2 => q.springs = LegVariant::S2.springs(),
+            Variant::S3 => q.springs = LegVariant::S3.springs(),
+            Variant::Custom => {}
+        }
+        q.time_step_s = 1.0 / self.plant_rate_hz;
+        q
+    }
+
+    fn initial_commands(&self) -> Result<[f64; 8], String> {
+        let v: [f64; 8] = self
+            .initial_joint_commands_rad
+            .clone()
+            .try_into()
+            .map_err(|v: Vec<f64>| format!("initial_joint_commands_rad needs 8 values, got {}", v.len()))?;
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(format!("initial_joint_commands_rad has a non-finite value {x}"));
+        }
+        Ok(v)
+    }
+}
+
+impl NodeParams for QuadrupedPlantParams {
+    fn validate(&self) -> Result<(), String> {
+        self.loop_params().validate()?;
+        self.plant_params().validate().map_err(|e| e.to_string())?;
+        if !(self.settle_s.is_finite() && (0.0..=60.0).contains(&self.settle_s)) {
+            return Err(format!("settle_s must be in [0, 60], got {}", self.settle_s));
+        }
+        self.initial_commands().map(|_| ())
+    }
+}
+
+fn variant_label(v: Variant) -> &'static str {
+    match v {
+        Variant::S1 => "S1",
+        Variant::S2 => "S2",
+        Variant::S3 => "S3",
+        Variant::Custom => "custom",
+    }
+}
+
+struct Node {
+    plant: QuadrupedPlant,
+    input: QuadrupedInput,
+    label: String,
+    state_pub: Pub<QuadrupedState>,
+    start: PlantState,
+    max_height_m: f64,
+}
+
+fn state_msg(label: &str, p: &QuadrupedParams, s: &PlantState, stamp_ns: i64) -> QuadrupedState {
+    let four = |f: &dyn Fn(usize) -> f64| [0, 1, 2, 3].map(f);
+    QuadrupedState {
+        header: Header { stamp: ns_to_time(stamp_ns), frame_id: "base".into() },
+        leg_variant: label.to_string(),
+        body_x_m: s.body_x_m,
+        body_z_m: s.body_z_m,
+        body_pitch_rad: s.body_pitch_rad,
+        body_vx_m_per_s: s.body_vx_m_per_s,
+        body_vz_m_per_s: s.body_vz_m_per_s,
+        body_pitch_rate_rad_per_s: s.body_pitch_rate_rad_per_s,
+        joint_position_rad: s.joint_positions_rad(p),
+        joint_velocity_rad_per_s: s.joint_velocities_rad_per_s(p),
+        servo_torque_nm: s.servo_torque_nm,
+        crank_rad: s.crank_rad,
+        series_deflection_rad: four(&|i| s.crank_rad[i] - s.knee_input_rad[i]),
+        foot_contact: s.in_contact,
+        foot_force_x_n: four(&|i| s.foot_force_n[i][0]),
+        foot_force_z_n: four(&|i| s.foot_force_n[i][1]),
+        positive_servo_work_j: s.positive_servo_work_j,
+    }
+}
+
+impl Plant for Node {
+    fn publish(&mut self, _t_ns: i64, stamp_ns: i64) -> Result<(), String> {
+        let s = *self.plant.state();
+        self.max_height_m = self.max_height_m.max(s.body_z_m);
+        self.state_pub.publish(state_msg(&self.label, self.plant.params(), &s, stamp_ns)).map_err(|e| e.to_string())
+    }
+
+    fn step(&mut self, _dt_s: f64) -> Result<(), String> {
+        // dt is the plant's own time_step_s (= 1/plant_rate_hz, set at start).
+        self.plant.step(&self.input).map_err(|e| e.to_string())
+    }
+
+    fn finished(&self) -> Option<String> {
+        let s = self.plant.state();
+        if s.body_pitch_rad.abs() > 1.2 || s.body_z_m < 0.01 {
+            Some(format!("robot fell (pitch {:.3} rad, hip height {:.4} m)", s.body_pitch_rad, s.body_z_m))
+        } else {
+            None
+        }
+    }
+
+    fn summary(&self) -> serde_json::Value {
+        let (s, p) = (self.plant.state(), self.plant.params());
+        let t = s.time_s - self.start.time_s;
+        let v = if t > 0.0 { (s.body_x_m - self.start.body_x_m) / t } else { 0.0 };
+        let pw = if t > 0.0 { (s.positive_servo_work_j - self.start.positive_servo_work_j) / t } else { 0.0 };
+        serde_json::json!({
+            "leg_variant": self.label,
+            "distance_m": s.body_x_m - self.start.body_x_m,
+            "average_speed_m_per_s": v,
+            "average_positive_servo_power_w": pw,
+            "cost_of_transport": cost_of_transport(pw, p.body.mass_kg, p.gravity_m_per_s2, v),
+            "max_hip_height_m": self.max_height_m,
+            "standing_hip_height_m": self.start.body_z_m,
+        })
+    }
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("[fatal] quadruped_plant: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+/// The 8 positions of a JointState in command order (by name if named).
+fn commands_of(c: &JointState) -> Result<[f64; 8], String> {
+    if c.position.len() != 8 {
+        return Err(format!("joint_command needs 8 positions, got {}", c.position.len()));
+    }
+    let mut out = [0.0; 8];
+    if c.name.is_empty() {
+        out.copy_from_slice(&c.position);
+    } else {
+        if c.name.len() != 8 {
+            return Err(format!("joint_command has {} names for 8 positions", c.name.len()));
+        }
+        let mut seen = [false; 8];
+        for (n, &x) in c.name.iter().zip(&c.position) {
+            let j = JOINT_NAMES.iter().position(|k| k == n).ok_or(format!("unknown joint name '{n}' (known: {JOINT_NAMES:?})"))?;
+            out[j] = x;
+            seen[j] = true;
+        }
+        if !seen.iter().all(|&s| s) {
+            return Err("joint_command names repeat a joint".into());
+        }
+    }
+    if let Some((j, x)) = out.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(format!("joint {} command {x} is not finite", JOINT_NAMES[j]));
+    }
+    Ok(out)
+}
+
+fn run() -> anyhow::Result<()> {
+    let mut rt = Runtime::<QuadrupedPlantParams>::from_env("plant")?;
+    let p = rt.params().get();
+    let lp = p.loop_params();
+    let qp = p.plant_params();
+    let initial = p.initial_commands().map_err(anyhow::Error::msg)?;
+    let plant = QuadrupedPlant::settled(qp, &initial, p.settle_s).context("quadruped plant settling")?;
+    let s0 = *plant.state();
+    let hold = QuadrupedInput { joint_commands_rad: initial, external_force_n: [0.0; 2] };
+    let label = variant_label(p.leg_variant).to_string();
+    rt.info(&format!(
+        "quadruped plant: legs {label} (k_s {} N m/rad), {} kg, settled {} s to hip height {:.4} m, {} Hz integration, {} Hz commands",
+        qp.springs.series_stiffness_nm_per_rad, qp.body.mass_kg, p.settle_s, s0.body_z_m, p.plant_rate_hz, p.command_rate_hz
+    ));
+    let state_pub = rt.publisher::<QuadrupedState>("state", lp.qos().0)?;
+    let mut node = Node { plant, input: hold, label, state_pub, start: s0, max_height_m: s0.body_z_m };
+    let cmd = Input::<Node, JointState>::new(
+        &mut rt,
+        &lp,
+        "joint_command",
+        |n: &mut Node, c: &JointState, _t| {
+            n.input.joint_commands_rad = commands_of(c)?;
+            Ok(())
+        },
+        |n: &mut Node, safe| {
+            if safe == SafeCommand::Zero {
+                n.input.joint_commands_rad = [0.0; 8];
+            }
+        },
+    )?;
+    let mut inputs: Vec<Box<dyn CommandInput<Node, QuadrupedPlantParams>>> = vec![Box::new(cmd)];
+    run_plant(&mut rt, &lp, &mut node, &mut inputs)
+}

@@ -1,0 +1,612 @@
+//! Raibert hop controller (Raibert 1986, ch. 2–3) with the seed 001 §4.3 energy modification.
+//!
+//! * Phase machine: `Flight → Compression` at touchdown (foot contact), `Compression → Thrust` at
+//!   the bottom (`ė ≥ 0`), `Thrust → Flight` at lift-off.
+//! * Hopping height (§4.3): at the bottom the energy needed for the commanded apex height and
+//!   speed is computed, `ΔE = M g z*_com + ½ M v*² + Ê_loss − E_now`,
+//!   `E_now = ½ M |v_com|² + M g z_com + ½ K (e − s)² + ½ k̂_g p²`, and the knee set-point is moved
+//!   so the spring gains exactly `ΔE`: `s₁ = e + sqrt((e − s₀)² + 2ΔE/K)` (instant for an ideal
+//!   knee; the AMASC motor follows at its bandwidth). `Ê_loss` (ours) learns the losses of the rest
+//!   of the stance from each apex: `Ê_loss += γ (E*_apex − E_apex)` — `γ = 0` is the paper's law.
+//! * Forward speed: foot placement `x_f = v T_s / 2 + k_v (v − v*)` ahead of the hip, leg angle
+//!   `φ* = asin(x_f / l)`, hip PD on the absolute leg angle in flight.
+//! * Attitude: hip PD on body pitch in stance, `τ = k_p (θ − θ*) + k_d θ̇` (the body feels `−τ`).
+//! * Leg stiffness: from the [`crate::schedule`] (terrain adaptation), changed in flight only.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::schedule::{ScheduleParams, ScheduleParamsError, StiffnessSchedule, StiffnessScheduleState};
+
+/// Hop phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Foot off the ground.
+    #[default]
+    Flight,
+    /// Touchdown to bottom: the leg shortens.
+    Compression,
+    /// Bottom to lift-off: the set-point is extended (energy insertion).
+    Thrust,
+}
+
+/// Commands (a topic and parameters in the node).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HopCommand {
+    /// Desired apex height of the hip (body), m.
+    pub apex_height_m: f64,
+    /// Desired forward speed `v*`, m/s.
+    pub forward_speed_m_per_s: f64,
+    /// Desired body pitch `θ*`, rad.
+    pub body_pitch_rad: f64,
+}
+
+impl Default for HopCommand {
+    fn default() -> Self {
+        Self {
+            apex_height_m: 1.1,
+            forward_speed_m_per_s: 0.0,
+            body_pitch_rad: 0.0,
+        }
+    }
+}
+
+/// What the controller reads (from the plant state or sensors).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HopMeasurement {
+    /// Body (hip) height, m.
+    pub body_height_m: f64,
+    /// Body velocity `[v_x, v_z]`, m/s.
+    pub body_velocity_m_per_s: [f64; 2],
+    /// Body pitch, rad.
+    pub body_pitch_rad: f64,
+    /// Pitch rate, rad/s.
+    pub body_pitch_rate_rad_per_s: f64,
+    /// Centre of mass height, m.
+    pub com_height_m: f64,
+    /// Centre of mass velocity, m/s.
+    pub com_velocity_m_per_s: [f64; 2],
+    /// Absolute leg angle from the downward vertical, + = foot ahead, rad.
+    pub leg_angle_rad: f64,
+    /// Leg angle rate, rad/s.
+    pub leg_angle_rate_rad_per_s: f64,
+    /// Leg length, m.
+    pub leg_length_m: f64,
+    /// Leg extension `e = l − l0` (AMASC `x2`), m.
+    pub leg_extension_m: f64,
+    /// `ė`, m/s.
+    pub leg_extension_rate_m_per_s: f64,
+    /// Present knee set-point (AMASC `x1`, ideal `s`), m.
+    pub knee_setpoint_m: f64,
+    /// Present physical knee stiffness (AMASC `K_eff(x3)`, ideal `k`), N/m.
+    pub knee_stiffness_n_per_m: f64,
+    /// Foot contact switch.
+    pub in_contact: bool,
+    /// Foot normal force (load cell), N.
+    pub foot_normal_force_n: f64,
+    /// Foot penetration into the ground, m.
+    pub foot_penetration_m: f64,
+    /// Penetration rate, m/s.
+    pub foot_penetration_rate_m_per_s: f64,
+}
+
+/// Controller parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RaibertParams {
+    /// Total mass `M`, kg.
+    pub total_mass_kg: f64,
+    /// Foot (unsprung) mass, kg (for the apex centre-of-mass height).
+    pub foot_mass_kg: f64,
+    /// Leg rest length `l0`, m.
+    pub leg_rest_length_m: f64,
+    /// Gravity, m/s².
+    pub gravity_m_per_s2: f64,
+    /// Foot-placement speed gain `k_v`, s (Raibert's `K_ẋ`).
+    pub speed_gain_s: f64,
+    /// Stance duration before the first stance is measured, s.
+    pub initial_stance_duration_s: f64,
+    /// Flight leg-angle PD: N m/rad.
+    pub flight_angle_gain_n_m_per_rad: f64,
+    /// Flight leg-angle PD: N m s/rad.
+    pub flight_rate_gain_n_m_s_per_rad: f64,
+    /// Stance attitude PD: N m/rad.
+    pub attitude_gain_n_m_per_rad: f64,
+    /// Stance attitude PD: N m s/rad.
+    pub attitude_rate_gain_n_m_s_per_rad: f64,
+    /// `|τ_hip| ≤` this, N m.
+    pub hip_torque_limit_n_m: f64,
+    /// Largest foot-placement angle, rad.
+    pub max_leg_angle_rad: f64,
+    /// Thrust set-point range `[min, max]`, m.
+    pub setpoint_range_m: [f64; 2],
+    /// Set-point return rate in flight, m/s.
+    pub setpoint_return_rate_m_per_s: f64,
+    /// `γ` of the loss estimate (0 = seed 001's exact-energy law alone).
+    pub loss_adaptation_gain: f64,
+    /// `|Ê_loss| ≤` this, J.
+    pub loss_estimate_limit_j: f64,
+    /// Knee damping command `b*`, N s/m (38 = the AMASC's own `b2`: no added damping).
+    pub knee_damping_n_s_per_m: f64,
+    /// Stance needs at least this long before the bottom is accepted, s (contact chatter guard).
+    pub min_compression_s: f64,
+    /// Per-hop integral gain on the speed error, added to the placement, s (ours: removes the
+    /// steady-state speed error of the neutral-point law; 0 = Raibert's law alone).
+    pub speed_integral_gain_s: f64,
+    /// `|bias| ≤` this, m.
+    pub placement_bias_limit_m: f64,
+    /// Contact loss during compression shorter than this is a foot rebound, s.
+    pub liftoff_debounce_s: f64,
+    /// Terrain-adaptation schedule.
+    pub schedule: ScheduleParams,
+}
+
+impl Default for RaibertParams {
+    fn default() -> Self {
+        Self {
+            total_mass_kg: 30.0,
+            foot_mass_kg: 1.0,
+            leg_rest_length_m: 1.0,
+            gravity_m_per_s2: 9.81,
+            speed_gain_s: 0.1,
+            initial_stance_duration_s: 0.2,
+            flight_angle_gain_n_m_per_rad: 400.0,
+            flight_rate_gain_n_m_s_per_rad: 28.0,
+            attitude_gain_n_m_per_rad: 300.0,
+            attitude_rate_gain_n_m_s_per_rad: 40.0,
+            hip_torque_limit_n_m: 150.0,
+            max_leg_angle_rad: 0.5,
+            setpoint_range_m: [-0.03, 0.08],
+            setpoint_return_rate_m_per_s: 0.5,
+            loss_adaptation_gain: 0.5,
+            loss_estimate_limit_j: 40.0,
+            knee_damping_n_s_per_m: 38.0,
+            min_compression_s: 0.01,
+            liftoff_debounce_s: 0.02,
+            speed_integral_gain_s: 0.01,
+            placement_bias_limit_m: 0.1,
+            schedule: ScheduleParams::default(),
+        }
+    }
+}
+
+/// What is wrong with [`RaibertParams`].
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RaibertParamsError {
+    /// Out of range.
+    #[error("{name} = {value} out of range")]
+    OutOfRange {
+        /// Field.
+        name: &'static str,
+        /// Value.
+        value: f64,
+    },
+    /// Schedule.
+    #[error("schedule: {0}")]
+    Schedule(#[from] ScheduleParamsError),
+}
+
+impl RaibertParams {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), RaibertParamsError> {
+        let positive = [
+            ("total_mass_kg", self.total_mass_kg),
+            ("leg_rest_length_m", self.leg_rest_length_m),
+            ("gravity_m_per_s2", self.gravity_m_per_s2),
+            ("initial_stance_duration_s", self.initial_stance_duration_s),
+            ("hip_torque_limit_n_m", self.hip_torque_limit_n_m),
+            ("max_leg_angle_rad", self.max_leg_angle_rad),
+            (
+                "setpoint_return_rate_m_per_s",
+                self.setpoint_return_rate_m_per_s,
+            ),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(RaibertParamsError::OutOfRange { name, value });
+            }
+        }
+        let non_negative = [
+            ("foot_mass_kg", self.foot_mass_kg),
+            ("speed_gain_s", self.speed_gain_s),
+            ("flight_angle_gain_n_m_per_rad", self.flight_angle_gain_n_m_per_rad),
+            ("flight_rate_gain_n_m_s_per_rad", self.flight_rate_gain_n_m_s_per_rad),
+            ("attitude_gain_n_m_per_rad", self.attitude_gain_n_m_per_rad),
+            (
+                "attitude_rate_gain_n_m_s_per_rad",
+                self.attitude_rate_gain_n_m_s_per_rad,
+            ),
+            ("loss_adaptation_gain", self.loss_adaptation_gain),
+            ("loss_estimate_limit_j", self.loss_estimate_limit_j),
+            ("knee_damping_n_s_per_m", self.knee_damping_n_s_per_m),
+            ("min_compression_s", self.min_compression_s),
+            ("liftoff_debounce_s", self.liftoff_debounce_s),
+            ("speed_integral_gain_s", self.speed_integral_gain_s),
+            ("placement_bias_limit_m", self.placement_bias_limit_m),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(RaibertParamsError::OutOfRange { name, value });
+            }
+        }
+        if self.foot_mass_kg >= self.total_mass_kg {
+            return Err(RaibertParamsError::OutOfRange {
+                name: "foot_mass_kg",
+                value: self.foot_mass_kg,
+            });
+        }
+        let [lo, hi] = self.setpoint_range_m;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(RaibertParamsError::OutOfRange {
+                name: "setpoint_range_m",
+                value: hi,
+            });
+        }
+        self.schedule.validate()?;
+        Ok(())
+    }
+}
+
+/// One step's output.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct HopOutput {
+    /// Phase after this step.
+    pub phase: Phase,
+    /// Hip torque on the leg, N m.
+    pub hip_torque_n_m: f64,
+    /// Knee stiffness `K*`, N/m (AMASC impedance command / ideal `k`).
+    pub knee_stiffness_n_per_m: f64,
+    /// Knee damping `b*`, N s/m.
+    pub knee_damping_n_s_per_m: f64,
+    /// Knee set-point `x2*` (ideal `s`), m.
+    pub knee_setpoint_m: f64,
+    /// Desired leg angle in flight, rad.
+    pub leg_angle_target_rad: f64,
+    /// Energy asked at the last bottom, J (`ΔE`).
+    pub energy_request_j: f64,
+}
+
+/// Everything the controller remembers.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RaibertState {
+    /// Phase.
+    pub phase: Phase,
+    /// Time since the first step, s.
+    pub time_s: f64,
+    /// Time the phase began, s.
+    pub phase_start_s: f64,
+    /// Last touchdown time, s.
+    pub touchdown_s: f64,
+    /// Last measured stance duration `T_s`, s (0 = none yet).
+    pub stance_duration_s: f64,
+    /// Knee set-point now, m.
+    pub setpoint_m: f64,
+    /// Leg stiffness latched for the current hop, N/m (0 = not yet).
+    pub stiffness_n_per_m: f64,
+    /// `Ê_loss`, J.
+    pub loss_estimate_j: f64,
+    /// Highest body height of the current flight, m.
+    pub flight_max_height_m: f64,
+    /// Apex energy `M g z_com + ½ M v_x²` at the highest point of the current flight, J.
+    pub flight_apex_energy_j: f64,
+    /// Energy target of the last thrust, J (0 = none yet).
+    pub last_target_energy_j: f64,
+    /// `ΔE` of the last thrust, J.
+    pub last_energy_request_j: f64,
+    /// Completed hops (lift-offs).
+    pub hops: u64,
+    /// Apex height of the last completed flight, m.
+    pub last_apex_height_m: f64,
+    /// Foot-placement bias from the per-hop speed-error integral, m.
+    pub placement_bias_m: f64,
+    /// Time the foot has been off the ground during compression, s.
+    pub contact_lost_s: f64,
+    /// Terrain schedule.
+    pub schedule: StiffnessScheduleState,
+}
+
+/// Why a step was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RaibertError {
+    /// `dt_s` not finite and > 0.
+    #[error("time step must be finite and > 0, got {dt_s} s")]
+    BadTimeStep {
+        /// s.
+        dt_s: f64,
+    },
+    /// Non-finite measurement or command.
+    #[error("{field} is not finite: {value}")]
+    NonFinite {
+        /// Field.
+        field: &'static str,
+        /// Value.
+        value: f64,
+    },
+}
+
+/// The controller.
+#[derive(Debug, Clone, Default)]
+pub struct RaibertController {
+    state: RaibertState,
+    schedule: StiffnessSchedule,
+}
+
+impl RaibertController {
+    /// Fresh controller (flight).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Snapshot.
+    pub fn snapshot(&self) -> RaibertState {
+        let mut s = self.state;
+        s.schedule = self.schedule.snapshot();
+        s
+    }
+
+    /// Restore.
+    pub fn restore(&mut self, state: RaibertState) {
+        self.schedule.restore(state.schedule);
+        self.state = state;
+    }
+
+    /// Latest ground estimate, N/m.
+    pub fn ground_stiffness_estimate_n_per_m(&self) -> Option<f64> {
+        self.schedule.ground().map(|g| g.stiffness_n_per_m)
+    }
+
+    fn apex_energy(p: &RaibertParams, apex_height_m: f64, speed: f64) -> f64 {
+        let m = p.total_mass_kg;
+        let z_com = apex_height_m - p.foot_mass_kg / m * p.leg_rest_length_m;
+        m * p.gravity_m_per_s2 * z_com + 0.5 * m * speed * speed
+    }
+
+    /// One control step.
+    pub fn step(
+        &mut self,
+        m: &HopMeasurement,
+        cmd: &HopCommand,
+        p: &RaibertParams,
+        dt_s: f64,
+    ) -> Result<HopOutput, RaibertError> {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(RaibertError::BadTimeStep { dt_s });
+        }
+        for (field, value) in [
+            ("body_height_m", m.body_height_m),
+            ("body_velocity_x", m.body_velocity_m_per_s[0]),
+            ("body_velocity_z", m.body_velocity_m_per_s[1]),
+            ("body_pitch_rad", m.body_pitch_rad),
+            ("body_pitch_rate_rad_per_s", m.body_pitch_rate_rad_per_s),
+            ("com_height_m", m.com_height_m),
+            ("com_velocity_x", m.com_velocity_m_per_s[0]),
+            ("com_velocity_z", m.com_velocity_m_per_s[1]),
+            ("leg_angle_rad", m.leg_angle_rad),
+            ("leg_angle_rate_rad_per_s", m.leg_angle_rate_rad_per_s),
+            ("leg_length_m", m.leg_length_m),
+            ("leg_extension_m", m.leg_extension_m),
+            ("leg_extension_rate_m_per_s", m.leg_extension_rate_m_per_s),
+            ("knee_setpoint_m", m.knee_setpoint_m),
+            ("knee_stiffness_n_per_m", m.knee_stiffness_n_per_m),
+            ("foot_normal_force_n", m.foot_normal_force_n),
+            ("foot_penetration_m", m.foot_penetration_m),
+            ("foot_penetration_rate_m_per_s", m.foot_penetration_rate_m_per_s),
+            ("apex_height_m", cmd.apex_height_m),
+            ("forward_speed_m_per_s", cmd.forward_speed_m_per_s),
+            ("command.body_pitch_rad", cmd.body_pitch_rad),
+        ] {
+            if !value.is_finite() {
+                return Err(RaibertError::NonFinite { field, value });
+            }
+        }
+        let s = &mut self.state;
+        s.time_s += dt_s;
+        let t = s.time_s;
+        if s.stiffness_n_per_m <= 0.0 {
+            s.stiffness_n_per_m = self.schedule.leg_stiffness_n_per_m(&p.schedule);
+        }
+        let mass = p.total_mass_kg;
+        let g = p.gravity_m_per_s2;
+
+        // Phase transitions.
+        match s.phase {
+            Phase::Flight => {
+                if m.body_height_m > s.flight_max_height_m {
+                    s.flight_max_height_m = m.body_height_m;
+                    s.flight_apex_energy_j = mass * g * m.com_height_m
+                        + 0.5 * mass * m.com_velocity_m_per_s[0].powi(2);
+                }
+                if m.in_contact {
+                    // Apex of the flight just ended: learn the loss against the last target.
+                    if s.last_target_energy_j > 0.0 && s.flight_max_height_m > 0.0 {
+                        let err = s.last_target_energy_j - s.flight_apex_energy_j;
+                        s.loss_estimate_j = (s.loss_estimate_j + p.loss_adaptation_gain * err)
+                            .clamp(-p.loss_estimate_limit_j, p.loss_estimate_limit_j);
+                    }
+                    if s.flight_max_height_m > 0.0 {
+                        s.last_apex_height_m = s.flight_max_height_m;
+                    }
+                    let ev = m.com_velocity_m_per_s[0] - cmd.forward_speed_m_per_s;
+                    s.placement_bias_m = (s.placement_bias_m + p.speed_integral_gain_s * ev)
+                        .clamp(-p.placement_bias_limit_m, p.placement_bias_limit_m);
+                    s.phase = Phase::Compression;
+                    s.phase_start_s = t;
+                    s.touchdown_s = t;
+                    s.contact_lost_s = 0.0;
+                }
+            }
+            Phase::Compression => {
+                // A foot rebound right after touchdown is not a lift-off: only a contact loss
+                // longer than `liftoff_debounce_s` aborts the stance.
+                if m.in_contact {
+                    s.contact_lost_s = 0.0;
+                } else {
+                    s.contact_lost_s += dt_s;
+                }
+                if s.contact_lost_s > p.liftoff_debounce_s {
+                    s.phase = Phase::Flight;
+                    s.phase_start_s = t;
+                    s.flight_max_height_m = f64::NEG_INFINITY;
+                } else if m.in_contact
+                    && t - s.phase_start_s >= p.min_compression_s
+                    && m.leg_extension_rate_m_per_s >= 0.0
+                {
+                    // Bottom: seed 001 §4.3, exactly the energy for the commanded apex and speed.
+                    let k = m.knee_stiffness_n_per_m.max(1.0);
+                    let ground_k = self
+                        .schedule
+                        .ground()
+                        .map(|e| e.stiffness_n_per_m)
+                        .unwrap_or(0.0);
+                    let ground_u = if ground_k > 0.0 {
+                        0.5 * ground_k * m.foot_penetration_m.powi(2)
+                    } else {
+                        0.0
+                    };
+                    let v2 = m.com_velocity_m_per_s[0].powi(2) + m.com_velocity_m_per_s[1].powi(2);
+                    let defl = m.leg_extension_m - m.knee_setpoint_m;
+                    let e_now = 0.5 * mass * v2 + mass * g * m.com_height_m + 0.5 * k * defl * defl
+                        + ground_u;
+                    let target = Self::apex_energy(p, cmd.apex_height_m, cmd.forward_speed_m_per_s);
+                    let de = target + s.loss_estimate_j - e_now;
+                    let r = defl * defl + 2.0 * de / k;
+                    let s1 = m.leg_extension_m + r.max(0.0).sqrt();
+                    let [lo, hi] = p.setpoint_range_m;
+                    s.setpoint_m = s1.clamp(lo, hi);
+                    s.last_target_energy_j = target;
+                    s.last_energy_request_j = de;
+                    s.phase = Phase::Thrust;
+                    s.phase_start_s = t;
+                }
+            }
+            Phase::Thrust => {
+                if !m.in_contact {
+                    s.phase = Phase::Flight;
+                    s.phase_start_s = t;
+                    s.stance_duration_s = t - s.touchdown_s;
+                    s.hops += 1;
+                    s.flight_max_height_m = f64::NEG_INFINITY;
+                    s.flight_apex_energy_j = 0.0;
+                    self.schedule.liftoff(&p.schedule);
+                    // New stiffness only now, in flight.
+                    s.stiffness_n_per_m = self.schedule.leg_stiffness_n_per_m(&p.schedule);
+                }
+            }
+        }
+        if s.phase != Phase::Flight {
+            self.schedule.stance_sample(
+                &p.schedule,
+                m.foot_normal_force_n,
+                m.foot_penetration_m,
+                m.foot_penetration_rate_m_per_s,
+            );
+        }
+
+        let lim = p.hip_torque_limit_n_m;
+        let mut out = HopOutput {
+            phase: s.phase,
+            knee_stiffness_n_per_m: s.stiffness_n_per_m,
+            knee_damping_n_s_per_m: p.knee_damping_n_s_per_m,
+            energy_request_j: s.last_energy_request_j,
+            ..HopOutput::default()
+        };
+        match s.phase {
+            Phase::Flight => {
+                // Set-point back to rest for the next touchdown.
+                let step = p.setpoint_return_rate_m_per_s * dt_s;
+                s.setpoint_m -= s.setpoint_m.clamp(-step, step);
+                let ts = if s.stance_duration_s > 0.0 {
+                    s.stance_duration_s
+                } else {
+                    p.initial_stance_duration_s
+                };
+                let v = m.com_velocity_m_per_s[0];
+                let xf = v * ts / 2.0
+                    + p.speed_gain_s * (v - cmd.forward_speed_m_per_s)
+                    + s.placement_bias_m;
+                let l = m.leg_length_m.max(0.1 * p.leg_rest_length_m);
+                let target = (xf / l)
+                    .clamp(-1.0, 1.0)
+                    .asin()
+                    .clamp(-p.max_leg_angle_rad, p.max_leg_angle_rad);
+                out.leg_angle_target_rad = target;
+                out.hip_torque_n_m = (p.flight_angle_gain_n_m_per_rad * (target - m.leg_angle_rad)
+                    - p.flight_rate_gain_n_m_s_per_rad * m.leg_angle_rate_rad_per_s)
+                    .clamp(-lim, lim);
+            }
+            Phase::Compression | Phase::Thrust => {
+                out.leg_angle_target_rad = m.leg_angle_rad;
+                out.hip_torque_n_m = (p.attitude_gain_n_m_per_rad
+                    * (m.body_pitch_rad - cmd.body_pitch_rad)
+                    + p.attitude_rate_gain_n_m_s_per_rad * m.body_pitch_rate_rad_per_s)
+                    .clamp(-lim, lim);
+            }
+        }
+        out.knee_setpoint_m = s.setpoint_m;
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_bad_input_is_refused() {
+        let p = RaibertParams::default();
+        p.validate().unwrap();
+        let mut c = RaibertController::new();
+        let before = c.snapshot();
+        let m = HopMeasurement {
+            body_height_m: f64::NAN,
+            ..HopMeasurement::default()
+        };
+        assert!(c.step(&m, &HopCommand::default(), &p, 1e-3).is_err());
+        assert!(c
+            .step(&HopMeasurement::default(), &HopCommand::default(), &p, 0.0)
+            .is_err());
+        assert_eq!(c.snapshot(), before);
+        let bad = RaibertParams {
+            total_mass_kg: -1.0,
+            ..p
+        };
+        assert!(bad.validate().is_err());
+    }
+
+    #[test]
+    fn exact_energy_setpoint_for_ideal_spring() {
+        // At the bottom, the set-point jump adds ΔE to ½ K (e − s)².
+        let p = RaibertParams {
+            loss_adaptation_gain: 0.0,
+            ..RaibertParams::default()
+        };
+        let mut c = RaibertController::new();
+        let cmd = HopCommand::default();
+        let mut m = HopMeasurement {
+            body_height_m: 1.0,
+            com_height_m: 0.95,
+            leg_length_m: 0.92,
+            leg_extension_m: -0.08,
+            leg_extension_rate_m_per_s: -0.1,
+            knee_stiffness_n_per_m: 1.0e4,
+            in_contact: true,
+            ..HopMeasurement::default()
+        };
+        c.step(&m, &cmd, &p, 1e-3).unwrap();
+        for _ in 0..20 {
+            c.step(&m, &cmd, &p, 1e-3).unwrap();
+        }
+        m.leg_extension_rate_m_per_s = 0.0;
+        let out = c.step(&m, &cmd, &p, 1e-3).unwrap();
+        assert_eq!(out.phase, Phase::Thrust);
+        let k = 1.0e4;
+        let gained = 0.5 * k * (m.leg_extension_m - out.knee_setpoint_m).powi(2)
+            - 0.5 * k * m.leg_extension_m.powi(2);
+        assert!((gained - out.energy_request_j).abs() < 1e-9, "{gained} vs {}", out.energy_request_j);
+    }
+}

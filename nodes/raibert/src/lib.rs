@@ -1,0 +1,15 @@
+//! Raibert hop control (Raibert, *Legged Robots That Balance*, 1986) with the seed 001 §4.3
+//! energy modification, and the terrain-adaptation stiffness schedule (seed 001 §2).
+//! Pure: time is the `dt_s` argument; no DDS, clock or I/O.
+
+pub mod controller;
+pub mod schedule;
+
+pub use controller::{
+    HopCommand, HopMeasurement, HopOutput, Phase, RaibertController, RaibertError, RaibertParams,
+    RaibertParamsError, RaibertState,
+};
+pub use schedule::{
+    GroundEstimate, GroundStiffnessEstimator, ScheduleParams, ScheduleParamsError,
+    StiffnessSchedule, StiffnessScheduleState,
+};
