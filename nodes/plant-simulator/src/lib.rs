@@ -80,6 +80,28 @@ pub struct LoopParams {
     pub lockstep: LockstepParams,
 }
 
+/// `impl_loop_params!(MyPlantParams)` gives a plant node's params struct `fn loop_params(&self) -> LoopParams`,
+/// copied from its flat timing fields (`mode`, `plant_rate_hz`, `publish_rate_hz`, `command_rate_hz`,
+/// `clock_rate_hz`, `sim_duration_s`, `lockstep`), so no plant writes the copy by hand.
+#[macro_export]
+macro_rules! impl_loop_params {
+    ($t:ty) => {
+        impl $t {
+            fn loop_params(&self) -> $crate::LoopParams {
+                $crate::LoopParams {
+                    mode: self.mode,
+                    plant_rate_hz: self.plant_rate_hz,
+                    publish_rate_hz: self.publish_rate_hz,
+                    command_rate_hz: self.command_rate_hz,
+                    clock_rate_hz: self.clock_rate_hz,
+                    sim_duration_s: self.sim_duration_s,
+                    lockstep: self.lockstep.clone(),
+                }
+            }
+        }
+    };
+}
+
 /// Periods in integer ns, checked to divide each other.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Periods {

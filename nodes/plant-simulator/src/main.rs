@@ -3,7 +3,7 @@
 //! The physics is `sim_plant`; this file only wires topics and parameters.
 
 use anyhow::Context as _;
-use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, LoopParams, Mode, Plant, SafeCommand};
+use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::{SeaParams, SeaPlant, SeaPlantState};
 use tendon_msgs::{
@@ -49,19 +49,7 @@ impl Default for PlantNodeParams {
     }
 }
 
-impl PlantNodeParams {
-    fn loop_params(&self) -> LoopParams {
-        LoopParams {
-            mode: self.mode,
-            plant_rate_hz: self.plant_rate_hz,
-            publish_rate_hz: self.publish_rate_hz,
-            command_rate_hz: self.command_rate_hz,
-            clock_rate_hz: self.clock_rate_hz,
-            sim_duration_s: self.sim_duration_s,
-            lockstep: self.lockstep.clone(),
-        }
-    }
-}
+plant_simulator::impl_loop_params!(PlantNodeParams);
 
 impl NodeParams for PlantNodeParams {
     fn validate(&self) -> Result<(), String> {

@@ -9,7 +9,7 @@
 //! counted) and the safe command applies: `hold_last`, or `zero` (τ1 = 0, x3 held where it is).
 
 use anyhow::Context as _;
-use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, LoopParams, Mode, Plant, SafeCommand};
+use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::amasc::{
     AmascEffects, AmascInput, AmascParams, AmascPlant, AmascState as PlantState, ImposedMotion, PlantMode, SpringLaw,
@@ -90,19 +90,9 @@ impl Default for AmascPlantParams {
     }
 }
 
-impl AmascPlantParams {
-    fn loop_params(&self) -> LoopParams {
-        LoopParams {
-            mode: self.mode,
-            plant_rate_hz: self.plant_rate_hz,
-            publish_rate_hz: self.publish_rate_hz,
-            command_rate_hz: self.command_rate_hz,
-            clock_rate_hz: self.clock_rate_hz,
-            sim_duration_s: self.sim_duration_s,
-            lockstep: self.lockstep.clone(),
-        }
-    }
+plant_simulator::impl_loop_params!(AmascPlantParams);
 
+impl AmascPlantParams {
     fn amasc(&self) -> AmascParams {
         let mut a = AmascParams {
             pretension_range_m: self.pretension_range_m,

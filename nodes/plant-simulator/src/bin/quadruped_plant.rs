@@ -10,7 +10,7 @@
 //! The run ends early if the robot falls (|pitch| > 1.2 rad or hips below 1 cm).
 
 use anyhow::Context as _;
-use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, LoopParams, Mode, Plant, SafeCommand};
+use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::quadruped::{
     cost_of_transport, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, QuadrupedState as PlantState,
@@ -71,19 +71,9 @@ impl Default for QuadrupedPlantParams {
     }
 }
 
-impl QuadrupedPlantParams {
-    fn loop_params(&self) -> LoopParams {
-        LoopParams {
-            mode: self.mode,
-            plant_rate_hz: self.plant_rate_hz,
-            publish_rate_hz: self.publish_rate_hz,
-            command_rate_hz: self.command_rate_hz,
-            clock_rate_hz: self.clock_rate_hz,
-            sim_duration_s: self.sim_duration_s,
-            lockstep: self.lockstep.clone(),
-        }
-    }
+plant_simulator::impl_loop_params!(QuadrupedPlantParams);
 
+impl QuadrupedPlantParams {
     /// The plant parameters in force: variant springs, time step from `plant_rate_hz`.
     fn plant_params(&self) -> QuadrupedParams {
         let mut q = self.quadruped;

@@ -9,7 +9,7 @@
 //! measured x_d). Set points outside the stroke are clamped by the plant (the servo's end stops).
 
 use anyhow::Context as _;
-use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, LoopParams, Mode, Plant, SafeCommand};
+use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::virtual_leg::{VirtualLegParams, VirtualLegPlant};
 use tendon_msgs::{
@@ -64,19 +64,7 @@ impl Default for LegPlantParams {
     }
 }
 
-impl LegPlantParams {
-    fn loop_params(&self) -> LoopParams {
-        LoopParams {
-            mode: self.mode,
-            plant_rate_hz: self.plant_rate_hz,
-            publish_rate_hz: self.publish_rate_hz,
-            command_rate_hz: self.command_rate_hz,
-            clock_rate_hz: self.clock_rate_hz,
-            sim_duration_s: self.sim_duration_s,
-            lockstep: self.lockstep.clone(),
-        }
-    }
-}
+plant_simulator::impl_loop_params!(LegPlantParams);
 
 impl NodeParams for LegPlantParams {
     fn validate(&self) -> Result<(), String> {
