@@ -1,92 +1,20 @@
-//! Stiffness scheduler node (AMASC part): `stiffness_command` (`tendon_msgs/msg/StiffnessCommand`, from
-//! any publisher — rclpy, `tendon topic pub`, `tendon_probe`) and the `profile`'s own requests →
-//! [`amasc_control::StiffnessScheduler`] → `impedance` (`tendon_msgs/msg/AmascImpedance`: ramped K*,
-//! b*, x2*, the rate-limited pretension target, scheduled and achieved stiffness).
-//!
-//! Chained lockstep: answers each `state` on its tick grid with an `impedance` stamped the same t_k
-//! (the set-point node waits for it). A command with NaN/inf fields, K* ≤ 0, negative damping or
-//! ramp is refused with a logged reason (the schedule continues); a K* outside the mechanism's range
-//! is accepted, its pretension clamped to the range with a logged warning, and handed to the set-point
-//! law to emulate (eq. 7).
+//! The AMASC part of the scheduler (profile `direct`): `state` (`AmascState`) and
+//! `stiffness_command` → [`amasc_control::StiffnessScheduler`] → `impedance` (`AmascImpedance`).
 
 use std::time::Duration;
 
-use amasc_control::{
-    calibration::{self, Calibration},
-    profile::{DirectParams, DirectProfile, ProfileKind},
-    ScheduleStatus, SchedulerParams, StiffnessRequest, StiffnessScheduler,
-};
+use amasc_control::{profile::DirectProfile, ScheduleStatus, SchedulerParams, StiffnessRequest, StiffnessScheduler};
 use anyhow::{bail, Context as _};
-use serde::{Deserialize, Serialize};
 use tendon_msgs::{
     msg::{AmascImpedance, AmascState, StiffnessCommand},
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
     lockstep::{period_ns, Stamped},
-    qos, NodeParams, Runtime, Wait,
+    qos, Runtime, Wait,
 };
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SchedulerNodeParams {
-    /// Tick rate, Hz (1 kHz: the set-point law's rate).
-    rate_hz: f64,
-    /// Lockstep (reliable state, answer every tick) or real time.
-    lockstep: bool,
-    /// Wait this long (wall) for the plant before giving up, s.
-    startup_timeout_s: f64,
-    /// Where requests come from besides live commands.
-    profile: ProfileKind,
-    /// `direct` profile: timed requests.
-    direct: DirectParams,
-    /// Which fits to use (`small_deflection` default; `bench_fit`; `params` = `scheduler.*` as given).
-    calibration: Calibration,
-    /// `a1` of the plant's fiberglass plates for the calibration, N/m (bench 3000, running 30000).
-    fiberglass_rate_n_per_m: f64,
-    /// The scheduler law (joint, fits, inversion `closed_form` | `numerical`, range, rate limit).
-    scheduler: SchedulerParams,
-}
-
-impl Default for SchedulerNodeParams {
-    fn default() -> Self {
-        SchedulerNodeParams {
-            rate_hz: 1000.0,
-            lockstep: true,
-            startup_timeout_s: 30.0,
-            profile: ProfileKind::Direct,
-            direct: DirectParams::default(),
-            calibration: Calibration::SmallDeflection,
-            fiberglass_rate_n_per_m: sim_plant::amasc::BENCH_FIBERGLASS_RATE_N_PER_M,
-            scheduler: SchedulerParams::default(),
-        }
-    }
-}
-
-impl SchedulerNodeParams {
-    /// The scheduler params with the calibration applied.
-    fn law(&self) -> Result<SchedulerParams, String> {
-        let mut s = self.scheduler.clone();
-        if let Some((three, plate)) =
-            calibration::fits(self.calibration, self.fiberglass_rate_n_per_m, s.pretension_range_m).map_err(|e| e.to_string())?
-        {
-            s.k_eff_fit = three;
-            s.spring_fit = plate;
-        }
-        Ok(s)
-    }
-}
-
-impl NodeParams for SchedulerNodeParams {
-    fn validate(&self) -> Result<(), String> {
-        period_ns(self.rate_hz).ok_or(format!("rate_hz must be finite and > 0, got {}", self.rate_hz))?;
-        if !(self.fiberglass_rate_n_per_m.is_finite() && self.fiberglass_rate_n_per_m > 0.0) {
-            return Err(format!("fiberglass_rate_n_per_m must be finite and > 0, got {}", self.fiberglass_rate_n_per_m));
-        }
-        self.direct.validate()?;
-        self.law()?.validate().map_err(|e| e.to_string())
-    }
-}
+use crate::SchedulerNodeParams;
 
 fn status_name(s: &ScheduleStatus) -> &'static str {
     match s {
@@ -96,12 +24,6 @@ fn status_name(s: &ScheduleStatus) -> &'static str {
     }
 }
 
-fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] stiffness_scheduler_node: {e:#}");
-        std::process::exit(1);
-    }
-}
 
 /// Accept one request; logs why it was refused or clamped.
 fn accept(
@@ -133,8 +55,8 @@ fn accept(
     }
 }
 
-fn run() -> anyhow::Result<()> {
-    let mut rt = Runtime::<SchedulerNodeParams>::from_env("stiffness_scheduler")?;
+/// The `direct` profile: AMASC state in, AMASC impedance out (chained lockstep).
+pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
     let p = rt.params().get();
     let law = p.law().map_err(anyhow::Error::msg).context("scheduler parameters")?;
     let state_q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
@@ -205,12 +127,8 @@ fn run() -> anyhow::Result<()> {
             let x3 = s.pretension_m;
             let [lo, hi] = law.pretension_range_m;
             let k_now = law.model_stiffness_n_per_m(if x3.is_finite() { x3.clamp(lo, hi) } else { lo });
-            match p.profile {
-                ProfileKind::Direct => {
-                    for req in direct.due(&p.direct, &law.joint, (t_ns - t0) as f64 / 1e9, k_now) {
-                        accept(&rt, &mut sched, &law, &req, "direct profile", &mut requested);
-                    }
-                }
+            for req in direct.due(&p.direct, &law.joint, (t_ns - t0) as f64 / 1e9, k_now) {
+                accept(&rt, &mut sched, &law, &req, "direct profile", &mut requested);
             }
             let mut msg = AmascImpedance {
                 header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
