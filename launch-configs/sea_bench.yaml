@@ -4,7 +4,8 @@
 #       excitation:=multisine excitation_target:=force_reference excitation_rms:=20.0 f_max_hz:=30.0
 # (inside a private network namespace: scripts/in-netns.sh). Friction on = the capstan/Stribeck
 # Bowden model of sim_plant::SeaEffects::bowden (bend 1.5708 = the 90°/0.8 m standard course,
-# 3.14159 = the 180°/0.4 m excessive one; 0 = friction off).
+# 3.14159 = the 180°/0.4 m excessive one; 0 = friction off). Output impedance (§4.3.3, imposed motion):
+#   tendon launch launch-configs/sea_bench.yaml mode:=zero_force excitation:=none load:=imposed imposed_output:=multisine
 launch:
   - arg: {name: record, default: "true"}
   - arg: {name: bag_dir, default: ../bags/}
@@ -26,6 +27,14 @@ launch:
   - arg: {name: ki_v_per_m_s, default: "293300.0"}
   - arg: {name: kd_v_s_per_m, default: "85.5"}
   - arg: {name: spring_stiffness_n_per_m, default: "70600.0"}  # c_s the controller assumes (must match spring)
+  # Output load: clamped (fixed output, §4.3.2) | imposed (x3(t) moved from outside, §4.3.3 "by hand").
+  # imposed needs imposed_output:=sine|multisine (plant_simulator's imposed_output.*; off = none).
+  - arg: {name: load, default: clamped}
+  - arg: {name: imposed_output, default: "off"}            # off | sine | multisine (0.7-4 Hz band, hand-like)
+  - arg: {name: imposed_amplitude_m, default: "0.005"}     # peak |x3| on the 0.047 m disk (5 mm ≈ 6°)
+  - arg: {name: imposed_frequency_hz, default: "4.0"}      # sine
+  - arg: {name: imposed_f_min_hz, default: "0.7"}          # multisine band
+  - arg: {name: imposed_f_max_hz, default: "4.0"}
   - node:
       exec: plant_simulator
       name: plant
@@ -43,6 +52,12 @@ launch:
         - {name: sea.effects.static_friction_ratio, value: $(var static_friction_ratio)}
         - {name: sea.effects.coulomb_velocity_scale_m_per_s, value: $(var friction_velocity_scale)}
         - {name: lockstep.safe_command, value: hold_last}
+        - {name: sea.load.kind, value: $(var load)}
+        - {name: imposed_output.kind, value: $(var imposed_output)}
+        - {name: imposed_output.amplitude_m, value: $(var imposed_amplitude_m)}
+        - {name: imposed_output.frequency_hz, value: $(var imposed_frequency_hz)}
+        - {name: imposed_output.f_min_hz, value: $(var imposed_f_min_hz)}
+        - {name: imposed_output.f_max_hz, value: $(var imposed_f_max_hz)}
   - node:
       exec: sea_impedance_node
       name: sea_controller

@@ -2,7 +2,9 @@
 # and the variable-stiffness controller (TBA or SFA), in lockstep.
 #   tendon launch launch-configs/virtual_leg.yaml                        # standing, K 20 -> 5 -> 20 kN/m (§4.1)
 #   tendon launch launch-configs/virtual_leg.yaml scenario:=drop stiffness_source:=phase_profile sim_duration_s:=1.5
-#       (§4.2: dropped from 3 cm; 10 kN/m at touchdown, ramp to 20 kN/m over 0.2 s, started by contact)
+#       (§4.2: dropped from 3 cm; 10 kN/m at touchdown, ramp to 20 kN/m over 0.2 s, started by contact;
+#        the profile inside virtual_leg_node. The landing through the stiffness scheduler node is
+#        launch-configs/virtual_leg_landing.yaml, which experiment virtual_leg_landing runs.)
 # (inside a private network namespace: scripts/in-netns.sh). A StiffnessCommand on /leg/stiffness_command
 # overrides the schedule/profile from its stamp on.
 launch:

@@ -1,8 +1,9 @@
 //! Recording and replay over DDS, each test in its own private network namespace: a launch records
 //! exactly what was published, a 10 × 1 kHz load is recorded without a drop, a SIGKILLed recorder
-//! loses at most its last ~100 ms, split bags read as one, real rosbag2 bags are listed right,
-//! replay reproduces count/order/payload and timing, replay drives a controller to the same
-//! commands, and bad input fails cleanly.
+//! loses at most its last ~100 ms, a frozen recorder resumes and reports exactly what it missed,
+//! split bags read as one, real rosbag2 bags are listed right, replay reproduces
+//! count/order/payload and timing, replay drives a controller to the same commands, and bad input
+//! fails cleanly.
 
 use std::{
     collections::BTreeMap,
@@ -190,6 +191,76 @@ fn ten_topics_at_1khz_are_recorded_without_a_drop() -> Result<()> {
         let seqs: Vec<u64> = payloads(&bag, t)?.iter().filter_map(|p| blast_seq(p)).collect();
         ensure!(seqs == (0..2000).collect::<Vec<u64>>(), "{t}: sequence not 0..2000 in order");
     }
+    Ok(())
+}
+
+/// Freezes the recorder (SIGSTOP … SIGCONT, 1 s) while 10 writers publish at 1 kHz. Reliable writers:
+/// every sample arrives after the resume (retransmission), none is reported lost. Best-effort
+/// writers into a 1-deep reader: what the resumed recorder could not take in time is lost, and the
+/// count it reports is exactly what is missing. (Before the rustdds EINTR patch, third_party/rustdds,
+/// the participant's event loop died at SIGCONT and the recorder silently received nothing more.)
+fn freeze_recorder(ns: &Netns, dir: &TestDir, tag: &str, blast_extra: &[&str], rec_extra: &[&str]) -> Result<(Bag, BTreeMap<String, u64>, Value)> {
+    let bag_dir = dir.path().join(format!("{tag}_bag"));
+    let bag_s = bag_dir.display().to_string();
+    let mut args = vec!["--regex", "/blast/.*", "-o", &bag_s];
+    args.extend_from_slice(rec_extra);
+    let mut rec = recorder(ns, dir, &format!("{tag}_rec"), &args)?;
+    let mut bl_args = vec!["--topics", "10", "--rate-hz", "1000", "--duration-s", "4", "--subscribers", "1", "--settle-s", "0.5"];
+    bl_args.extend_from_slice(blast_extra);
+    let mut bl = blaster(ns, dir, &format!("{tag}_blaster"), &bl_args)?;
+    rec.wait_for_output("ready: recording 10 topic(s)", Duration::from_secs(30))?;
+    std::thread::sleep(Duration::from_millis(1500));
+    rec.signal(nix::sys::signal::Signal::SIGSTOP)?;
+    std::thread::sleep(Duration::from_millis(1000));
+    rec.signal(nix::sys::signal::Signal::SIGCONT)?;
+    bl.wait_success(TIMEOUT)?;
+    let published: BTreeMap<String, u64> =
+        summary_of(&bl)?["published"].as_object().context("published")?.iter().map(|(k, v)| (k.clone(), v.as_u64().unwrap_or(0))).collect();
+    rec.interrupt()?;
+    rec.wait_success(Duration::from_secs(30))?;
+    let s = summary_of(&rec)?;
+    Ok((Bag::open(&bag_dir)?, published, s))
+}
+
+#[test]
+fn recorder_survives_a_freeze_and_reports_what_it_missed() -> Result<()> {
+    let _s = serial();
+    let dir = TestDir::new("bag_freeze")?;
+    let ns = Netns::new("bagfreeze")?;
+    ns.assert_isolated()?;
+
+    let (bag, published, s) = freeze_recorder(&ns, &dir, "reliable", &[], &[])?;
+    let counts = topic_counts(&bag);
+    eprintln!("reliable: published {published:?}\nrecorded {counts:?}\nrecorder {s}");
+    ensure!(published.len() == 10 && published.values().all(|n| *n == 4000), "blaster: {published:?}");
+    ensure!(counts == published, "reliable: recorded {counts:?} != published {published:?}");
+    ensure!(s["drops"] == 0, "reliable: recorder reports drops: {s}");
+    for t in published.keys() {
+        // Log time is receive time (as rosbag2): samples repaired after the resume may be logged
+        // after later ones that were held back, so compare as a set.
+        let mut seqs: Vec<u64> = payloads(&bag, t)?.iter().filter_map(|p| blast_seq(p)).collect();
+        let reordered = seqs.windows(2).filter(|w| w[0] > w[1]).count();
+        seqs.sort_unstable();
+        ensure!(seqs == (0..4000).collect::<Vec<u64>>(), "{t}: not every sample 0..4000 exactly once");
+        eprintln!("{t}: all 4000, {reordered} log-time inversions");
+    }
+
+    let (bag, published, s) = freeze_recorder(&ns, &dir, "besteffort", &["--best-effort"], &["--reader-depth", "1"])?;
+    let counts = topic_counts(&bag);
+    eprintln!("best effort: published {published:?}\nrecorded {counts:?}\nrecorder {s}");
+    let mut lost_total = 0;
+    for (t, n) in &published {
+        let got = counts.get(t).copied().unwrap_or(0);
+        let drops = s["drops_per_topic"][t.as_str()].as_u64().unwrap_or(0);
+        ensure!(got + drops == *n, "{t}: recorded {got} + reported drops {drops} != published {n}");
+        let seqs: Vec<u64> = payloads(&bag, t)?.iter().filter_map(|p| blast_seq(p)).collect();
+        ensure!(seqs.windows(2).all(|w| w[0] < w[1]), "{t}: recorded sequence not increasing (duplicates?)");
+        // Received after the resume, up to the end: the recorder did not stall.
+        ensure!(seqs.last() == Some(&(n - 1)), "{t}: last recorded seq {:?}, published {n}", seqs.last());
+        lost_total += drops;
+    }
+    ensure!(lost_total > 0, "a 1 s freeze into 1-deep best-effort readers lost nothing: the test proves nothing");
+    ensure!(s["drops"].as_u64() == Some(lost_total), "summary drops {} != per-topic sum {lost_total}", s["drops"]);
     Ok(())
 }
 

@@ -1,14 +1,16 @@
 //! Issue 7 through the stack: the seed 002 quadruped experiments (`quadruped_sweep`,
 //! `quadruped_de_fit`, `cpg_gait_switch`) run as `tendon experiment NAME --out DIR` inside a private
-//! network namespace; their figures are asserted with numbers. `cpg_gait_switch` states one figure
-//! that does not hold by design (the issue's 1 s phase settling with the paper's α_φ = 1: measured
-//! ≈ 1.4 s, explained in the experiment's notes), so that test checks figures, not the exit code.
+//! network namespace; their figures are asserted with numbers. `cpg_gait_switch` states three figures
+//! that do not hold with the paper's α_φ = 1 (a switch within 1 s: 1.35 s, worst gait pair 1.69 s;
+//! random-start convergence within 5 cycles at 4 Hz: 12.6), asserted as measured, plus the smallest
+//! α_φ meeting both (2.55) and, with the venv, the pronk → trot switch sent live from rclpy.
+//! `quadruped_stiffness_schedule`: the scheduler's `frequency` profile against the fixed variants.
 
 use std::time::Duration;
 
 use anyhow::{ensure, Context, Result};
 use serde_json::Value;
-use tendon_tests::{bin, Netns, Proc, TestDir};
+use tendon_tests::{bin, repo_root, Netns, Proc, TestDir};
 
 /// One experiment at a time: they share two cores with the rest of the suite.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -97,13 +99,52 @@ fn quadruped_de_fit_recovers_hidden_damping() -> Result<()> {
 #[test]
 fn cpg_gait_switch_settles_as_measured() -> Result<()> {
     let (r, _) = experiment("cpg_gait_switch", &[])?;
-    // The one stated figure that does not hold (see the module doc): asserted as measured.
+    // The stated figures that do not hold with the paper's α_φ = 1 (see the module doc): asserted as measured.
+    let stated = ["gait_switch_phase_settle_s_alpha1", "worst_switch_any_gait_pair_s_alpha1", "random_start_worst_cycles_4hz_alpha1"];
     let (t1, holds) = fig(&r, "gait_switch_phase_settle_s_alpha1")?;
     ensure!(!holds && (1.03..=1.75).contains(&t1), "α_φ = 1 switch settled in {t1} s");
-    all_hold(&r, &["gait_switch_phase_settle_s_alpha1"])?;
-    let (t3, _) = fig(&r, "gait_switch_phase_settle_s_alpha3")?;
-    ensure!(t3 <= 1.0, "α_φ = 3 switch settled in {t3} s");
+    let (w1, _) = fig(&r, "worst_switch_any_gait_pair_s_alpha1")?;
+    ensure!((1.03..=1.75).contains(&w1), "α_φ = 1 worst switch {w1} s");
+    let (c4, _) = fig(&r, "random_start_worst_cycles_4hz_alpha1")?;
+    ensure!(c4 > 5.0, "α_φ = 1 at 4 Hz converged within {c4} cycles: the 5-cycle claim would hold");
+    all_hold(&r, &stated)?;
+    let (c1, _) = fig(&r, "random_start_worst_cycles_1hz_alpha1")?;
+    ensure!(c1 <= 5.0, "α_φ = 1 at 1 Hz: {c1} cycles");
+    // The smallest α_φ meeting both targets (measured 2.55) meets them through the stack too.
+    let (a_min, _) = fig(&r, "smallest_alpha_phi_meeting_both_targets")?;
+    ensure!((2.0..=3.2).contains(&a_min), "smallest α_φ {a_min}");
+    let (tm, _) = fig(&r, "gait_switch_phase_settle_s_alpha_min")?;
+    ensure!(tm <= 1.0, "α_φ = {a_min} switch settled in {tm} s");
     let (d99, _) = fig(&r, "eq6_duty_factor_99pct_settle_s")?;
     ensure!((d99 - 100f64.ln() / 10.0).abs() <= 0.02, "eq. (6) 99 % in {d99} s");
+    // With the project's venv the pronk -> trot switch also comes live from rclpy
+    // (examples/rclpy/cpg_switch_gait.py); the bag shows ψ_pronk before it and ψ_trot after it.
+    if repo_root().join(".venv/bin/python3").is_file() || std::env::var_os("TENDON_RCLPY_PYTHON").is_some() {
+        let (before, _) = fig(&r, "rclpy_pronk_phase_error_before_switch_rad")?;
+        let (after, _) = fig(&r, "rclpy_trot_phase_error_from_2s_after_switch_rad")?;
+        let (ts, _) = fig(&r, "rclpy_switch_phase_settle_s_alpha1")?;
+        eprintln!("rclpy switch: pronk error before {before:.2e} rad, trot error after {after:.4} rad, settled in {ts:.2} s");
+        ensure!(before <= 0.05 && after <= 0.05, "rclpy switch: before {before} rad, after {after} rad");
+        ensure!((ts - t1).abs() <= 0.1, "rclpy switch settled in {ts} s, scheduled switch in {t1} s");
+    }
+    Ok(())
+}
+
+/// Issue 7, stiffness scheduling: trot 4 → 3 Hz with the scheduler's `frequency` profile picking
+/// the leg variant from the sweep table (S3 → S1); after the change the speed matches the fastest
+/// fixed variant at 3 Hz (measured 0.436 vs S1 0.439 m/s; keeping S3 gives 0.259).
+#[test]
+fn quadruped_stiffness_schedule_matches_best_fixed_variant() -> Result<()> {
+    let (r, ok) = experiment("quadruped_stiffness_schedule", &[])?;
+    all_hold(&r, &[])?;
+    ensure!(ok, "quadruped_stiffness_schedule exited non-zero although every figure holds");
+    let (e, _) = fig(&r, "scheduled_speed_after_vs_best_fixed_rel_error")?;
+    ensure!(e <= 0.10, "scheduled speed differs from the best fixed variant's by {:.1} %", 100.0 * e);
+    let (gain, _) = fig(&r, "scheduled_gain_over_keeping_s3_pct")?;
+    ensure!(gain >= 10.0, "scheduling gained only {gain:.1} % over keeping S3");
+    let (d, _) = fig(&r, "leg_change_after_frequency_change_s")?;
+    ensure!(d <= 1.0, "legs changed {d} s after the frequency change");
+    let changes = r["data"]["plant_leg_changes"].as_array().context("plant_leg_changes")?;
+    ensure!(changes.len() == 4 && changes.iter().all(|c| c["variant"] == "S1"), "leg changes {changes:?}");
     Ok(())
 }

@@ -72,7 +72,13 @@ fn sea_force_bandwidth_holds() -> Result<()> {
 #[test]
 fn sea_output_impedance_holds() -> Result<()> {
     let r = experiment("sea_output_impedance")?;
-    ensure!(figure(&r, "library harness (plant_simulator has no imposed-motion load): min impedance reduction")? >= 10.0);
+    // Through the stack: plant_simulator moves x3 (imposed_output), sea_impedance_node in zero_force vs u = 0.
+    let db = figure(&r, "stack: min impedance reduction zero-force vs uncontrolled over 0.7-4 Hz")?;
+    ensure!(db >= 10.0, "impedance reduction {db} dB < 10 dB (seed 003 §5.2.3)");
+    let peak = figure(&r, "stack: peak |torque| under 4 Hz imposed motion, zero-force, stick on")?;
+    ensure!(peak > 0.0 && peak < 2.5, "stick torque peak {peak} % of 30 N m (paper < 2.5 %)");
+    let lib = figure(&r, "stack 4 Hz reduction − library harness")?;
+    ensure!(lib.abs() < 1.0, "stack and library harness disagree by {lib} dB at 4 Hz");
     Ok(())
 }
 
@@ -99,7 +105,15 @@ fn virtual_leg_tracking_holds() -> Result<()> {
 #[test]
 fn virtual_leg_landing_holds() -> Result<()> {
     let r = experiment("virtual_leg_landing")?;
-    ensure!(figure(&r, "peak GRF: variable stiffness / position control")? < 1.0);
+    // Through stiffness_scheduler_node (profile phase) -> virtual_leg_node, every tick.
+    ensure!(figure(&r, "ticks without a scheduler answer")? == 0.0, "a tick went without the scheduler's K");
+    ensure!(figure(&r, "max |K in /leg/command − scheduler's K|")? <= 1e-9);
+    ensure!((figure(&r, "K at touchdown")? - 10e3).abs() < 1e-3 && (figure(&r, "stance stiffness reached after the ramp")? - 20e3).abs() < 1e-3);
+    let peak = figure(&r, "peak GRF, variable stiffness")?;
+    let peak_pos = figure(&r, "peak GRF, position-controlled leg")?;
+    ensure!(peak < 0.95 * peak_pos, "peak GRF {peak} N vs position-held {peak_pos} N");
+    ensure!(figure(&r, "max dGRF/dt: variable stiffness / position control")? < 0.95);
+    ensure!(figure(&r, "max |GRF(scheduler chain) − GRF(profile inside virtual_leg_node)|")? <= 1e-6);
     Ok(())
 }
 

@@ -4,12 +4,18 @@
 //!
 //! For a gait frequency f, each variant's metric is interpolated linearly between the two table
 //! frequencies that bracket f (held constant beyond the table's ends); the variant with the best
-//! interpolated metric wins (highest speed, or lowest COT among runs that move). The scheduler node
-//! that switches legs/stiffness at run time uses this (wiring it is a later issue).
+//! interpolated metric wins (highest speed, or lowest COT among runs that move). The stiffness
+//! scheduler's `frequency` profile (`stiffness_scheduler_node`, `frequency.rs`) uses this at run time.
 
 use crate::params::LegVariant;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+/// The shipped table: `nodes/cpg/data/sweep_table.json`, written by `tendon experiment
+/// quadruped_sweep` (the paper's durations, Table I, S1/S2/S3 × pronk/trot × 1–4 Hz). Trot speeds,
+/// m/s — 1 Hz: S3 0.091, S1 0.079, S2 0.037; 2 Hz: S1 0.135, S3 0.129, S2 0.053; 3 Hz: S1 0.430,
+/// S2 0.298, S3 0.202; 4 Hz: S3 0.497, S1 0.484, S2 0.329.
+pub const DEFAULT_SWEEP_TABLE_JSON: &str = include_str!("../data/sweep_table.json");
 
 /// One trot run of the sweep (extra fields of the table's rows are ignored).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -221,6 +227,17 @@ mod tests {
         // Beyond the table: held.
         assert_eq!(s.predict(S2, 10.0), Some((0.30, 1.5)));
         assert!(matches!(s.choose(f64::NAN, Objective::Speed), Err(ScheduleError::BadFrequency { .. })));
+    }
+
+    #[test]
+    fn shipped_table_parses_and_the_best_variant_changes_with_frequency() {
+        let Ok(s) = FrequencySchedule::from_sweep_json(DEFAULT_SWEEP_TABLE_JSON) else { panic!("shipped table refused") };
+        assert_eq!(s.entries().len(), 12);
+        let best: Vec<LegVariant> = [1.0, 2.0, 3.0, 4.0]
+            .iter()
+            .filter_map(|&f| s.choose(f, Objective::Speed).ok().map(|c| c.variant))
+            .collect();
+        assert_eq!(best, vec![S3, S1, S1, S3]);
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! here ψ is smoothed the same way (through its per-leg offsets), so a gait switch moves the
 //! targets, never the phases. Defaults: Table I ([`CpgParams`]).
 
+pub mod convergence;
 mod cpg;
 mod diagram;
 pub mod frequency_schedule;

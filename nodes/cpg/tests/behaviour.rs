@@ -3,6 +3,7 @@
 
 mod common;
 use common::{phase_error, settle_time_s};
+use cpg::convergence;
 use cpg::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -317,4 +318,57 @@ fn gait_diagram_of_steady_trot_has_duty_factor_and_diagonal_pairs() {
     let fr_first = fr.iter().copied().find(|&t| t > 0.1).unwrap_or(f64::NAN);
     println!("FL touchdown at {fl_second:.2} s, FR at {fr_first:.2} s");
     assert!(((fl_second - fr_first).abs() - 0.5).abs() <= 0.011);
+}
+
+#[test]
+fn smallest_alpha_phi_meeting_issue_7_targets() {
+    // Issue 7: a gait switch settles within 1 s; from random phases within 5 cycles at every
+    // f ∈ {1, 2, 3, 4} Hz and gait. The paper's α_φ = 1 meets neither at 4 Hz; report both.
+    let base = CpgParams::default();
+    let freqs = [1.0, 2.0, 3.0, 4.0];
+    let (starts, seed) = (100, 2);
+    let paper = convergence::evaluate(&base, 1.0, &freqs, starts, seed, TOL_RAD, 10.0);
+    println!("α_φ = 1 (paper): {paper:?}");
+    assert!(paper.pronk_to_trot_switch_s > 1.0 && paper.pronk_to_trot_switch_s <= 1.45);
+    assert!(paper.worst_switch_s > 1.0 && paper.worst_switch_s <= 1.75);
+    assert!(!paper.meets(1.0, 5.0));
+    assert!(
+        paper.worst_random_start_cycles[0].1 <= 5.0,
+        "1 Hz: {:?}",
+        paper.worst_random_start_cycles
+    );
+    assert!(
+        paper.worst_random_start_cycles[3].1 > 5.0,
+        "4 Hz: {:?}",
+        paper.worst_random_start_cycles
+    );
+    let Some(min) =
+        convergence::smallest_alpha(&base, &freqs, starts, seed, TOL_RAD, 1.0, 5.0, 1.0, 0.05)
+    else {
+        panic!("no α_φ ≤ 10 meets the targets")
+    };
+    println!("smallest α_φ meeting both (to 0.05): {min:?}");
+    assert!(min.meets(1.0, 5.0));
+    let below = convergence::evaluate(
+        &base,
+        min.phase_coupling_gain_per_s - 0.05,
+        &freqs,
+        starts,
+        seed,
+        TOL_RAD,
+        10.0,
+    );
+    println!(
+        "α_φ − 0.05 = {}: meets {}",
+        below.phase_coupling_gain_per_s,
+        below.meets(1.0, 5.0)
+    );
+    assert!(!below.meets(1.0, 5.0));
+    // Random-start times scale as 1/α_φ: the 4 Hz worst sets the bound, α ≈ cycles(α=1) / 5.
+    let predicted = paper.worst_random_start_cycles[3].1 / 5.0;
+    assert!(
+        (min.phase_coupling_gain_per_s - predicted).abs() <= 0.15,
+        "{} vs {predicted}",
+        min.phase_coupling_gain_per_s
+    );
 }

@@ -239,14 +239,34 @@ pub fn read_bag(model: &ModelFile, path: &Path) -> Result<Record, GapError> {
     }
     let mut types = BTreeMap::new();
     for t in &topics {
-        let (name, text) = bag.schema_for(t).ok_or_else(|| GapError::Bag {
-            path: origin.clone(),
-            reason: format!("topic `{t}` is not in the bag (or has no schema)"),
-        })?;
-        let mt = MessageType::from_schema(name, text).map_err(|e| GapError::Bag {
-            path: origin.clone(),
-            reason: format!("schema of `{t}`: {e}"),
-        })?;
+        let present = || {
+            bag.info()
+                .topics
+                .iter()
+                .map(|x| x.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let info = bag
+            .info()
+            .topics
+            .iter()
+            .find(|x| x.name == *t)
+            .ok_or_else(|| GapError::Bag {
+                path: origin.clone(),
+                reason: format!("topic `{t}` is not in the bag (topics: {})", present()),
+            })?;
+        if info.schema.is_empty() {
+            return Err(GapError::Bag {
+                path: origin.clone(),
+                reason: format!("topic `{t}` has no message definition (schema) in the bag"),
+            });
+        }
+        let mt =
+            MessageType::from_schema(&info.type_name, &info.schema).map_err(|e| GapError::Bag {
+                path: origin.clone(),
+                reason: format!("schema of `{t}`: {e}"),
+            })?;
         types.insert(t.clone(), mt);
     }
     // Series per mapped signal: (t, v).

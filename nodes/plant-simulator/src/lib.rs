@@ -12,6 +12,9 @@
 
 use std::time::{Duration, Instant};
 
+/// `imposed_output.*` of the SEA plant node: x3(t) for `SeaLoad::Imposed` (seed 003 §4.3.3).
+pub mod imposed;
+
 use anyhow::bail;
 use serde::{Deserialize, Serialize};
 use tendon_msgs::{

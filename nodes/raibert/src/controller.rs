@@ -4,14 +4,23 @@
 //!   the bottom (`ė ≥ 0`), `Thrust → Flight` at lift-off.
 //! * Hopping height (§4.3): at the bottom the energy needed for the commanded apex height and
 //!   speed is computed, `ΔE = M g z*_com + ½ M v*² + Ê_loss − E_now`,
-//!   `E_now = ½ M |v_com|² + M g z_com + ½ K (e − s)² + ½ k̂_g p²`, and the knee set-point is moved
-//!   so the spring gains exactly `ΔE`: `s₁ = e + sqrt((e − s₀)² + 2ΔE/K)` (instant for an ideal
-//!   knee; the AMASC motor follows at its bandwidth). `Ê_loss` (ours) learns the losses of the rest
+//!   `E_now = ½ M |v_com|² + M g z_com + U_knee + ½ F_n p`, and the knee set-point is moved so
+//!   the spring gains exactly `ΔE`: step `δ` with `F δ + ½ K_t δ² = ΔE` (instant for an ideal
+//!   knee; the AMASC motor follows at its bandwidth). Linear knee ([`RaibertController::step`]):
+//!   `U = ½ K (e − s)²`, `F = K (s − e)`, `K_t = K`, i.e. `s₁ = e + sqrt((e − s₀)² + 2ΔE/K)`;
+//!   nonlinear knee ([`RaibertController::step_with_knee`]): the measured `U, F, K_t` (issue 6: the
+//!   AMASC pulley spring stores 23% more than `½ K_small Δx²` at the running bottom and the linear
+//!   model made the AMASC hop 4 cm higher than the ideal knee, the opposite of Fig. 16). The
+//!   ground term uses this stance's own force and penetration, not the last stance's `k̂_g`. `Ê_loss` (ours) learns the losses of the rest
 //!   of the stance from each apex: `Ê_loss += γ (E*_apex − E_apex)` — `γ = 0` is the paper's law.
 //! * Forward speed: foot placement `x_f = v T_s / 2 + k_v (v − v*)` ahead of the hip, leg angle
 //!   `φ* = asin(x_f / l)`, hip PD on the absolute leg angle in flight.
 //! * Attitude: hip PD on body pitch in stance, `τ = k_p (θ − θ*) + k_d θ̇` (the body feels `−τ`).
-//! * Leg stiffness: from the [`crate::schedule`] (terrain adaptation), changed in flight only.
+//! * Leg stiffness: from the [`crate::schedule`] (terrain adaptation), changed in flight only; the
+//!   knee force and compression of each stance feed its leg correction.
+//! * Touchdown only while the centre of mass is not rising faster than
+//!   `touchdown_max_rise_rate_m_per_s` (a foot ringing on the knee spring after lift-off is not a
+//!   stance).
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -93,6 +102,22 @@ pub struct HopMeasurement {
     pub foot_penetration_rate_m_per_s: f64,
 }
 
+/// What the knee spring does now, beyond the small-signal stiffness in [`HopMeasurement`]
+/// (for a nonlinear knee such as the AMASC pulley spring; from its force model or load cell).
+/// All zero (the default) = a linear spring `K = knee_stiffness_n_per_m` is assumed.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KneeSpringMeasurement {
+    /// Spring force along the leg, + = compressed (pushes the foot out), N (AMASC `−F_eff`).
+    pub force_n: f64,
+    /// Tangent stiffness at the present deflection `∂F/∂Δx`, N/m (AMASC `K_eff(x3, Δx)`).
+    pub tangent_stiffness_n_per_m: f64,
+    /// Energy stored relative to zero deflection, J (AMASC `U(x3+Δx) + U(x3−Δx) − 2U(x3)`).
+    pub energy_j: f64,
+    /// True when the three fields above are measured.
+    pub valid: bool,
+}
+
 /// Controller parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -140,6 +165,11 @@ pub struct RaibertParams {
     pub placement_bias_limit_m: f64,
     /// Contact loss during compression shorter than this is a foot rebound, s.
     pub liftoff_debounce_s: f64,
+    /// A foot contact in flight starts a stance only while the centre of mass rises slower than
+    /// this, m/s (ours, issue 6: the AMASC foot rings on the knee spring after lift-off, 13.7 Hz
+    /// at 7.4 kN/m, and re-touched the ground 2 ms into the flight with the body still rising at
+    /// 0.97 m/s; that "stance" split every flight in two). ∞ = any contact.
+    pub touchdown_max_rise_rate_m_per_s: f64,
     /// Terrain-adaptation schedule.
     pub schedule: ScheduleParams,
 }
@@ -166,6 +196,7 @@ impl Default for RaibertParams {
             knee_damping_n_s_per_m: 38.0,
             min_compression_s: 0.01,
             liftoff_debounce_s: 0.02,
+            touchdown_max_rise_rate_m_per_s: 0.1,
             speed_integral_gain_s: 0.01,
             placement_bias_limit_m: 0.1,
             schedule: ScheduleParams::default(),
@@ -227,6 +258,12 @@ impl RaibertParams {
             ("speed_integral_gain_s", self.speed_integral_gain_s),
             ("placement_bias_limit_m", self.placement_bias_limit_m),
         ];
+        if self.touchdown_max_rise_rate_m_per_s.is_nan() {
+            return Err(RaibertParamsError::OutOfRange {
+                name: "touchdown_max_rise_rate_m_per_s",
+                value: self.touchdown_max_rise_rate_m_per_s,
+            });
+        }
         for (name, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(RaibertParamsError::OutOfRange { name, value });
@@ -354,6 +391,11 @@ impl RaibertController {
         self.state = state;
     }
 
+    /// Leg correction `ρ̂ = K̂_leg / K_small` of the schedule (1 before any fit).
+    pub fn leg_stiffness_ratio(&self) -> f64 {
+        self.schedule.leg_ratio()
+    }
+
     /// Latest ground estimate, N/m.
     pub fn ground_stiffness_estimate_n_per_m(&self) -> Option<f64> {
         self.schedule.ground().map(|g| g.stiffness_n_per_m)
@@ -365,10 +407,24 @@ impl RaibertController {
         m * p.gravity_m_per_s2 * z_com + 0.5 * m * speed * speed
     }
 
-    /// One control step.
+    /// One control step (linear knee model: `K = m.knee_stiffness_n_per_m`).
     pub fn step(
         &mut self,
         m: &HopMeasurement,
+        cmd: &HopCommand,
+        p: &RaibertParams,
+        dt_s: f64,
+    ) -> Result<HopOutput, RaibertError> {
+        self.step_with_knee(m, &KneeSpringMeasurement::default(), cmd, p, dt_s)
+    }
+
+    /// One control step with the knee spring's measured force, tangent stiffness and energy: the
+    /// bottom's energy balance and set-point step use them (exact for a nonlinear knee such as
+    /// the AMASC), and the schedule's leg correction fits them.
+    pub fn step_with_knee(
+        &mut self,
+        m: &HopMeasurement,
+        knee: &KneeSpringMeasurement,
         cmd: &HopCommand,
         p: &RaibertParams,
         dt_s: f64,
@@ -398,6 +454,9 @@ impl RaibertController {
             ("apex_height_m", cmd.apex_height_m),
             ("forward_speed_m_per_s", cmd.forward_speed_m_per_s),
             ("command.body_pitch_rad", cmd.body_pitch_rad),
+            ("knee.force_n", knee.force_n),
+            ("knee.tangent_stiffness_n_per_m", knee.tangent_stiffness_n_per_m),
+            ("knee.energy_j", knee.energy_j),
         ] {
             if !value.is_finite() {
                 return Err(RaibertError::NonFinite { field, value });
@@ -420,7 +479,7 @@ impl RaibertController {
                     s.flight_apex_energy_j = mass * g * m.com_height_m
                         + 0.5 * mass * m.com_velocity_m_per_s[0].powi(2);
                 }
-                if m.in_contact {
+                if m.in_contact && m.com_velocity_m_per_s[1] <= p.touchdown_max_rise_rate_m_per_s {
                     // Apex of the flight just ended: learn the loss against the last target.
                     if s.last_target_energy_j > 0.0 && s.flight_max_height_m > 0.0 {
                         let err = s.last_target_energy_j - s.flight_apex_energy_j;
@@ -457,24 +516,30 @@ impl RaibertController {
                 {
                     // Bottom: seed 001 §4.3, exactly the energy for the commanded apex and speed.
                     let k = m.knee_stiffness_n_per_m.max(1.0);
-                    let ground_k = self
-                        .schedule
-                        .ground()
-                        .map(|e| e.stiffness_n_per_m)
-                        .unwrap_or(0.0);
-                    let ground_u = if ground_k > 0.0 {
-                        0.5 * ground_k * m.foot_penetration_m.powi(2)
+                    // Ground spring energy ½ k_g p² = ½ F_n p from this stance's own force and
+                    // penetration (at the bottom ṗ ≈ 0): the estimate k̂_g is the LAST stance's,
+                    // wrong by 30× on the first stance after a terrain change (issue 6: it asked
+                    // −457 J on the first soft stance and the gait broke).
+                    let ground_u = if m.foot_normal_force_n > 0.0 && m.foot_penetration_m > 0.0 {
+                        0.5 * m.foot_normal_force_n * m.foot_penetration_m
                     } else {
                         0.0
                     };
                     let v2 = m.com_velocity_m_per_s[0].powi(2) + m.com_velocity_m_per_s[1].powi(2);
                     let defl = m.leg_extension_m - m.knee_setpoint_m;
-                    let e_now = 0.5 * mass * v2 + mass * g * m.com_height_m + 0.5 * k * defl * defl
-                        + ground_u;
+                    // Knee: measured force/energy of a nonlinear spring, else linear in K.
+                    let (knee_u, knee_f, knee_kt) = if knee.valid && knee.tangent_stiffness_n_per_m > 0.0 {
+                        (knee.energy_j, knee.force_n, knee.tangent_stiffness_n_per_m)
+                    } else {
+                        (0.5 * k * defl * defl, -k * defl, k)
+                    };
+                    let e_now = 0.5 * mass * v2 + mass * g * m.com_height_m + knee_u + ground_u;
                     let target = Self::apex_energy(p, cmd.apex_height_m, cmd.forward_speed_m_per_s);
                     let de = target + s.loss_estimate_j - e_now;
-                    let r = defl * defl + 2.0 * de / k;
-                    let s1 = m.leg_extension_m + r.max(0.0).sqrt();
+                    // Set-point step δ with F δ + ½ K_t δ² = ΔE (linear: ½ K ((e−s₁)² − (e−s₀)²)).
+                    let disc = knee_f * knee_f + 2.0 * knee_kt * de;
+                    let delta = (disc.max(0.0).sqrt() - knee_f) / knee_kt;
+                    let s1 = m.knee_setpoint_m + delta;
                     let [lo, hi] = p.setpoint_range_m;
                     s.setpoint_m = s1.clamp(lo, hi);
                     s.last_target_energy_j = target;
@@ -504,6 +569,16 @@ impl RaibertController {
                 m.foot_penetration_m,
                 m.foot_penetration_rate_m_per_s,
             );
+            if m.in_contact {
+                let compression = m.knee_setpoint_m - m.leg_extension_m;
+                let force = if knee.valid {
+                    knee.force_n
+                } else {
+                    m.knee_stiffness_n_per_m * compression
+                };
+                self.schedule
+                    .leg_sample(force, compression, m.knee_stiffness_n_per_m);
+            }
         }
 
         let lim = p.hip_torque_limit_n_m;
@@ -608,5 +683,67 @@ mod tests {
         let gained = 0.5 * k * (m.leg_extension_m - out.knee_setpoint_m).powi(2)
             - 0.5 * k * m.leg_extension_m.powi(2);
         assert!((gained - out.energy_request_j).abs() < 1e-9, "{gained} vs {}", out.energy_request_j);
+    }
+
+    #[test]
+    fn exact_energy_setpoint_for_measured_nonlinear_knee() {
+        // A hardening knee: the step δ solves F δ + ½ K_t δ² = ΔE with the measured F, K_t.
+        let p = RaibertParams {
+            loss_adaptation_gain: 0.0,
+            ..RaibertParams::default()
+        };
+        let mut c = RaibertController::new();
+        let cmd = HopCommand::default();
+        let mut m = HopMeasurement {
+            body_height_m: 1.0,
+            com_height_m: 0.95,
+            leg_length_m: 0.92,
+            leg_extension_m: -0.08,
+            leg_extension_rate_m_per_s: -0.1,
+            knee_stiffness_n_per_m: 1.0e4,
+            in_contact: true,
+            ..HopMeasurement::default()
+        };
+        let knee = KneeSpringMeasurement {
+            force_n: 1200.0,
+            tangent_stiffness_n_per_m: 2.5e4,
+            energy_j: 45.0,
+            valid: true,
+        };
+        for _ in 0..21 {
+            c.step_with_knee(&m, &knee, &cmd, &p, 1e-3).unwrap();
+        }
+        m.leg_extension_rate_m_per_s = 0.0;
+        let out = c.step_with_knee(&m, &knee, &cmd, &p, 1e-3).unwrap();
+        assert_eq!(out.phase, Phase::Thrust);
+        let d = out.knee_setpoint_m - m.knee_setpoint_m;
+        let gained = knee.force_n * d + 0.5 * knee.tangent_stiffness_n_per_m * d * d;
+        assert!((gained - out.energy_request_j).abs() < 1e-9, "{gained} vs {}", out.energy_request_j);
+        // E_now used the measured 45 J, not ½ K Δx² = 32 J.
+        let m_tot = p.total_mass_kg;
+        let target = m_tot * p.gravity_m_per_s2 * (1.1 - p.foot_mass_kg / m_tot) ;
+        let e_now = m_tot * p.gravity_m_per_s2 * 0.95 + 45.0;
+        assert!((out.energy_request_j - (target - e_now)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn touchdown_ignored_while_rising() {
+        let p = RaibertParams::default();
+        let mut c = RaibertController::new();
+        let m = HopMeasurement {
+            in_contact: true,
+            com_velocity_m_per_s: [0.0, 0.9],
+            leg_length_m: 1.0,
+            knee_stiffness_n_per_m: 1.0e4,
+            ..HopMeasurement::default()
+        };
+        let out = c.step(&m, &HopCommand::default(), &p, 1e-3).unwrap();
+        assert_eq!(out.phase, Phase::Flight);
+        let m = HopMeasurement {
+            com_velocity_m_per_s: [0.0, -0.5],
+            ..m
+        };
+        let out = c.step(&m, &HopCommand::default(), &p, 1e-3).unwrap();
+        assert_eq!(out.phase, Phase::Compression);
     }
 }

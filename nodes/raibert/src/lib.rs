@@ -6,10 +6,10 @@ pub mod controller;
 pub mod schedule;
 
 pub use controller::{
-    HopCommand, HopMeasurement, HopOutput, Phase, RaibertController, RaibertError, RaibertParams,
-    RaibertParamsError, RaibertState,
+    HopCommand, HopMeasurement, HopOutput, KneeSpringMeasurement, Phase, RaibertController,
+    RaibertError, RaibertParams, RaibertParamsError, RaibertState,
 };
 pub use schedule::{
-    GroundEstimate, GroundStiffnessEstimator, ScheduleParams, ScheduleParamsError,
+    GroundEstimate, GroundStiffnessEstimator, LegStiffnessEstimator, ScheduleParams, ScheduleParamsError,
     StiffnessSchedule, StiffnessScheduleState,
 };

@@ -3,245 +3,11 @@
 //! prints every number.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use amasc_control::calibration::linear_plate_fit;
-use amasc_control::{
-    AmascMeasurement, ImpedanceCommand, KEffModel, SetpointController, SetpointParams,
-};
-use raibert::{HopCommand, HopMeasurement, Phase, RaibertController, RaibertParams};
-use sim_plant::amasc::{AmascParams, CableSpring, PulleyFit, RUNNING_FIBERGLASS_RATE_N_PER_M};
-use sim_plant::hopper::{
-    HopperInput, HopperParams, HopperPlant, KneeModel, Terrain, TerrainSegment,
-};
+mod common;
 
-const CONTROL_DT: f64 = 1e-3;
-const SUBSTEPS: usize = 10;
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Knee {
-    Amasc,
-    Ideal,
-}
-
-/// One completed hop.
-#[derive(Debug, Clone, Copy)]
-struct Hop {
-    touchdown_s: f64,
-    touchdown_x_m: f64,
-    stance_s: f64,
-    /// Apex body height of the flight before this touchdown, m.
-    apex_m: f64,
-    /// Body speed at that apex, m/s.
-    apex_speed_m_per_s: f64,
-    /// Leg stiffness command during the stance, N/m.
-    leg_stiffness_n_per_m: f64,
-}
-
-struct Sim {
-    plant: HopperPlant,
-    ctl: RaibertController,
-    law: SetpointController,
-    law_params: SetpointParams,
-    fit: PulleyFit,
-    spring: Option<CableSpring>,
-    params: RaibertParams,
-    knee: Knee,
-    cmd: HopCommand,
-    hops: Vec<Hop>,
-    max_abs_pitch_after_s: (f64, f64),
-    flight_max: f64,
-    flight_max_speed: f64,
-    touchdown: Option<(f64, f64, f64)>,
-    pretension_cmd: f64,
-    last_phase: Phase,
-}
-
-impl Sim {
-    fn new(knee: Knee, terrain: Terrain, params: RaibertParams) -> Self {
-        let plant_params = HopperParams {
-            knee: match knee {
-                Knee::Amasc => KneeModel::Amasc(AmascParams::running()),
-                Knee::Ideal => KneeModel::Ideal,
-            },
-            terrain,
-            ..HopperParams::default()
-        };
-        let plant = HopperPlant::new(plant_params).unwrap();
-        let fit = linear_plate_fit(RUNNING_FIBERGLASS_RATE_N_PER_M);
-        let law_params = SetpointParams {
-            k_eff_model: KEffModel::PulleySmallSignal,
-            spring_fit: fit.clone(),
-            ..SetpointParams::default()
-        };
-        law_params.validate().unwrap();
-        params.validate().unwrap();
-        let spring = match plant.params().knee {
-            KneeModel::Amasc(a) => Some(a.cable_spring()),
-            KneeModel::Ideal => None,
-        };
-        let pretension_cmd = plant.state().pretension_m;
-        Self {
-            plant,
-            ctl: RaibertController::new(),
-            law: SetpointController::new(),
-            law_params,
-            fit,
-            spring,
-            params,
-            knee,
-            cmd: HopCommand::default(),
-            hops: Vec::new(),
-            max_abs_pitch_after_s: (0.0, 0.0),
-            flight_max: f64::NEG_INFINITY,
-            flight_max_speed: 0.0,
-            touchdown: None,
-            pretension_cmd,
-            last_phase: Phase::Flight,
-        }
-    }
-
-    fn measure(&self) -> HopMeasurement {
-        let s = self.plant.state();
-        let o = self.plant.observe();
-        let (setpoint, stiffness) = match (&self.spring, &self.plant.params().knee) {
-            (Some(sp), KneeModel::Amasc(a)) => (
-                s.motor_angle_rad * a.motor_radius_m,
-                sp.k_eff_n_per_m(s.pretension_m, 0.0),
-            ),
-            _ => (s.ideal_setpoint_m, s.ideal_stiffness_n_per_m),
-        };
-        HopMeasurement {
-            body_height_m: s.body_position_m[1],
-            body_velocity_m_per_s: s.body_velocity_m_per_s,
-            body_pitch_rad: s.body_pitch_rad,
-            body_pitch_rate_rad_per_s: s.body_pitch_rate_rad_per_s,
-            com_height_m: o.com_position_m[1],
-            com_velocity_m_per_s: o.com_velocity_m_per_s,
-            leg_angle_rad: o.leg_angle_rad,
-            leg_angle_rate_rad_per_s: o.leg_angle_rate_rad_per_s,
-            leg_length_m: o.leg_length_m,
-            leg_extension_m: o.leg_extension_m,
-            leg_extension_rate_m_per_s: o.leg_extension_rate_m_per_s,
-            knee_setpoint_m: setpoint,
-            knee_stiffness_n_per_m: stiffness,
-            in_contact: o.in_contact,
-            foot_normal_force_n: o.ground_normal_force_n,
-            foot_penetration_m: o.penetration_m,
-            foot_penetration_rate_m_per_s: if o.in_contact {
-                -s.foot_velocity_m_per_s[1]
-            } else {
-                0.0
-            },
-        }
-    }
-
-    /// Runs `duration_s`; returns false if the plant refused a step (fell).
-    fn run(&mut self, duration_s: f64) -> bool {
-        let n = (duration_s / CONTROL_DT).round() as usize;
-        for _ in 0..n {
-            let m = self.measure();
-            let out = self
-                .ctl
-                .step(&m, &self.cmd, &self.params, CONTROL_DT)
-                .unwrap();
-            let mut input = HopperInput {
-                hip_torque_n_m: out.hip_torque_n_m,
-                ideal_stiffness_n_per_m: out.knee_stiffness_n_per_m,
-                ideal_setpoint_m: out.knee_setpoint_m,
-                pretension_command_m: self.pretension_cmd,
-                ..HopperInput::default()
-            };
-            if self.knee == Knee::Amasc {
-                // Stiffness → pretension (the AMASC scheduler's job), only when the command moves
-                // (the Raibert law changes K* in flight only).
-                let x3 = self
-                    .fit
-                    .pretension_for_stiffness(out.knee_stiffness_n_per_m, [0.04, 0.12])
-                    .unwrap_or(self.pretension_cmd);
-                let s = self.plant.state();
-                let a = match self.plant.params().knee {
-                    KneeModel::Amasc(a) => a,
-                    KneeModel::Ideal => unreachable!(),
-                };
-                let meas = AmascMeasurement {
-                    motor_position_m: s.motor_angle_rad * a.motor_radius_m,
-                    motor_velocity_m_per_s: s.motor_velocity_rad_per_s * a.motor_radius_m,
-                    leg_position_m: m.leg_extension_m,
-                    leg_velocity_m_per_s: m.leg_extension_rate_m_per_s,
-                    leg_acceleration_m_per_s2: None,
-                    pretension_m: s.pretension_m,
-                    pretension_velocity_m_per_s: s.pretension_velocity_m_per_s,
-                };
-                let imp = ImpedanceCommand {
-                    stiffness_n_per_m: out.knee_stiffness_n_per_m,
-                    damping_n_s_per_m: out.knee_damping_n_s_per_m,
-                    setpoint_m: out.knee_setpoint_m,
-                    setpoint_velocity_m_per_s: 0.0,
-                    pretension_target_m: x3,
-                };
-                let law = self
-                    .law
-                    .step(&meas, &imp, &self.law_params, CONTROL_DT)
-                    .unwrap();
-                input.motor_torque_n_m = law.motor_torque_n_m;
-                self.pretension_cmd = law.pretension.target_m;
-                input.pretension_command_m = self.pretension_cmd;
-            }
-            for _ in 0..SUBSTEPS {
-                if self
-                    .plant
-                    .step(&input, CONTROL_DT / SUBSTEPS as f64)
-                    .is_err()
-                {
-                    return false;
-                }
-            }
-            self.bookkeep(self.last_phase != Phase::Flight, out.phase != Phase::Flight, out.knee_stiffness_n_per_m);
-            self.last_phase = out.phase;
-        }
-        true
-    }
-
-    /// Stance = the controller's compression + thrust (a foot rebound does not split it).
-    fn bookkeep(&mut self, was_in_contact: bool, in_contact: bool, k_leg: f64) {
-        let s = *self.plant.state();
-        if !in_contact {
-            if s.body_position_m[1] > self.flight_max {
-                self.flight_max = s.body_position_m[1];
-                self.flight_max_speed = s.body_velocity_m_per_s[0];
-            }
-        }
-        if !was_in_contact && in_contact {
-            self.touchdown = Some((s.time_s, s.foot_position_m[0], k_leg));
-        }
-        if was_in_contact && !in_contact {
-            if let Some((t, x, k)) = self.touchdown.take() {
-                self.hops.push(Hop {
-                    touchdown_s: t,
-                    touchdown_x_m: x,
-                    stance_s: s.time_s - t,
-                    apex_m: self.flight_max,
-                    apex_speed_m_per_s: self.flight_max_speed,
-                    leg_stiffness_n_per_m: k,
-                });
-            }
-            self.flight_max = f64::NEG_INFINITY;
-        }
-        if s.time_s >= self.max_abs_pitch_after_s.0 {
-            self.max_abs_pitch_after_s.1 = self.max_abs_pitch_after_s.1.max(s.body_pitch_rad.abs());
-        }
-    }
-
-    /// Mechanical cost of transport, net actuator work / (M g distance).
-    fn cot(&self, work0_j: f64, x0_m: f64) -> f64 {
-        let s = self.plant.state();
-        let d = (s.body_position_m[0] - x0_m).abs();
-        (s.ledger.work_total_j() - work0_j) / (self.plant.params().total_mass_kg() * 9.81 * d)
-    }
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
+use common::{mean, Hop, Knee, Sim};
+use raibert::RaibertParams;
+use sim_plant::hopper::{Terrain, TerrainSegment};
 
 /// Experiment 1: hopping in place 60 s, apex within 5% of 1.10 m, pitch within ±5°.
 fn hop_in_place(knee: Knee) {
@@ -305,11 +71,16 @@ fn running_speed_steps() {
         for r in &report {
             println!("  {:.1} m/s: first ok hop {}, worst {:.3} m/s, mean {:.3} m/s", r.0, r.1, r.2, r.3);
         }
-        // Ideal knee: asserted. AMASC knee: measured and printed; it misses the 0.05 m/s band
-        // (1.0 m/s: 0.051, 1.5 m/s: 0.077 m/s worst after 5 hops, first hop inside the band 5 / 7)
-        // with the gains tuned on the ideal knee — an open item of issue 6, not hidden here.
-        if knee == Knee::Ideal {
-            for r in &report {
+        // Speed = body speed at the apex (as before). Also printed: the stride-average speed
+        // (hip travel touchdown to touchdown / period), which is the robot's running speed.
+        let st = common::stride_speeds(&sim.hops);
+        println!("  stride speeds (all hops): {:?}", st.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>());
+        // Ideal knee: every step asserted. AMASC: 1.0 and 0.5 m/s asserted (0.040 / 0.021 after
+        // the knee-energy and leg-stiffness fixes); 1.5 m/s misses (0.058 m/s worst after 5 hops):
+        // the placement integral (0.01 s/hop) is still unwinding the bias of the 1.0 m/s step
+        // (−0.021 m vs the −0.018 m it converges to) — open item of issue 6, printed, not hidden.
+        for r in &report {
+            if knee == Knee::Ideal || r.0 < 1.2 {
                 assert!(r.2 < 0.05, "{knee:?} {} m/s: worst {:.3}", r.0, r.2);
             }
         }
@@ -349,16 +120,54 @@ fn amasc_vs_ideal_fig16() {
             );
             res.push((apex, mean(&strides)));
         }
-        // Paper (Fig. 16): with the AMASC hop height and stride are slightly lower. Measured here
-        // (γ = 0) they are HIGHER with the AMASC (see the printed numbers and the issue note):
-        // asserted is only that both gaits are stable with the same controller, and the
-        // difference is printed, not hidden.
+        let d_apex = (res[1].0 - res[0].0) / res[0].0;
+        let d_stride = (res[1].1 - res[0].1) / res[0].1;
         println!(
-            "fig16 γ={gamma}: AMASC − ideal: apex {:+.4} m, stride {:+.4} m",
+            "fig16 γ={gamma}: AMASC − ideal: apex {:+.4} m ({:+.2}%), stride {:+.4} m ({:+.2}%)",
             res[1].0 - res[0].0,
-            res[1].1 - res[0].1
+            100.0 * d_apex,
+            res[1].1 - res[0].1,
+            100.0 * d_stride
         );
+        if gamma == 0.0 {
+            // The paper's law alone (Fig. 16): with the AMASC both slightly lower (measured
+            // −0.6% apex, −1.8% stride): the set-point follows the motor, not instantly.
+            assert!(d_apex < 0.0 && d_apex > -0.03, "apex {d_apex}");
+            assert!(d_stride < 0.0 && d_stride > -0.05, "stride {d_stride}");
+        } else {
+            // With loss learning both reach the command: within 1% of each other.
+            assert!(d_apex.abs() < 0.01 && d_stride.abs() < 0.02, "{d_apex} {d_stride}");
+        }
     }
+}
+
+/// Fig. 16 regression (issue 6): the earlier "AMASC hops higher than the ideal knee with γ = 0"
+/// came from the controller's linear knee model `½ K_small Δx²`. The pulley spring hardens: at
+/// the bottom (x3 = 0.077 m, Δx = −0.096 m) it stores 56.9 J where the linear model says 46.2 J,
+/// and a 10.5 mm set-point step adds 16.6 J where it says 10.7 J — both make the law insert too
+/// much. With the knee's measured force / tangent stiffness / energy (`step_with_knee`) it is
+/// lower, as in the paper.
+#[test]
+fn linear_knee_model_overshoots_with_amasc() {
+    let apex = |knee: Knee, knee_model: bool| {
+        let params = RaibertParams {
+            loss_adaptation_gain: 0.0,
+            ..RaibertParams::default()
+        };
+        let mut sim = Sim::new(knee, Terrain::default(), params);
+        sim.knee_model = knee_model;
+        sim.cmd.forward_speed_m_per_s = 1.0;
+        assert!(sim.run(8.0), "{knee:?} fell");
+        let start = sim.hops.len();
+        assert!(sim.run(4.0), "{knee:?} fell");
+        mean(&sim.hops[start..].iter().map(|h| h.apex_m).collect::<Vec<_>>())
+    };
+    let ideal = apex(Knee::Ideal, true);
+    let linear = apex(Knee::Amasc, false);
+    let exact = apex(Knee::Amasc, true);
+    println!("γ = 0 apex: ideal {ideal:.4} m, AMASC linear model {linear:.4} m, AMASC measured knee {exact:.4} m");
+    assert!(linear - ideal > 0.02, "linear {linear} ideal {ideal}");
+    assert!(exact < ideal, "exact {exact} ideal {ideal}");
 }
 
 /// Experiment 4: rigid (1e6) → soft (3e4) at x = 4 m, running 1 m/s.
@@ -372,8 +181,11 @@ fn terrain_change_with_and_without_adaptation() {
             let mut sim = Sim::new(knee, terrain, params);
             sim.cmd.forward_speed_m_per_s = 1.0;
             assert!(sim.run(14.0), "{knee:?} adapt={adapt} fell");
-            let rigid: Vec<Hop> = sim.hops.iter().copied().filter(|h| h.touchdown_x_m < 4.0 && h.touchdown_s > 3.0).collect();
-            let soft: Vec<Hop> = sim.hops.iter().copied().filter(|h| h.touchdown_x_m >= 4.0).collect();
+            // Rigid = every hop before the first soft touchdown (after 3 s of settling); a run that
+            // falls back across x = 4 m must not count as rigid.
+            let first_soft = sim.hops.iter().position(|h| h.touchdown_x_m >= 4.0).unwrap_or(sim.hops.len());
+            let rigid: Vec<Hop> = sim.hops[..first_soft].iter().copied().filter(|h| h.touchdown_s > 3.0).collect();
+            let soft: Vec<Hop> = sim.hops[first_soft..].to_vec();
             let t_r = mean(&rigid.iter().map(|h| h.stance_s).collect::<Vec<_>>());
             let a_r = mean(&rigid.iter().map(|h| h.apex_m).collect::<Vec<_>>());
             let t_s_late = mean(&soft[soft.len().saturating_sub(5)..].iter().map(|h| h.stance_s).collect::<Vec<_>>());
@@ -392,17 +204,15 @@ fn terrain_change_with_and_without_adaptation() {
             for (i, h) in soft.iter().take(6).enumerate() {
                 println!("    soft hop {i}: stance {:.4} s apex {:.4} m K {:.0}", h.stance_s, h.apex_m, h.leg_stiffness_n_per_m);
             }
-            if adapt && knee == Knee::Ideal {
+            if adapt {
+                // Both knees: stance and apex within 5% of rigid from the 4th soft hop on
+                // (measured: ideal 1.7% / 0.5%, AMASC 0.5% / 0.9%).
                 assert!(worst_after3_t < 0.05, "{knee:?}: stance {worst_after3_t}");
                 assert!(worst_after3_a < 0.05, "{knee:?}: apex {worst_after3_a}");
-            } else if adapt {
-                // AMASC: apex within 5% after 3 hops (3.7%), stance not (≈ +6…10%): the schedule
-                // matches the small-signal K_eff(x3) but the pulley spring's large-deflection
-                // stiffness differs between x3 ≈ 0.077 m (rigid, one cable slack) and ≈ 0.10 m
-                // (soft). Printed, not asserted: open item of issue 6.
-                assert!(worst_after3_a < 0.05, "{knee:?}: apex {worst_after3_a}");
             } else {
-                assert!(rel(t_s_late, t_r).abs() > 0.05 || rel(a_s_late, a_r).abs() > 0.05);
+                // Without adaptation the stance lengthens markedly (measured +16.5% ideal,
+                // +23.4% AMASC); the energy law keeps the apex (+0.5%).
+                assert!(rel(t_s_late, t_r) > 0.10, "{knee:?}: stance {}", rel(t_s_late, t_r));
             }
         }
     }

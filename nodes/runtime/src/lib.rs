@@ -37,4 +37,8 @@ pub enum RuntimeError {
     InvalidParameters { node: String, reason: String },
     #[error("DDS: {0}")]
     Dds(String),
+    /// A reliable writer's history is full of samples its readers have not acknowledged (DDS flow
+    /// control); nothing was sent, retrying later is the remedy.
+    #[error("publish on {topic}: would block (readers have not acknowledged the writer's history)")]
+    WouldBlock { topic: String },
 }

@@ -19,6 +19,7 @@ use ros2_client::qos::{Durability, History, Liveliness, Reliability, WhenFull};
 use rustdds::{
     bytes::Bytes,
     dds::statusevents::{DataReaderStatus, DataWriterStatus, StatusEvented},
+    dds::WriteError,
     no_key::{self, DeserializerAdapter, SerializerAdapter},
     policy, QosPolicies, RTPSEntity, RepresentationIdentifier, Timestamp, TopicKind, GUID,
 };
@@ -604,11 +605,15 @@ impl RawPublisher {
         let ts = Some(ns_to_timestamp(source_timestamp_ns));
         let data = RawCdr(cdr.to_vec());
         let r = match &self.writer {
-            RawWriter::Le(w) if !be => w.write(data, ts).map_err(|e| format!("{e:?}")),
-            RawWriter::Be(w) if be => w.write(data, ts).map_err(|e| format!("{e:?}")),
-            _ => Err("payload byte order differs from the writer's".to_string()),
+            RawWriter::Le(w) if !be => w.write(data, ts),
+            RawWriter::Be(w) if be => w.write(data, ts),
+            _ => return Err(RuntimeError::Dds(format!("publish on {}: payload byte order differs from the writer's", self.topic))),
         };
-        r.map_err(|e| RuntimeError::Dds(format!("publish on {}: {e}", self.topic)))
+        r.map_err(|e| match e {
+            // Flow control, not a failure: the caller may retry (the sample was not sent).
+            WriteError::WouldBlock { .. } => RuntimeError::WouldBlock { topic: self.topic.clone() },
+            e => RuntimeError::Dds(format!("publish on {}: {e:?}", self.topic)),
+        })
     }
 
     /// Drains writer status events; returns the matched-reader count.

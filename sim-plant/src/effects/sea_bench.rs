@@ -98,7 +98,6 @@ impl SeaBench {
                 value: p.damping_n_s_per_m,
             });
         }
-        no_duplicates("sea", effects)?;
         let mut sp = SeaParams {
             mass_kg: p.mass_kg,
             cable_stiffness_n_per_m: p.cable_stiffness_n_per_m,
@@ -110,13 +109,27 @@ impl SeaBench {
             ..SeaParams::default()
         };
         sp.effects.coulomb_velocity_scale_m_per_s = p.friction_smoothing_velocity_m_per_s;
+        Self::on_plant(sp, p.max_substep_s, effects)
+    }
+
+    /// The effect list on top of any SEA plant (e.g. a plant node's own `sea.*` parameters, with
+    /// its spring set, force limit, load and §4.2 friction): the same mapping as [`Self::new`], so
+    /// a launch config can turn effects on without a model file. A friction effect replaces the
+    /// plant's own Coulomb/Stribeck values; `max_substep_s` bounds the integration sub-step, s.
+    pub fn on_plant(
+        sp: SeaParams,
+        max_substep_s: f64,
+        effects: &[EffectSpec],
+    ) -> Result<Self, EffectError> {
+        positive("max_substep_s", max_substep_s)?;
+        no_duplicates("sea", effects)?;
         let mut b = SeaBench {
             plant_params: sp,
             delay_s: 0.0,
             backlash_half_width_m: 0.0,
             cubic_n_per_m3: 0.0,
             offsets: [0.0; 2],
-            max_substep_s: p.max_substep_s,
+            max_substep_s,
         };
         let mut friction_seen = false;
         for e in effects {

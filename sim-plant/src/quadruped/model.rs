@@ -13,7 +13,7 @@
 //! forces: gravity, the foot forces through the foot Jacobian (Q = Jᵀ F), springs, joint
 //! limits, servos; static friction as an implicit Coulomb impulse (it stops a joint exactly).
 
-use super::params::{QuadrupedParams, QuadrupedParamsError};
+use super::params::{LegSprings, QuadrupedParams, QuadrupedParamsError};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -35,6 +35,9 @@ pub enum QuadrupedError {
     /// A duration is negative or not finite.
     #[error("duration {duration_s} s is not finite and >= 0")]
     InvalidDuration { duration_s: f64 },
+    /// A leg index is not 0–3.
+    #[error("leg {leg} does not exist (0 FL, 1 FR, 2 RL, 3 RR)")]
+    InvalidLeg { leg: usize },
 }
 
 /// Inputs held over a step.
@@ -251,6 +254,9 @@ pub struct QuadrupedPlant {
     params: QuadrupedParams,
     state: QuadrupedState,
     inertia: Inertias,
+    /// Springs per leg: `params.springs` on all four unless [`QuadrupedPlant::set_leg_springs`]
+    /// swapped one (a run-time leg-variant change, one leg at a time).
+    leg_springs: [LegSprings; NUM_LEGS],
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -310,6 +316,7 @@ impl QuadrupedPlant {
         params.validate()?;
         Ok(Self {
             inertia: Inertias::of(&params),
+            leg_springs: [params.springs; NUM_LEGS],
             params,
             state,
         })
@@ -320,12 +327,32 @@ impl QuadrupedPlant {
         &self.params
     }
 
-    /// Replaces the parameters (e.g. a leg-variant change); the state is kept.
+    /// Replaces the parameters (e.g. a leg-variant change of all legs at once; every leg gets
+    /// `params.springs`); the state is kept.
     pub fn set_params(&mut self, params: QuadrupedParams) -> Result<(), QuadrupedError> {
         params.validate()?;
         self.inertia = Inertias::of(&params);
+        self.leg_springs = [params.springs; NUM_LEGS];
         self.params = params;
         Ok(())
+    }
+
+    /// Swaps the knee springs of one leg (0 FL, 1 FR, 2 RL, 3 RR), as a variable-stiffness leg
+    /// would; the state is kept, so a loaded spring's torque jumps by Δk × deflection — swap while
+    /// the leg is in the air. Refuses springs outside the documented ranges or a leg ≥ 4.
+    pub fn set_leg_springs(&mut self, leg: usize, springs: LegSprings) -> Result<(), QuadrupedError> {
+        let check = QuadrupedParams { springs, ..self.params };
+        check.validate()?;
+        let Some(slot) = self.leg_springs.get_mut(leg) else {
+            return Err(QuadrupedError::InvalidLeg { leg });
+        };
+        *slot = springs;
+        Ok(())
+    }
+
+    /// The springs each leg carries now.
+    pub fn leg_springs(&self) -> &[LegSprings; NUM_LEGS] {
+        &self.leg_springs
     }
 
     /// State.
@@ -340,7 +367,7 @@ impl QuadrupedPlant {
 
     /// Energy of the current state.
     pub fn energy(&self) -> QuadrupedEnergy {
-        energy(&self.params, &self.state)
+        energy_with_springs(&self.params, &self.leg_springs, &self.state)
     }
 
     /// Steps for `duration_s` (rounded to whole steps) with `input` held; returns the steps taken.
@@ -368,7 +395,7 @@ impl QuadrupedPlant {
                 return Err(QuadrupedError::NonFiniteInput { index, value });
             }
         }
-        let next = step_state(&self.params, &self.inertia, &self.state, input);
+        let next = step_state(&self.params, &self.inertia, &self.leg_springs, &self.state, input);
         let finite = next.body_x_m.is_finite()
             && next.body_z_m.is_finite()
             && next.body_pitch_rad.is_finite()
@@ -391,13 +418,13 @@ impl QuadrupedPlant {
 fn step_state(
     p: &QuadrupedParams,
     inertia: &Inertias,
+    leg_springs: &[LegSprings; NUM_LEGS],
     s: &QuadrupedState,
     input: &QuadrupedInput,
 ) -> QuadrupedState {
     let dt = p.time_step_s;
     let c = &p.contact;
     let leg = &p.leg;
-    let springs = &p.springs;
     let n = leg.cable_ratio;
     let q0 = leg.extended_input_rad();
     let q_max = q0 + leg.crank_travel_rad;
@@ -411,7 +438,7 @@ fn step_state(
     let mut moment = 0.0;
     let mut positive_power = 0.0;
 
-    for i in 0..NUM_LEGS {
+    for (i, springs) in leg_springs.iter().enumerate() {
         let k = leg_kinematics(p, s, i, sb, cb);
 
         // Ground: penalty normal force (never pulling), stick spring to the touchdown anchor
@@ -508,8 +535,12 @@ fn step_state(
     next
 }
 
-/// Energy of a state under `params`, J.
+/// Energy of a state under `params` (every leg with `params.springs`), J.
 pub fn energy(p: &QuadrupedParams, s: &QuadrupedState) -> QuadrupedEnergy {
+    energy_with_springs(p, &[p.springs; NUM_LEGS], s)
+}
+
+fn energy_with_springs(p: &QuadrupedParams, leg_springs: &[LegSprings; NUM_LEGS], s: &QuadrupedState) -> QuadrupedEnergy {
     let inertia = Inertias::of(p);
     let mut e = QuadrupedEnergy {
         kinetic_j: 0.5 * p.body.mass_kg * (s.body_vx_m_per_s.powi(2) + s.body_vz_m_per_s.powi(2))
@@ -521,20 +552,20 @@ pub fn energy(p: &QuadrupedParams, s: &QuadrupedState) -> QuadrupedEnergy {
     let q_max = q0 + p.leg.crank_travel_rad;
     let k_lim = p.leg.limit_stiffness_nm_per_rad;
     let (sb, cb) = s.body_pitch_rad.sin_cos();
-    for i in 0..NUM_LEGS {
+    for (i, springs) in leg_springs.iter().enumerate() {
         e.kinetic_j += 0.5
             * (inertia.hip * s.hip_rate_rad_per_s[i].powi(2)
                 + inertia.input * s.knee_input_rate_rad_per_s[i].powi(2)
                 + inertia.crank * s.crank_rate_rad_per_s[i].powi(2));
         let d_s = s.crank_rad[i] - s.knee_input_rad[i];
         if d_s >= 0.0 {
-            e.springs_j += 0.5 * p.springs.series_stiffness_nm_per_rad * d_s * d_s;
+            e.springs_j += 0.5 * springs.series_stiffness_nm_per_rad * d_s * d_s;
         } else {
             e.limits_j += 0.5 * k_lim * d_s * d_s;
         }
         let d_p = s.knee_input_rad[i] - q0;
         if d_p >= 0.0 {
-            e.springs_j += p.springs.parallel_energy_j(d_p);
+            e.springs_j += springs.parallel_energy_j(d_p);
         } else {
             e.limits_j += 0.5 * k_lim * d_p * d_p;
         }
@@ -558,4 +589,51 @@ pub fn energy(p: &QuadrupedParams, s: &QuadrupedState) -> QuadrupedEnergy {
         }
     }
     e
+}
+
+#[cfg(test)]
+mod leg_swap_tests {
+    use super::*;
+    use crate::quadruped::LegVariant;
+
+    fn trot_input(k: usize) -> QuadrupedInput {
+        // A crude alternating hip swing, enough to lift feet.
+        let s = (k as f64 * 1e-4 * std::f64::consts::TAU * 3.0).sin();
+        QuadrupedInput { joint_commands_rad: [0.4 * s, -0.4 * s, -0.4 * s, 0.4 * s, 0.0, 0.5, 0.5, 0.0], external_force_n: [0.0; 2] }
+    }
+
+    #[test]
+    fn per_leg_springs_match_whole_robot_variant_and_refuse_bad_input() {
+        let s1 = QuadrupedParams::with_variant(LegVariant::S1);
+        let s3 = QuadrupedParams::with_variant(LegVariant::S3);
+        let (Ok(mut a), Ok(mut b), Ok(mut c)) = (QuadrupedPlant::new(s1), QuadrupedPlant::new(s1), QuadrupedPlant::new(s1)) else {
+            panic!("valid params refused")
+        };
+        for k in 0..2000 {
+            let u = trot_input(k);
+            assert!(a.step(&u).is_ok() && b.step(&u).is_ok() && c.step(&u).is_ok());
+        }
+        // a: all four legs swapped one by one; b: the whole parameter set; c: swapped to what it has.
+        for leg in 0..NUM_LEGS {
+            assert!(a.set_leg_springs(leg, LegVariant::S3.springs()).is_ok());
+            assert!(c.set_leg_springs(leg, LegVariant::S1.springs()).is_ok());
+        }
+        assert!(b.set_params(s3).is_ok());
+        let Ok(mut d) = QuadrupedPlant::new(s1) else { panic!() };
+        for k in 0..2000 {
+            assert!(d.step(&trot_input(k)).is_ok());
+        }
+        for k in 2000..6000 {
+            let u = trot_input(k);
+            assert!(a.step(&u).is_ok() && b.step(&u).is_ok() && c.step(&u).is_ok() && d.step(&u).is_ok());
+        }
+        assert_eq!(a.state(), b.state(), "per-leg S3 on all legs = the S3 parameter set");
+        assert_eq!(c.state(), d.state(), "swapping to the same springs changes nothing");
+        assert_ne!(a.state(), d.state(), "S3 springs changed the motion");
+        assert_eq!(a.energy(), b.energy());
+        assert!(matches!(a.set_leg_springs(4, LegVariant::S2.springs()), Err(QuadrupedError::InvalidLeg { leg: 4 })));
+        let bad = LegSprings { series_stiffness_nm_per_rad: f64::NAN, ..LegVariant::S2.springs() };
+        assert!(matches!(a.set_leg_springs(0, bad), Err(QuadrupedError::InvalidParams(_))));
+        assert_eq!(a.leg_springs()[0], LegVariant::S3.springs(), "a refused swap changes nothing");
+    }
 }

@@ -14,7 +14,7 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 use tendon_msgs::std_msgs::msg::String as StringMsg;
 use tendon_msgs::RosMessage as _;
-use tendon_runtime::{qos, raw::RawPublisher, NodeParams, Runtime, Wait};
+use tendon_runtime::{qos, raw::RawPublisher, NodeParams, Runtime, RuntimeError, Wait};
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -95,7 +95,7 @@ fn main() -> anyhow::Result<()> {
             loop {
                 match p.publish(&cdr) {
                     Ok(()) => break,
-                    Err(e) if e.to_string().contains("WouldBlock") && t_block.elapsed() < Duration::from_secs(5) => {
+                    Err(RuntimeError::WouldBlock { .. }) if t_block.elapsed() < Duration::from_secs(5) => {
                         blocked += 1;
                         std::thread::sleep(Duration::from_micros(200));
                     }
@@ -108,6 +108,9 @@ fn main() -> anyhow::Result<()> {
     let elapsed = start.elapsed().as_secs_f64();
     // Let reliable readers catch up before the writers disappear (bounded: 10 s per writer at most).
     let acked = pubs.iter().all(|p| p.wait_for_acknowledgments(Duration::from_secs(10)));
+    // An acknowledged sample is in the reader's cache, not yet taken; rustdds discards the untaken
+    // samples of a writer that disappears, so linger as the player does (300 ms) before leaving.
+    std::thread::sleep(Duration::from_millis(300));
     let published: serde_json::Map<String, serde_json::Value> =
         pubs.iter().zip(&sent).map(|(p, n)| (p.topic().to_string(), serde_json::Value::from(*n))).collect();
     let total: u64 = sent.iter().sum();

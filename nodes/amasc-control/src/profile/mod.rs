@@ -15,4 +15,13 @@ pub enum ProfileKind {
     /// Timed list of requests ([`direct`]), plus live commands.
     #[default]
     Direct,
+    /// Landing (seed 004 §4.2): touchdown → ramp → stance K_virtual, started by the contact event
+    /// (`sea_control::phase_profile`; the node's `phase.rs`), for the virtual leg.
+    Phase,
+    /// Terrain adaptation for the Raibert hopper (issue 6, seed 001 §2): ground stiffness from each
+    /// stance, leg stiffness changed in flight so leg + ground in series stay at K_s* (the node's `terrain.rs`).
+    Terrain,
+    /// Gait frequency for the quadruped (seed 002 §VI-C): the leg variant a sweep table says is
+    /// best at the CPG's f, sent to the plant and (Table I preset) to the CPG (the node's `frequency.rs`).
+    Frequency,
 }

@@ -8,8 +8,11 @@
 //! - `quadruped_de_fit` (§V-D): differential evolution recovers a hidden leg damping from "measured"
 //!   runs. The CPG is open loop (no sensory feedback, §III), so the recorded joint commands drive every
 //!   candidate simulation in-process; the stack run is the measurement.
-//! - `cpg_gait_switch` (§III): a pronk → trot switch while running; phase settling, eq. (6) settling,
-//!   and the gait diagram (commanded stance and actual foot contact) from the bag.
+//! - `cpg_gait_switch` (§III): a pronk → trot switch while running (scheduled, and sent live from
+//!   rclpy when the venv exists); phase settling with the paper's α_φ = 1 and with the smallest α_φ
+//!   that meets issue 7's targets, eq. (6) settling, and the gait diagram from the bag.
+//! - `quadruped_stiffness_schedule` (§VI-C): trot 4 → 3 Hz with `stiffness_scheduler_node`'s
+//!   `frequency` profile choosing the leg variant from the sweep table, against S1, S2, S3 fixed.
 
 use std::f64::consts::{PI, TAU};
 
@@ -42,8 +45,14 @@ pub const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "cpg_gait_switch",
         issue: 7,
-        about: "seed 002 §III: CPG pronk -> trot switch while running; settling times, gait diagram from the bag",
+        about: "seed 002 §III: CPG pronk -> trot switch while running (scheduled and from rclpy); α_φ settling, gait diagram",
         run: gait_switch,
+    },
+    Experiment {
+        name: "quadruped_stiffness_schedule",
+        issue: 7,
+        about: "seed 002 §VI-C: leg variant scheduled by gait frequency (sweep table) vs the three fixed variants, 4 -> 3 Hz trot",
+        run: stiffness_schedule,
     },
 ];
 
@@ -425,6 +434,38 @@ fn settle_after(states: &[CpgState], t_switch: f64, tol: f64) -> f64 {
     last_above - t_switch
 }
 
+/// The rclpy example, with a Python that imports rclpy and tendon_msgs (TENDON_RCLPY_PYTHON, else
+/// <repo>/.venv/bin/python3).
+fn rclpy_switch_script(ctx: &Ctx) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
+    let root = ctx.launch_dir.join("..");
+    let script = root.join("examples/rclpy/cpg_switch_gait.py");
+    let py = std::env::var_os("TENDON_RCLPY_PYTHON").map(std::path::PathBuf::from).unwrap_or_else(|| root.join(".venv/bin/python3"));
+    let ok = script.is_file()
+        && std::process::Command::new(&py)
+            .args(["-c", "import rclpy, std_msgs.msg, tendon_msgs.msg"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|st| st.success());
+    ok.then_some((py, script))
+}
+
+const PRONK_THETA: [f64; 4] = [0.0; 4];
+
+/// Max phase error to `theta` over the CPG states with stamp in [from, to).
+fn max_error_between(states: &[CpgState], theta: &[f64; 4], from: f64, to: f64) -> (f64, usize) {
+    let mut n = 0;
+    let mut e: f64 = 0.0;
+    for s in states {
+        let t = t_s(&s.header);
+        if t >= from && t < to {
+            n += 1;
+            e = e.max(phase_error(&s.phases_rad, theta));
+        }
+    }
+    (e, n)
+}
+
 fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut r = Results::new("cpg_gait_switch");
     let t_switch = 3.0;
@@ -468,14 +509,56 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     r.check("gait_switch_phase_settle_s_alpha1_vs_theory", settle, "s", Target::Between(1.03, 1.75));
     r.note(format!(
         "phase settling (max pair error ≤ {tol} rad) after a pronk -> trot switch: {settle:.2} s with the paper's α_φ = 1. \
-         Eq. (1) read literally (sum over j ≠ i of α_φ sin(...), c_ij = 1) has phase-difference eigenvalues −4 α_φ; a mean instead \
-         of a sum would be 3x slower, so no reading of eq. (1) with α_φ = 1 reaches 1 s. The paper's 'within a second' is about \
-         eq. (6) (α_p), not the phase locking. α_φ = 3 (run below) does settle within 1 s."
+         Eq. (1) as printed: φ in rad (2πf, wrapped into [0, 2π)), α_φ = 1 rad/s, c_ij = 1 − δ_ij, summed over j: the phase \
+         differences linearise to −α_φ L δ with L the Laplacian of K4 (eigenvalues 4), so even a linear decay from π to 0.05 rad \
+         takes ln(π/0.05)/4 = 1.04 s. The paper's 100 Hz forward Euler gives 1.35 s (RK4 here 1.36 s, 1 kHz 1.36 s); the paper's \
+         literal ψ step (ψ not in its smoothed p) sits on the unstable anti-phase equilibrium and leaves it only by noise \
+         (5.2 s with 1e-7 rad, 2.9 s with 1e-3 rad); a mean over j instead of a sum is 3x slower. No faithful reading reaches 1 s; \
+         the paper's 'within a second' is about eq. (6) (α_p). α_φ stays 1 by default (cpg.phase_coupling_gain_per_s)."
     ));
-    let (a3, p3) = args("3.0");
-    let run3 = ctx.launch("switch_alpha3", "quadruped_pronk.yaml", &a3, &p3)?;
-    let cpg3: Vec<CpgState> = run3.messages("/quadruped/cpg_state")?;
-    r.check("gait_switch_phase_settle_s_alpha3", settle_after(&cpg3, t_switch, tol), "s", Target::AtMost(1.0));
+
+    // In-process (pure CPG, 100 Hz): the paper's α_φ against both targets, and the smallest α_φ that meets them.
+    let base = cpg::CpgParams::default();
+    let (starts, seed) = (100, 2);
+    let paper = cpg::convergence::evaluate(&base, 1.0, &FREQS, starts, seed, tol, 10.0);
+    let cycles_at = |rep: &cpg::convergence::ConvergenceReport, f: f64| {
+        rep.worst_random_start_cycles.iter().find(|x| x.0 == f).map_or(f64::NAN, |x| x.1)
+    };
+    r.check("worst_switch_any_gait_pair_s_alpha1", paper.worst_switch_s, "s", Target::AtMost(1.0));
+    r.check("random_start_worst_cycles_1hz_alpha1", cycles_at(&paper, 1.0), "cycles", Target::AtMost(5.0));
+    r.check("random_start_worst_cycles_4hz_alpha1", cycles_at(&paper, 4.0), "cycles", Target::AtMost(5.0));
+    let switch_only = cpg::convergence::smallest_alpha(&base, &[], 0, seed, tol, 1.0, f64::INFINITY, 1.0, 0.05);
+    let min = cpg::convergence::smallest_alpha(&base, &FREQS, starts, seed, tol, 1.0, 5.0, 1.0, 0.05)
+        .context("no α_φ ≤ 10 meets a 1 s switch and 5-cycle convergence")?;
+    let a_min = (min.phase_coupling_gain_per_s * 100.0).round() / 100.0;
+    r.figure("smallest_alpha_phi_meeting_both_targets", a_min, "rad/s", "exists in [1, 10] (reported)", true);
+    r.check("worst_switch_any_gait_pair_s_alpha_min", min.worst_switch_s, "s", Target::AtMost(1.0));
+    r.check("random_start_worst_cycles_4hz_alpha_min", cycles_at(&min, 4.0), "cycles", Target::AtMost(5.0));
+    r.data("convergence_alpha1", serde_json::to_value(&paper)?);
+    r.data("convergence_alpha_min", serde_json::to_value(&min)?);
+    if let Some(s) = &switch_only {
+        r.data("smallest_alpha_phi_switch_only", s.phase_coupling_gain_per_s);
+    }
+    r.note(format!(
+        "α_φ = 1: worst switch {:.2} s ({}), pronk -> trot {:.2} s; from {starts} random starts per gait (SplitMix64 seed {seed}) the \
+         worst settling is {:.2} cycles at 1 Hz but {:.2} at 4 Hz (median {:.2} s; times scale as 1/α_φ, so 5 cycles holds only at 1 Hz). \
+         Smallest α_φ (0.05 steps) for a ≤ 1 s switch alone: {}; for both targets: {a_min} (worst switch {:.2} s, 4 Hz worst {:.2} cycles), \
+         set through the cpg_node parameter cpg.phase_coupling_gain_per_s.",
+        paper.worst_switch_s,
+        paper.worst_switch_pair,
+        paper.pronk_to_trot_switch_s,
+        cycles_at(&paper, 1.0),
+        cycles_at(&paper, 4.0),
+        paper.median_random_start_s,
+        switch_only.as_ref().map_or("none".to_string(), |s| format!("{:.2}", s.phase_coupling_gain_per_s)),
+        min.worst_switch_s,
+        cycles_at(&min, 4.0),
+    ));
+    // The same switch through the stack with that α_φ.
+    let (am, pm) = args(&format!("{a_min}"));
+    let run_m = ctx.launch("switch_alpha_min", "quadruped_pronk.yaml", &am, &pm)?;
+    let cpg_m: Vec<CpgState> = run_m.messages("/quadruped/cpg_state")?;
+    r.check("gait_switch_phase_settle_s_alpha_min", settle_after(&cpg_m, t_switch, tol), "s", Target::AtMost(1.0));
 
     // Phases stay in [0, 2π) and never jump (|Δφ| per 10 ms tick ≤ (2π f + 3 α_φ) dt).
     let mut worst_jump: f64 = 0.0;
@@ -490,6 +573,53 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     r.figure("phases_in_0_2pi", if in_range { 1.0 } else { 0.0 }, "", "all samples in [0, 2π)", in_range);
     r.check("max_phase_increment_rad", worst_jump, "rad", Target::AtMost((TAU * 2.0 + 3.0) * 0.01 + 1e-9));
 
+    // The switch sent live from rclpy (examples/rclpy/cpg_switch_gait.py), when a Python with rclpy exists.
+    let mut rclpy_err: Vec<(f64, f64)> = Vec::new();
+    match rclpy_switch_script(ctx) {
+        Some((py, script)) => {
+            let (send_at, dur, after) = (2.0, 10.0, 2.0);
+            let mut child = std::process::Command::new(&py)
+                .arg(&script)
+                .args(["--announce-ready", "--at-s", &format!("{send_at}"), "--frequency-hz", "2.0", "--hold-s", "0.5", "--timeout-s", "90"])
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .with_context(|| format!("starting {} {}", py.display(), script.display()))?;
+            let args = vec![("legs", "S1".to_string()), ("frequency_hz", "2.0".to_string()), ("sim_duration_s", format!("{dur}"))];
+            let params = vec![("plant", "lockstep.startup_min_ready", "2".to_string())];
+            let run = ctx.launch("switch_rclpy", "quadruped_pronk.yaml", &args, &params);
+            if run.is_err() {
+                let _ = child.kill();
+            }
+            let out = child.wait_with_output().context("rclpy script")?;
+            let run = run?;
+            let line = String::from_utf8_lossy(&out.stdout).trim().to_string();
+            r.data("rclpy_script_output", serde_json::from_str::<serde_json::Value>(&line).unwrap_or(serde_json::Value::String(line)));
+            let st: Vec<CpgState> = run.messages("/quadruped/cpg_state")?;
+            let t0 = st.first().map(|s| t_s(&s.header)).context("no CPG state in the rclpy run")?;
+            let t_end = st.last().map(|s| t_s(&s.header)).unwrap_or(t0);
+            let Some(t_sw) = st.iter().find(|s| s.gait == "trot").map(|s| t_s(&s.header)) else {
+                bail!("the rclpy GaitCommand never reached cpg_node (no trot CpgState in {:.2} s)", t_end - t0);
+            };
+            if t_sw + after + 0.5 > t_end {
+                bail!("the rclpy switch arrived at {:.2} s, too late to see {after} s of trot before {:.2} s", t_sw - t0, t_end - t0);
+            }
+            let (before, nb) = max_error_between(&st, &PRONK_THETA, t0, t_sw);
+            let (later, na) = max_error_between(&st, &TROT_THETA, t_sw + after, t_end + 1.0);
+            r.check("rclpy_switch_received_at_s", t_sw - t0, "s", Target::AtLeast(send_at));
+            r.check("rclpy_pronk_phase_error_before_switch_rad", before, "rad", Target::AtMost(tol));
+            r.check("rclpy_trot_phase_error_from_2s_after_switch_rad", later, "rad", Target::AtMost(tol));
+            r.check("rclpy_switch_phase_settle_s_alpha1", settle_after(&st, t_sw, tol), "s", Target::Between(1.03, 1.75));
+            r.note(format!(
+                "rclpy: GaitCommand sent at simulated {send_at} s, seen by cpg_node at {:.2} s; before it the phases held ψ_pronk within \
+                 {before:.2e} rad ({nb} samples), from {after} s after it ψ_trot within {later:.4} rad ({na} samples)",
+                t_sw - t0
+            ));
+            rclpy_err = st.iter().map(|s| (t_s(&s.header) - t_sw + t_switch, phase_error(&s.phases_rad, &TROT_THETA))).collect();
+        }
+        None => r.note("rclpy variant not run: no Python with rclpy and tendon_msgs (set TENDON_RCLPY_PYTHON or run scripts/setup-venv.sh)."),
+    }
+
     // Gait diagram: commanded stance (CPG) and actual foot contact (plant), legs FL FR RL RR.
     let legs = ["FL", "FR", "RL", "RR"];
     let mut commanded = Chart::new("Gait diagram, commanded stance (CPG eq. 3): pronk -> trot at 3 s", "time (s)", "leg (FL=3 … RR=0)");
@@ -502,11 +632,96 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
         actual = actual.with(Series::line(name, pts));
     }
     let err: Vec<(f64, f64)> = cpg.iter().map(|s| (t_s(&s.header), phase_error(&s.phases_rad, &TROT_THETA))).collect();
-    let err3: Vec<(f64, f64)> = cpg3.iter().map(|s| (t_s(&s.header), phase_error(&s.phases_rad, &TROT_THETA))).collect();
-    let errc = Chart::new("Phase error to ψ_trot (max over pairs)", "time (s)", "rad")
+    let errm: Vec<(f64, f64)> = cpg_m.iter().map(|s| (t_s(&s.header), phase_error(&s.phases_rad, &TROT_THETA))).collect();
+    let mut errc = Chart::new("Phase error to ψ_trot (max over pairs)", "time (s)", "rad")
         .with(Series::line("α_φ = 1 (paper)", err))
-        .with(Series::line("α_φ = 3", err3))
-        .with(Series::reference("0.05 rad", vec![(0.0, tol), (6.0, tol)]));
+        .with(Series::line(&format!("α_φ = {a_min}"), errm));
+    if !rclpy_err.is_empty() {
+        errc = errc.with(Series::line("α_φ = 1, rclpy switch (shifted to 3 s)", rclpy_err.into_iter().filter(|p| (0.0..=6.0).contains(&p.0)).collect()));
+    }
+    errc = errc.with(Series::reference("0.05 rad", vec![(0.0, tol), (6.0, tol)]));
     ctx.plot(&mut r, "cpg_gait_diagram.png", &[commanded, actual, errc])?;
+    Ok(r)
+}
+
+/// Average forward speed over the plant states with stamp in [from, to), m/s.
+fn window_speed(states: &[QuadrupedState], from: f64, to: f64) -> Option<f64> {
+    let inside: Vec<&QuadrupedState> = states.iter().filter(|s| (from..to).contains(&t_s(&s.header))).collect();
+    let (a, b) = (inside.first()?, inside.last()?);
+    let dt = t_s(&b.header) - t_s(&a.header);
+    (dt > 0.0).then(|| (b.body_x_m - a.body_x_m) / dt)
+}
+
+fn stiffness_schedule(ctx: &mut Ctx) -> anyhow::Result<Results> {
+    let mut r = Results::new("quadruped_stiffness_schedule");
+    // 4 Hz (S3 fastest in the sweep) → 3 Hz at 2 s (S1 fastest: 0.43 vs S3 0.20 m/s).
+    let (f0, f1, t_sw, dur) = (4.0, 3.0, 2.0, 8.0);
+    let (before, after) = ((0.5, t_sw), (4.0, dur + 1.0));
+    let common = |legs: &str| {
+        vec![
+            ("legs", legs.to_string()),
+            ("frequency_hz", format!("{f0:.1}")),
+            ("sim_duration_s", format!("{dur}")),
+            ("switch_at_s", format!("{t_sw}")),
+            ("switch_frequency_hz", format!("{f1:.1}")),
+        ]
+    };
+    let mut fixed: Vec<(&'static str, f64, f64, Vec<QuadrupedState>)> = Vec::new();
+    for v in LegVariant::ALL {
+        let mut a = common(v.label());
+        a.push(("switch_gait", "trot".into()));
+        let run = ctx.launch(&format!("fixed_{}", v.label()), "quadruped_trot.yaml", &a, &[])?;
+        let st: Vec<QuadrupedState> = run.messages("/quadruped/state")?;
+        let vb = window_speed(&st, before.0, before.1).context("fixed run too short")?;
+        let va = window_speed(&st, after.0, after.1).context("fixed run too short")?;
+        fixed.push((v.label(), vb, va, st));
+    }
+    let run = ctx.launch("scheduled", "quadruped_schedule.yaml", &common("S3"), &[])?;
+    let st: Vec<QuadrupedState> = run.messages("/quadruped/state")?;
+    let legs: Vec<tendon_msgs::msg::LegVariantCommand> = run.messages("/quadruped/leg_variant_command")?;
+    let sb = window_speed(&st, before.0, before.1).context("scheduled run too short")?;
+    let sa = window_speed(&st, after.0, after.1).context("scheduled run too short")?;
+    let best_after = fixed.iter().max_by(|a, b| a.2.total_cmp(&b.2)).context("no fixed runs")?;
+    let best_before = fixed.iter().max_by(|a, b| a.1.total_cmp(&b.1)).context("no fixed runs")?;
+    let s3 = fixed.iter().find(|x| x.0 == "S3").context("no S3 run")?;
+    let chosen_at = legs.iter().find(|c| c.leg_variant != "S3").map(|c| (t_s(&c.header), c.leg_variant.clone()));
+    let final_variant = st.last().map(|s| s.leg_variant.clone()).unwrap_or_default();
+    for (v, vb, va, _) in &fixed {
+        r.data(&format!("fixed_{v}"), serde_json::json!({"speed_before_m_per_s": vb, "speed_after_m_per_s": va}));
+    }
+    r.data("scheduled", serde_json::json!({"speed_before_m_per_s": sb, "speed_after_m_per_s": sa, "chosen": chosen_at, "final_variant": final_variant}));
+    if let Some(c) = run.summary("plant").and_then(|s| s.get("leg_changes")) {
+        r.data("plant_leg_changes", c.clone());
+    }
+    r.check("scheduled_speed_after_vs_best_fixed_rel_error", (sa - best_after.2).abs() / best_after.2, "", Target::AtMost(0.10));
+    r.figure(
+        "scheduled_final_variant_is_best_fixed_at_3hz",
+        if final_variant == best_after.0 { 1.0 } else { 0.0 },
+        "",
+        &format!("= {} (fastest fixed variant at {f1} Hz)", best_after.0),
+        final_variant == best_after.0,
+    );
+    r.check("scheduled_speed_before_vs_best_fixed_rel_error", (sb - best_before.1).abs() / best_before.1, "", Target::AtMost(0.10));
+    r.check("scheduled_gain_over_keeping_s3_pct", 100.0 * (sa / s3.2 - 1.0), "%", Target::AtLeast(10.0));
+    let delay = chosen_at.as_ref().map_or(f64::INFINITY, |c| c.0 - t_sw);
+    r.check("leg_change_after_frequency_change_s", delay, "s", Target::AtMost(1.0));
+    r.note(format!(
+        "trot {f0} Hz on S3, {f1} Hz from {t_sw} s; speed over [{}, {}) s and [{}, {dur}] s. Fixed: {}. Scheduled: {sb:.3} -> {sa:.3} m/s, \
+         changed to {} at {:.2} s (f steady for 0.3 s after eq. (6)'s ramp); best fixed after: {} {:.3} m/s.",
+        before.0,
+        before.1,
+        after.0,
+        fixed.iter().map(|(v, b, a, _)| format!("{v} {b:.3} -> {a:.3} m/s")).collect::<Vec<_>>().join(", "),
+        chosen_at.as_ref().map_or("nothing", |c| c.1.as_str()),
+        chosen_at.as_ref().map_or(f64::NAN, |c| c.0),
+        best_after.0,
+        best_after.2
+    ));
+    let mut chart = Chart::new("Trot 4 -> 3 Hz at 2 s: body x, fixed legs vs frequency-scheduled", "time (s)", "x (m)");
+    for (v, _, _, s) in &fixed {
+        chart = chart.with(Series::line(&format!("fixed {v}"), s.iter().map(|x| (t_s(&x.header), x.body_x_m)).collect()));
+    }
+    chart = chart.with(Series::line("scheduled (S3 -> best)", st.iter().map(|x| (t_s(&x.header), x.body_x_m)).collect()));
+    ctx.plot(&mut r, "quadruped_stiffness_schedule.png", &[chart])?;
     Ok(r)
 }

@@ -4,9 +4,8 @@
 //! multi-process stack in lockstep and analysed from the recorded bag.
 //!
 //! A figure that cannot come from a stack run says where it comes from in its name ("library: …"):
-//! the gain margins (ultimate cycle of the sampled loop, `sea_control::ultimate_cycle`) and the output
-//! impedance (plant_simulator has no imposed-motion load, so the §4.3.3 "by hand" motion runs in the
-//! `sea_control::impedance` harness with the same law).
+//! the gain margins (ultimate cycle of the sampled loop, `sea_control::ultimate_cycle`). The output
+//! impedance runs through the stack with plant_simulator's `imposed_output` moving x3 (§4.3.3).
 
 use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
@@ -17,7 +16,7 @@ use sea_control::{default_gains_medium_spring, ultimate_cycle};
 use sim_plant::ident::{fidelity_percent, fit_second_order_frf, frf_h1, multisine, simulate_second_order, sine_fit, vaf_percent, MultisineSpec, Window};
 use sim_plant::sea::{DISK_RADIUS_M, PEAK_TORQUE_N_M};
 use sim_plant::{SeaEffects, SeaParams, SpringSet, SpringStiffness};
-use tendon_msgs::msg::{SeaCommand, SeaState, VirtualLegCommand, VirtualLegState};
+use tendon_msgs::msg::{SeaCommand, SeaState, StiffnessCommand, VirtualLegCommand, VirtualLegState};
 
 use super::{Chart, Ctx, Experiment, Results, Series, Style, Target};
 
@@ -94,6 +93,8 @@ struct SeaTicks {
     force_n: Vec<f64>,
     u_v: Vec<f64>,
     f_ref_n: Vec<f64>,
+    /// x3 at t_k (the imposed output motion; 0 with the clamped output), m.
+    x3_m: Vec<f64>,
     timeouts: f64,
 }
 
@@ -125,11 +126,14 @@ struct Bench {
     sim_s: f64,
     /// Force-domain gain scale (gains × c_s / c_s,medium keep the same V per N of force error), or explicit gains.
     gains: Option<(f64, f64, f64)>,
+    /// Output moved by plant_simulator's `imposed_output` (kind `sine`/`multisine`, peak m, sine Hz);
+    /// `None` = clamped output.
+    imposed: Option<(&'static str, f64, f64)>,
 }
 
 impl Bench {
     fn new(spring: SpringSet, mode: &'static str, sim_s: f64) -> Self {
-        Bench { spring, bend_rad: 0.0, mode, excitation: "none", target: "force_reference", rms: 1.0, f_max_hz: 20.0, amplitude: 0.0, frequencies_hz: vec![1.0], dwell_s: 1.0, sim_s, gains: None }
+        Bench { spring, bend_rad: 0.0, mode, excitation: "none", target: "force_reference", rms: 1.0, f_max_hz: 20.0, amplitude: 0.0, frequencies_hz: vec![1.0], dwell_s: 1.0, sim_s, gains: None, imposed: None }
     }
 }
 
@@ -153,13 +157,17 @@ fn sea_run(ctx: &mut Ctx, label: &str, b: &Bench) -> anyhow::Result<SeaTicks> {
         ("kd_v_s_per_m", format!("{kd:?}")),
         ("spring_stiffness_n_per_m", format!("{cs:?}")),
     ];
+    let mut args = args;
+    if let Some((kind, amp_m, f_hz)) = b.imposed {
+        args.extend([("load", "imposed".to_string()), ("imposed_output", kind.to_string()), ("imposed_amplitude_m", format!("{amp_m:?}")), ("imposed_frequency_hz", format!("{f_hz:?}"))]);
+    }
     let freqs = format!("[{}]", b.frequencies_hz.iter().map(|f| format!("{f:?}")).collect::<Vec<_>>().join(", "));
     let params = vec![("sea_controller", "excitation.frequencies_hz", freqs), ("sea_controller", "excitation.dwell_s", format!("{:?}", b.dwell_s))];
     let run = ctx.launch(label, "sea_bench.yaml", &args, &params)?;
     let states: Vec<SeaState> = run.messages("/sea/state")?;
     let cmds: Vec<SeaCommand> = run.messages("/sea/command")?;
     let by_t: HashMap<i64, &SeaState> = states.iter().map(|s| (stamp_ns(&s.header), s)).collect();
-    let mut out = SeaTicks { t_s: vec![], force_n: vec![], u_v: vec![], f_ref_n: vec![], timeouts: 0.0 };
+    let mut out = SeaTicks { t_s: vec![], force_n: vec![], u_v: vec![], f_ref_n: vec![], x3_m: vec![], timeouts: 0.0 };
     let mut cmds: Vec<&SeaCommand> = cmds.iter().collect();
     cmds.sort_by_key(|c| stamp_ns(&c.header));
     for c in cmds {
@@ -169,6 +177,7 @@ fn sea_run(ctx: &mut Ctx, label: &str, b: &Bench) -> anyhow::Result<SeaTicks> {
         out.force_n.push(s.force_n);
         out.u_v.push(c.motor_command_v);
         out.f_ref_n.push(c.force_reference_n);
+        out.x3_m.push(s.output_position_m);
     }
     let expect = (b.sim_s / CONTROL_DT_S).round() as usize;
     ensure!(out.t_s.len() + 1 >= expect, "run {label}: {} aligned ticks, expected {expect}", out.t_s.len());
@@ -354,46 +363,105 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// 3. Output impedance (library harness)
+// 3. Output impedance (imposed output motion through the stack)
 // ---------------------------------------------------------------------------------------------
+
+/// Hand-like band of seed 003 §4.3.3, Hz, and the multisine period that puts a line on 0.7 Hz.
+const HAND_BAND_HZ: (f64, f64) = (0.7, 4.0);
+const HAND_PERIOD_S: f64 = 10.0;
 
 fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut r = Results::new("sea_output_impedance");
-    let g = default_gains_medium_spring();
-    let amp = 5e-3; // ≈ 6° at the joint
-    let band = [0.7, 1.0, 1.5, 2.0, 3.0, 4.0];
-    let opts = ImpedanceOptions::default();
-    let mut chart = Chart::new("Output impedance |F_a/x3|, medium spring, ±5 mm imposed sine (Fig. 16)", "frequency [Hz]", "|Z| [dB re 1 N/m]").log_x();
-    let mut worst_db = f64::INFINITY;
-    let (mut zu, mut zc) = (Vec::new(), Vec::new());
-    let p = SeaParams::default();
-    let ctl = Actuation::Controlled { mode: &ImpedanceMode::ZeroForce, options: &opts, loop_params: &g };
-    for f in band {
-        let o = impedance_sine_test(&p, Actuation::Uncontrolled, amp, f, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let c = impedance_sine_test(&p, ctl, amp, f, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let db = 20.0 * (o.magnitude_n_per_m / c.magnitude_n_per_m).log10();
-        worst_db = worst_db.min(db);
-        zu.push((f, 20.0 * o.magnitude_n_per_m.log10()));
-        zc.push((f, 20.0 * c.magnitude_n_per_m.log10()));
-    }
-    r.check("library harness (plant_simulator has no imposed-motion load): min impedance reduction zero-force vs uncontrolled over 0.7-4 Hz", worst_db, "dB", Target::AtLeast(10.0));
-    chart = chart.with(Series::line("uncontrolled (u = 0)", zu)).with(Series::line("zero-force mode", zc));
+    let mut timeouts = 0.0;
+    let amp = 5e-3; // peak x3, ≈ 6° at the joint
+    let settle = 1.0;
     let f_max = PEAK_TORQUE_N_M / DISK_RADIUS_M;
-    let pe = SeaParams { effects: SeaEffects::bowden_standard_course(), ..SeaParams::default() };
-    let c = impedance_sine_test(&pe, ctl, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let o = impedance_sine_test(&pe, Actuation::Uncontrolled, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
-    r.check("library harness: peak |torque| under 4 Hz imposed motion, zero-force, stick on (90°), % of 30 N m", 100.0 * c.peak_force_n / f_max, "%", Target::AtMost(2.5));
-    r.figure("library harness: that peak torque (paper: ≈ 0.7 N m)", c.peak_force_n * DISK_RADIUS_M, "N m", "reported", true);
-    r.figure("library harness: peak torque uncontrolled under the same motion", o.peak_force_n * DISK_RADIUS_M, "N m", "reported", true);
+    // The excited lines of the plant's multisine (same band and period; the bins do not depend on the rate).
+    let spec = MultisineSpec { f_min_hz: HAND_BAND_HZ.0, f_max_hz: HAND_BAND_HZ.1, period_s: HAND_PERIOD_S, sample_rate_hz: FS_HZ, rms: 1.0, crest_iterations: 0 };
+    let bins = multisine(&spec).map_err(|e| anyhow::anyhow!("{e}"))?.excited_bins;
+    let n = (HAND_PERIOD_S * FS_HZ).round() as usize;
+    let mut chart = Chart::new("Output impedance |F_a/x3|, medium spring, 0.7-4 Hz multisine x3 (5 mm peak) imposed (Fig. 16)", "frequency [Hz]", "|Z| [dB re 1 N/m]").log_x();
+    let mut zs = Vec::new();
+    for (label, mode) in [("uncontrolled (open_loop, u = 0)", "open_loop"), ("zero-force mode", "zero_force")] {
+        let b = Bench { excitation: "none", imposed: Some(("multisine", amp, 4.0)), ..Bench::new(SpringSet::Medium, mode, settle + HAND_PERIOD_S) };
+        let run = sea_run(ctx, &format!("impedance_{mode}"), &b)?;
+        timeouts += run.timeouts;
+        let rg = run.range(settle, settle + HAND_PERIOD_S);
+        ensure!(rg.len() == n, "need one multisine period ({n} ticks) after {settle} s, have {}", rg.len());
+        let x3_peak = run.x3_m[rg.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        ensure!((x3_peak - amp).abs() < 0.05 * amp, "imposed x3 peak {x3_peak} m, expected {amp} m: is the output moving?");
+        let frf = frf_h1(&run.x3_m[rg.clone()], &run.force_n[rg], FS_HZ, n, 0, Window::Rectangular, Some(&bins)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        chart = chart.with(bode_series(label, &frf, 1.0, Style::Points));
+        zs.push(frf);
+    }
+    let reduction: Vec<(f64, f64)> = zs[0].iter().zip(&zs[1]).map(|(u, c)| (u.frequency_hz, 20.0 * (u.h.norm() / c.h.norm()).log10())).collect();
+    let worst = reduction.iter().fold((f64::NAN, f64::INFINITY), |w, p| if p.1 < w.1 { *p } else { w });
+    let best = reduction.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    r.check(
+        &format!("stack: min impedance reduction zero-force vs uncontrolled over 0.7-4 Hz ({} multisine lines; at {:.1} Hz)", reduction.len(), worst.0),
+        worst.1,
+        "dB",
+        Target::AtLeast(10.0),
+    );
+    r.figure("stack: max impedance reduction over 0.7-4 Hz (paper: 10-13 dB)", best, "dB", "reported", true);
+    for (i, name) in [(0, "uncontrolled"), (1, "zero-force")] {
+        let at = |f: f64| zs[i].iter().min_by(|a, b| (a.frequency_hz - f).abs().total_cmp(&(b.frequency_hz - f).abs())).map_or(f64::NAN, |p| p.h.norm());
+        r.figure(&format!("stack: |Z| {name} at 1 Hz"), at(1.0), "N/m", "reported", true);
+        r.figure(&format!("stack: |Z| {name} at 4 Hz"), at(4.0), "N/m", "reported", true);
+    }
+    // Cross-check against the pure harness (same law and plant, no DDS): the 4 Hz line.
+    let g = default_gains_medium_spring();
+    let opts = ImpedanceOptions::default();
+    let ctl = Actuation::Controlled { mode: &ImpedanceMode::ZeroForce, options: &opts, loop_params: &g };
+    let lib_u = impedance_sine_test(&SeaParams::default(), Actuation::Uncontrolled, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let lib_c = impedance_sine_test(&SeaParams::default(), ctl, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let lib_db = 20.0 * (lib_u.magnitude_n_per_m / lib_c.magnitude_n_per_m).log10();
+    let stack_4 = reduction.iter().min_by(|a, b| (a.0 - 4.0).abs().total_cmp(&(b.0 - 4.0).abs())).map_or(f64::NAN, |p| p.1);
+    r.check(&format!("stack 4 Hz reduction − library harness (sea_control::impedance, 4 Hz sine: {lib_db:.2} dB)"), stack_4 - lib_db, "dB", Target::Between(-1.0, 1.0));
+    let coh = zs.iter().flatten().map(|p| p.coherence).fold(1.0, f64::min);
+    // With the Bowden stick friction on (90° course), as the paper's hardware: reported (nonlinear, so
+    // the "impedance" is the describing function at this 5 mm multisine).
+    let mut zf = Vec::new();
+    for mode in ["open_loop", "zero_force"] {
+        let b = Bench { bend_rad: BEND_STANDARD, excitation: "none", imposed: Some(("multisine", amp, 4.0)), ..Bench::new(SpringSet::Medium, mode, settle + HAND_PERIOD_S) };
+        let run = sea_run(ctx, &format!("impedance_stick_{mode}"), &b)?;
+        timeouts += run.timeouts;
+        let rg = run.range(settle, settle + HAND_PERIOD_S);
+        ensure!(rg.len() == n, "need one multisine period ({n} ticks) after {settle} s, have {}", rg.len());
+        zf.push(frf_h1(&run.x3_m[rg.clone()], &run.force_n[rg], FS_HZ, n, 0, Window::Rectangular, Some(&bins)).map_err(|e| anyhow::anyhow!("{e}"))?);
+    }
+    let red_f: Vec<f64> = zf[0].iter().zip(&zf[1]).map(|(u, c)| 20.0 * (u.h.norm() / c.h.norm()).log10()).collect();
+    r.figure("stack, stick friction on (90°): min impedance reduction over 0.7-4 Hz", red_f.iter().copied().fold(f64::INFINITY, f64::min), "dB", "reported", true);
+    r.figure("stack, stick friction on (90°): max impedance reduction over 0.7-4 Hz", red_f.iter().copied().fold(f64::NEG_INFINITY, f64::max), "dB", "reported", true);
+    chart = chart.with(bode_series("uncontrolled, stick on (90°)", &zf[0], 1.0, Style::Points)).with(bode_series("zero-force, stick on (90°)", &zf[1], 1.0, Style::Points));
+    r.check("stack: min coherence x3 -> F_a over the band, both runs", coh, "", Target::AtLeast(0.9));
 
-    // Time domain (Fig. 17) from the same harness.
-    let mut plant = sim_plant::SeaPlant::new(SeaParams { load: sim_plant::SeaLoad::Imposed, ..pe }).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let motion = sea_control::impedance::ImposedMotion::Sine { amplitude_m: amp, frequency_hz: 4.0, offset_m: 0.0 };
-    let s = sea_control::impedance::simulate_imposed_motion(&mut plant, &mut sea_control::impedance::ImpedanceLaw::default(), ctl, &motion, 1.5, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let td = Chart::new("Torque under 4 Hz imposed motion, zero-force mode, stick on (Fig. 17)", "t [s]", "torque [N m] / x3 [mm]")
-        .with(Series::line("torque F_a r", s.iter().map(|x| (x.t_s, x.force_n * DISK_RADIUS_M)).collect()))
-        .with(Series::reference("x3 [mm]", s.iter().map(|x| (x.t_s, x.x3_m * 1e3)).collect()));
-    r.note("plant_simulator has no imposed-motion (hand) load, so this experiment runs the same ImpedanceLaw (zero_force, D on x1' - x3') against sim_plant::SeaPlant with SeaLoad::Imposed in sea_control::impedance::simulate_imposed_motion, the 1 kHz / 5 kHz tick contract of the stack. A plant_simulator parameter for an imposed x3(t) would let it run through the stack.");
+    // Stick friction on (90° course): torque under a 4 Hz, 5 mm imposed sine (Fig. 17).
+    let periods_settle = 3.0;
+    let periods = 4.0;
+    let sim = (periods_settle + periods) / 4.0;
+    let mut peaks = Vec::new();
+    let mut td = Chart::new("Torque under 4 Hz imposed motion (5 mm), stick friction on, 90° course (Fig. 17)", "t [s]", "torque [N m] / x3 [mm]");
+    for (label, mode) in [("zero-force", "zero_force"), ("uncontrolled", "open_loop")] {
+        let b = Bench { bend_rad: BEND_STANDARD, excitation: "none", imposed: Some(("sine", amp, 4.0)), ..Bench::new(SpringSet::Medium, mode, sim) };
+        let run = sea_run(ctx, &format!("stick_4hz_{mode}"), &b)?;
+        timeouts += run.timeouts;
+        let rg = run.range(periods_settle / 4.0, sim);
+        let seg = &run.force_n[rg.clone()];
+        let mean = seg.iter().sum::<f64>() / seg.len().max(1) as f64;
+        let peak = seg.iter().map(|f| (f - mean).abs()).fold(0.0, f64::max);
+        peaks.push(peak);
+        td = td.with(Series::line(&format!("torque F_a r, {label}"), run.t_s[rg.clone()].iter().copied().zip(run.force_n[rg.clone()].iter().map(|f| f * DISK_RADIUS_M)).collect()));
+        if mode == "zero_force" {
+            td = td.with(Series::reference("x3 [mm]", run.t_s[rg.clone()].iter().copied().zip(run.x3_m[rg].iter().map(|x| x * 1e3)).collect()));
+        }
+    }
+    r.check("stack: peak |torque| under 4 Hz imposed motion, zero-force, stick on (90°), % of 30 N m", 100.0 * peaks[0] / f_max, "%", Target::AtMost(2.5));
+    r.figure("stack: that peak torque (paper: ≈ 0.7 N m)", peaks[0] * DISK_RADIUS_M, "N m", "reported", true);
+    r.figure("stack: peak torque uncontrolled under the same motion", peaks[1] * DISK_RADIUS_M, "N m", "reported", true);
+    timeouts_figure(&mut r, timeouts);
+    r.data("reduction_db", reduction.iter().map(|p| serde_json::json!({"f_hz": p.0, "reduction_db": p.1})).collect::<Vec<_>>());
+    r.note("Through the stack: plant_simulator with sea.load.kind imposed and imposed_output (a crest-optimised multisine x3, 0.7-4 Hz lines at 0.1 Hz, 5 mm peak, tabulated at the 5 kHz plant rate; or a 4 Hz sine), sea_impedance_node in zero_force (F_ref = 0, D term on x1' - x3') or open_loop with no excitation (u = 0, the back-driven actuator). Impedance = H1 FRF x3 -> F_a from the bag's states over one 10 s period after 1 s. Friction off for the checked FRF (linear); repeated with the 90° stick friction on (reported, a describing function at 5 mm); the torque peaks run with the capstan/Stribeck Bowden friction of the 90° course, peak |F_a - mean| over the last 4 periods of 7.");
     ctx.plot(&mut r, "output_impedance.png", &[chart, td])?;
     Ok(r)
 }
@@ -529,17 +597,21 @@ struct LegTicks {
     k_des: Vec<f64>,
     k_meas: Vec<f64>,
     grf_n: Vec<f64>,
+    /// The scheduler's K for t_k (`/leg/scheduled_stiffness`, virtual_leg_landing.yaml), NaN without one.
+    k_sched: Vec<f64>,
     timeouts: f64,
 }
 
-fn leg_run(ctx: &mut Ctx, label: &str, args: &[(&str, String)], params: &[(&str, &str, String)]) -> anyhow::Result<LegTicks> {
-    let run = ctx.launch(label, "virtual_leg.yaml", args, params)?;
+fn leg_run(ctx: &mut Ctx, config: &str, label: &str, args: &[(&str, String)], params: &[(&str, &str, String)]) -> anyhow::Result<LegTicks> {
+    let run = ctx.launch(label, config, args, params)?;
     let states: Vec<VirtualLegState> = run.messages("/leg/state")?;
     let cmds: Vec<VirtualLegCommand> = run.messages("/leg/command")?;
+    let sched: Vec<StiffnessCommand> = if config == LANDING_CONFIG { run.messages("/leg/scheduled_stiffness")? } else { Vec::new() };
     let by_t: HashMap<i64, &VirtualLegCommand> = cmds.iter().map(|c| (stamp_ns(&c.header), c)).collect();
+    let k_by_t: HashMap<i64, f64> = sched.iter().map(|c| (stamp_ns(&c.header), c.stiffness_n_per_m)).collect();
     let mut states: Vec<&VirtualLegState> = states.iter().collect();
     states.sort_by_key(|s| stamp_ns(&s.header));
-    let mut out = LegTicks { t_s: vec![], k_des: vec![], k_meas: vec![], grf_n: vec![], timeouts: 0.0 };
+    let mut out = LegTicks { t_s: vec![], k_des: vec![], k_meas: vec![], grf_n: vec![], k_sched: vec![], timeouts: 0.0 };
     for s in states {
         let t = stamp_ns(&s.header);
         let Some(c) = by_t.get(&t) else { continue };
@@ -547,6 +619,7 @@ fn leg_run(ctx: &mut Ctx, label: &str, args: &[(&str, String)], params: &[(&str,
         out.k_des.push(c.stiffness_n_per_m);
         out.k_meas.push(s.k_virtual_n_per_m);
         out.grf_n.push(s.ground_force_n);
+        out.k_sched.push(k_by_t.get(&t).copied().unwrap_or(f64::NAN));
     }
     if out.t_s.is_empty() {
         bail!("run {label}: no state/command pairs");
@@ -571,7 +644,7 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             ("leg_controller", "stiffness.schedule_stiffness_n_per_m", ks.to_string()),
         ];
         let args = [("sim_duration_s", format!("{sim}")), ("scenario", "standing".to_string()), ("law", law.to_string()), ("stiffness_source", "schedule".to_string())];
-        let run = leg_run(ctx, &format!("tracking_{law}"), &args, &params)?;
+        let run = leg_run(ctx, "virtual_leg.yaml", &format!("tracking_{law}"), &args, &params)?;
         timeouts += run.timeouts;
         // Skip the first 0.5 s (settling from the initial x_d).
         let pts: Vec<(f64, f64)> = run.t_s.iter().zip(run.k_des.iter().zip(&run.k_meas)).filter(|(t, _)| **t >= 0.5).map(|(_, (d, m))| (*d, (m - d) / d)).collect();
@@ -597,24 +670,26 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
     Ok(r)
 }
 
+/// The landing graph: plant → stiffness_scheduler_node (profile `phase`) → virtual_leg_node → plant.
+const LANDING_CONFIG: &str = "virtual_leg_landing.yaml";
+
 fn virtual_leg_landing(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut r = Results::new("virtual_leg_landing");
     let mut timeouts = 0.0;
     let sim = 1.5;
     let mut chart = Chart::new("Ground reaction force at landing (Fig. 14)", "t [s]", "GRF [N]");
-    let mut kchart = Chart::new("Commanded K_virtual, phase profile (Fig. 13)", "t [s]", "K_virtual [kN/m]");
+    let mut kchart = Chart::new("K_virtual from the stiffness scheduler, phase profile (Fig. 13)", "t [s]", "K_virtual [kN/m]");
     let mut peaks = Vec::new();
     let mut rates = Vec::new();
-    for (label, law, start) in [("variable stiffness (TBA, phase profile)", "tba", "0.03"), ("position-controlled leg", "position", "0.04")] {
+    let mut grf_chain = Vec::new();
+    for (label, law, start) in [("variable stiffness (TBA, scheduler phase profile)", "tba", "0.03"), ("position-controlled leg", "position", "0.04")] {
         let args = [
             ("sim_duration_s", format!("{sim}")),
-            ("scenario", "drop".to_string()),
             ("law", law.to_string()),
-            ("stiffness_source", "phase_profile".to_string()),
             ("actuator_start_m", start.to_string()),
             ("position_setpoint_m", "0.04".to_string()),
         ];
-        let run = leg_run(ctx, &format!("landing_{law}"), &args, &[])?;
+        let run = leg_run(ctx, LANDING_CONFIG, &format!("landing_{law}"), &args, &[])?;
         timeouts += run.timeouts;
         let peak = run.grf_n.iter().copied().fold(0.0, f64::max);
         let rate = run.grf_n.windows(2).map(|w| (w[1] - w[0]) / CONTROL_DT_S).fold(0.0, f64::max);
@@ -624,19 +699,42 @@ fn virtual_leg_landing(ctx: &mut Ctx) -> anyhow::Result<Results> {
         rates.push(rate);
         chart = chart.with(Series::line(label, run.t_s.iter().copied().zip(run.grf_n.iter().copied()).collect()));
         if law == "tba" {
-            kchart = kchart.with(Series::line("K_des", run.t_s.iter().copied().zip(run.k_des.iter().map(|k| k / 1e3)).collect()));
-            // The ramp must start at contact: first tick with GRF > threshold vs first tick with K_des > 10 kN/m.
+            // The chain: every tick's K in the leg command is the scheduler's K for that t_k.
+            let missing = run.k_sched.iter().filter(|k| k.is_nan()).count();
+            r.check("ticks without a scheduler answer (/leg/scheduled_stiffness stamped t_k)", missing as f64, "", Target::AtMost(0.0));
+            let dk = run.k_des.iter().zip(&run.k_sched).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            r.check("max |K in /leg/command − scheduler's K| over all ticks (leg controller uses the scheduler's value)", dk, "N/m", Target::AtMost(1e-9));
+            kchart = kchart.with(Series::line("K from the scheduler", run.t_s.iter().copied().zip(run.k_sched.iter().map(|k| k / 1e3)).collect()));
+            // The ramp must start at contact: first tick with GRF > threshold vs first tick with K > 10 kN/m.
             let td = run.t_s.iter().zip(&run.grf_n).find(|(_, f)| **f >= 30.0).map_or(f64::NAN, |(t, _)| *t);
             let ramp = run.t_s.iter().zip(&run.k_des).find(|(_, k)| **k > 10e3 + 1.0).map_or(f64::NAN, |(t, _)| *t);
             r.check("ramp start − touchdown (first GRF ≥ 30 N), s (contact-triggered: within 2 ticks)", ramp - td, "s", Target::Between(0.0, 0.0021));
+            let k_td = run.t_s.iter().zip(&run.k_des).find(|(t, _)| (**t - td).abs() < 1e-9).map_or(f64::NAN, |(_, k)| *k);
+            r.check("K at touchdown", k_td, "N/m", Target::WithinRel { center: 10e3, rel: 1e-6 });
             let end_k = run.k_des.last().copied().unwrap_or(f64::NAN);
             r.check("stance stiffness reached after the ramp", end_k, "N/m", Target::WithinRel { center: 20e3, rel: 1e-6 });
+            grf_chain = run.grf_n.clone();
         }
     }
     r.check("peak GRF: variable stiffness / position control (< 1)", peaks[0] / peaks[1], "", Target::AtMost(0.95));
     r.check("max dGRF/dt: variable stiffness / position control (< 1)", rates[0] / rates[1], "", Target::AtMost(0.95));
+
+    // Cross-check: the same landing with the profile inside virtual_leg_node (virtual_leg.yaml, no
+    // scheduler) gives the same ground force tick for tick: the chain adds no delay.
+    let args = [
+        ("sim_duration_s", format!("{sim}")),
+        ("scenario", "drop".to_string()),
+        ("law", "tba".to_string()),
+        ("stiffness_source", "phase_profile".to_string()),
+        ("actuator_start_m", "0.03".to_string()),
+    ];
+    let inner = leg_run(ctx, "virtual_leg.yaml", "landing_tba_in_node_profile", &args, &[])?;
+    timeouts += inner.timeouts;
+    ensure!(inner.grf_n.len() == grf_chain.len(), "in-node run has {} ticks, chained run {}", inner.grf_n.len(), grf_chain.len());
+    let dgrf = inner.grf_n.iter().zip(&grf_chain).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    r.check("max |GRF(scheduler chain) − GRF(profile inside virtual_leg_node)| over all ticks", dgrf, "N", Target::AtMost(1e-6));
     timeouts_figure(&mut r, timeouts);
-    r.note("The 70 kg body falls from rest with the feet 3 cm above the ground onto both legs. Variable stiffness: TBA with the phase profile of sea_control::phase_profile (10 kN/m in flight and at touchdown, linear ramp to 20 kN/m over 0.2 s started by the foot-force contact event, configured in virtual_leg.yaml). Baseline: the actuator held at x_d = 0.04 m by position control, where the passive leg is stiff (≈ 90 kN/m per leg in stance).");
+    r.note("The 70 kg body falls from rest with the feet 3 cm above the ground onto both legs (virtual_leg_landing.yaml). Variable stiffness: stiffness_scheduler_node, profile phase (sea_control::phase_profile: 10 kN/m in flight and at touchdown, linear ramp to 20 kN/m over 0.2 s started by the ground-force contact event), publishes K for each t_k on /leg/scheduled_stiffness; virtual_leg_node (TBA, stiffness.source upstream) waits for it, then answers the plant. Baseline: the same graph with law position, the actuator held at x_d = 0.04 m, where the passive leg is stiff (≈ 90 kN/m per leg in stance). Cross-check: the profile run inside virtual_leg_node (virtual_leg.yaml) gives the same GRF.");
     ctx.plot(&mut r, "virtual_leg_landing.png", &[chart, kchart])?;
     Ok(r)
 }

@@ -8,6 +8,13 @@
 //! start from a standing robot. A command with a wrong length, an unknown name or a non-finite value
 //! is refused (logged, counted) and the safe command applies (`hold_last`; `zero` = all servos to 0).
 //! The run ends early if the robot falls (|pitch| > 1.2 rad or hips below 1 cm).
+//!
+//! Run-time leg change (`leg_variant_source: upstream`): a second lockstep input
+//! `leg_variant_command` (`tendon_msgs/msg/LegVariantCommand`, one per tick, e.g. from the
+//! stiffness scheduler's `frequency` profile). A new variant is put on one leg at a time, each at
+//! its first plant step with that foot off the ground (as a variable-stiffness leg changes stiffness
+//! in swing: no loaded spring jumps), or after `leg_change_timeout_s` in contact (a leg that never
+//! lifts, e.g. pronking at 1 Hz). `state.leg_variant` reads "mixed" while legs differ.
 
 use anyhow::Context as _;
 use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
@@ -15,7 +22,11 @@ use serde::{Deserialize, Serialize};
 use sim_plant::quadruped::{
     cost_of_transport, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, QuadrupedState as PlantState,
 };
-use tendon_msgs::{msg::QuadrupedState, sensor_msgs::msg::JointState, std_msgs::msg::Header};
+use tendon_msgs::{
+    msg::{LegVariantCommand, QuadrupedState},
+    sensor_msgs::msg::JointState,
+    std_msgs::msg::Header,
+};
 use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
 
 /// Joint names accepted in `JointState.name`, in command order.
@@ -29,6 +40,16 @@ enum Variant {
     /// Use `quadruped.springs` as given.
     #[serde(rename = "custom")]
     Custom,
+}
+
+/// Where the leg variant comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum VariantSource {
+    /// `leg_variant` for the whole run.
+    Fixed,
+    /// `leg_variant` at start, then `leg_variant_command` (a lockstep input: the plant waits for it).
+    Upstream,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -45,6 +66,10 @@ struct QuadrupedPlantParams {
     lockstep: LockstepParams,
     /// S1 | S2 | S3 (seed 002 §V-A springs, `sim_plant::quadruped::LegVariant`) | custom.
     leg_variant: Variant,
+    /// fixed | upstream (run-time changes from `leg_variant_command`).
+    leg_variant_source: VariantSource,
+    /// Upstream: a leg still in contact this long after a change was asked gets it anyway, s. [0, 10].
+    leg_change_timeout_s: f64,
     /// Simulated settling time before t = 0, s, on `initial_joint_commands_rad`.
     settle_s: f64,
     /// 8 servo angles, rad, held while settling (default: Table I trot offsets, knees 0).
@@ -64,6 +89,8 @@ impl Default for QuadrupedPlantParams {
             sim_duration_s: 10.0,
             lockstep: LockstepParams::default(),
             leg_variant: Variant::S1,
+            leg_variant_source: VariantSource::Fixed,
+            leg_change_timeout_s: 0.5,
             settle_s: 0.5,
             initial_joint_commands_rad: vec![0.1, 0.1, -0.1, -0.1, 0.0, 0.0, 0.0, 0.0],
             quadruped: QuadrupedParams::default(),
@@ -104,6 +131,9 @@ impl NodeParams for QuadrupedPlantParams {
     fn validate(&self) -> Result<(), String> {
         self.loop_params().validate()?;
         self.plant_params().validate().map_err(|e| e.to_string())?;
+        if !(self.leg_change_timeout_s.is_finite() && (0.0..=10.0).contains(&self.leg_change_timeout_s)) {
+            return Err(format!("leg_change_timeout_s must be in [0, 10], got {}", self.leg_change_timeout_s));
+        }
         if !(self.settle_s.is_finite() && (0.0..=60.0).contains(&self.settle_s)) {
             return Err(format!("settle_s must be in [0, 60], got {}", self.settle_s));
         }
@@ -127,6 +157,45 @@ struct Node {
     state_pub: Pub<QuadrupedState>,
     start: PlantState,
     max_height_m: f64,
+    /// Per leg: the variant it wears (None = custom springs).
+    worn: [Option<LegVariant>; 4],
+    /// A requested variant and the plant time it was asked at; legs not yet wearing it get it in swing.
+    pending: Option<(LegVariant, f64)>,
+    leg_change_timeout_s: f64,
+    /// (plant time s, leg, variant, foot in the air) of every swap.
+    changes: Vec<(f64, usize, &'static str, bool)>,
+}
+
+fn parse_leg_variant(s: &str) -> Result<LegVariant, String> {
+    match s {
+        "S1" => Ok(LegVariant::S1),
+        "S2" => Ok(LegVariant::S2),
+        "S3" => Ok(LegVariant::S3),
+        _ => Err(format!("unknown leg variant '{s}' (S1 | S2 | S3)")),
+    }
+}
+
+impl Node {
+    /// Puts the pending variant on every leg that is in the air (or has waited too long).
+    fn swap_legs(&mut self) -> Result<(), String> {
+        let Some((v, asked_s)) = self.pending else { return Ok(()) };
+        let s = *self.plant.state();
+        let overdue = s.time_s - asked_s >= self.leg_change_timeout_s;
+        for leg in 0..4 {
+            if self.worn[leg] != Some(v) && (!s.in_contact[leg] || overdue) {
+                self.plant.set_leg_springs(leg, v.springs()).map_err(|e| e.to_string())?;
+                self.worn[leg] = Some(v);
+                self.changes.push((s.time_s - self.start.time_s, leg, v.label(), !s.in_contact[leg]));
+            }
+        }
+        if self.worn.iter().all(|w| *w == Some(v)) {
+            self.pending = None;
+            self.label = v.label().to_string();
+        } else {
+            self.label = "mixed".into();
+        }
+        Ok(())
+    }
 }
 
 fn state_msg(label: &str, p: &QuadrupedParams, s: &PlantState, stamp_ns: i64) -> QuadrupedState {
@@ -161,6 +230,7 @@ impl Plant for Node {
 
     fn step(&mut self, _dt_s: f64) -> Result<(), String> {
         // dt is the plant's own time_step_s (= 1/plant_rate_hz, set at start).
+        self.swap_legs()?;
         self.plant.step(&self.input).map_err(|e| e.to_string())
     }
 
@@ -186,6 +256,7 @@ impl Plant for Node {
             "cost_of_transport": cost_of_transport(pw, p.body.mass_kg, p.gravity_m_per_s2, v),
             "max_hip_height_m": self.max_height_m,
             "standing_hip_height_m": self.start.body_z_m,
+            "leg_changes": self.changes.iter().map(|(t, leg, v, air)| serde_json::json!({"t_s": t, "leg": leg, "variant": v, "in_air": air})).collect::<Vec<_>>(),
         })
     }
 }
@@ -240,7 +311,24 @@ fn run() -> anyhow::Result<()> {
         qp.springs.series_stiffness_nm_per_rad, qp.body.mass_kg, p.settle_s, s0.body_z_m, p.plant_rate_hz, p.command_rate_hz
     ));
     let state_pub = rt.publisher::<QuadrupedState>("state", lp.qos().0)?;
-    let mut node = Node { plant, input: hold, label, state_pub, start: s0, max_height_m: s0.body_z_m };
+    let worn = [match p.leg_variant {
+        Variant::S1 => Some(LegVariant::S1),
+        Variant::S2 => Some(LegVariant::S2),
+        Variant::S3 => Some(LegVariant::S3),
+        Variant::Custom => None,
+    }; 4];
+    let mut node = Node {
+        plant,
+        input: hold,
+        label,
+        state_pub,
+        start: s0,
+        max_height_m: s0.body_z_m,
+        worn,
+        pending: None,
+        leg_change_timeout_s: p.leg_change_timeout_s,
+        changes: Vec::new(),
+    };
     let cmd = Input::<Node, JointState>::new(
         &mut rt,
         &lp,
@@ -256,5 +344,29 @@ fn run() -> anyhow::Result<()> {
         },
     )?;
     let mut inputs: Vec<Box<dyn CommandInput<Node, QuadrupedPlantParams>>> = vec![Box::new(cmd)];
+    if p.leg_variant_source == VariantSource::Upstream {
+        let legs = Input::<Node, LegVariantCommand>::new(
+            &mut rt,
+            &lp,
+            "leg_variant_command",
+            |n: &mut Node, c: &LegVariantCommand, _t| {
+                let v = parse_leg_variant(&c.leg_variant)?;
+                let target = n.pending.map(|(pv, _)| pv);
+                if target != Some(v) && !(target.is_none() && n.worn.iter().all(|w| *w == Some(v))) {
+                    eprintln!(
+                        "[info] leg variant {} asked at t = {:.3} s (f = {:.2} Hz, predicted {:.3} m/s): each leg changes in swing",
+                        v.label(),
+                        n.plant.state().time_s - n.start.time_s,
+                        c.frequency_hz,
+                        c.predicted_speed_m_per_s
+                    );
+                    n.pending = Some((v, n.plant.state().time_s));
+                }
+                Ok(())
+            },
+            |_n: &mut Node, _safe| {},
+        )?;
+        inputs.push(Box::new(legs));
+    }
     run_plant(&mut rt, &lp, &mut node, &mut inputs)
 }

@@ -3,8 +3,10 @@
 //!
 //! K_virtual comes from `stiffness.source`: `schedule` (piecewise-linear in time, the §4.1
 //! 20 → 5 → 20 kN/m test), `phase_profile` (touchdown → ramp → stance, triggered by the foot
-//! force, §4.2; `sea_control::phase_profile`). A `stiffness_command` (StiffnessCommand) overrides
-//! either from its stamp on, ramping over its `ramp_time_s`. NaN/inf stiffness commands are
+//! force, §4.2; `sea_control::phase_profile`) or `upstream` (chained lockstep: wait for the
+//! `scheduled_stiffness` StiffnessCommand stamped t_k, e.g. from `stiffness_scheduler_node` profile
+//! `phase`; hold the last after `stiffness.upstream_timeout_s`). A `stiffness_command`
+//! (StiffnessCommand) overrides any of them from its stamp on, ramping over its `ramp_time_s`. NaN/inf stiffness commands are
 //! refused and out-of-range ones clamped to [min, max], with the reason logged.
 //! Lockstep: each state on the tick grid is answered with a command stamped the same t_k.
 
@@ -21,13 +23,15 @@ use tendon_msgs::{
     msg::{StiffnessCommand, VirtualLegCommand, VirtualLegState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime, Wait};
+use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct StiffnessParams {
-    /// `schedule` or `phase_profile`.
+    /// `schedule`, `phase_profile` (in this node) or `upstream` (`scheduled_stiffness`, chained lockstep).
     source: String,
+    /// `upstream`: give up waiting for the t_k stiffness after this long (wall), hold the last, s.
+    upstream_timeout_s: f64,
     /// Schedule knots, s (increasing); K is linear between knots and held outside.
     schedule_times_s: Vec<f64>,
     /// Schedule values, N/m (same length as the times).
@@ -44,6 +48,7 @@ impl Default for StiffnessParams {
     fn default() -> Self {
         StiffnessParams {
             source: "schedule".into(),
+            upstream_timeout_s: 1.0,
             schedule_times_s: vec![0.0],
             schedule_stiffness_n_per_m: vec![20e3],
             min_stiffness_n_per_m: 1e3,
@@ -107,8 +112,11 @@ impl NodeParams for LegNodeParams {
             return Err(format!("unknown law {:?}; expected tba, sfa or position", self.law));
         }
         let s = &self.stiffness;
-        if !["schedule", "phase_profile"].contains(&s.source.as_str()) {
-            return Err(format!("unknown stiffness.source {:?}; expected schedule or phase_profile", s.source));
+        if !["schedule", "phase_profile", "upstream"].contains(&s.source.as_str()) {
+            return Err(format!("unknown stiffness.source {:?}; expected schedule, phase_profile or upstream", s.source));
+        }
+        if !(s.upstream_timeout_s.is_finite() && s.upstream_timeout_s > 0.0) {
+            return Err(format!("stiffness.upstream_timeout_s must be finite and > 0, got {}", s.upstream_timeout_s));
         }
         if !(s.min_stiffness_n_per_m.is_finite() && s.min_stiffness_n_per_m > 0.0 && s.max_stiffness_n_per_m.is_finite() && s.max_stiffness_n_per_m >= s.min_stiffness_n_per_m) {
             return Err(format!("need 0 < min_stiffness_n_per_m <= max_stiffness_n_per_m, got {} / {}", s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
@@ -116,7 +124,7 @@ impl NodeParams for LegNodeParams {
         if s.schedule_times_s.is_empty() || s.schedule_times_s.len() != s.schedule_stiffness_n_per_m.len() {
             return Err("stiffness.schedule_times_s and schedule_stiffness_n_per_m need the same, non-zero length".into());
         }
-        if s.schedule_times_s.windows(2).any(|w| !(w[1] > w[0])) || s.schedule_times_s.iter().any(|t| !t.is_finite()) {
+        if s.schedule_times_s.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) || s.schedule_times_s.iter().any(|t| !t.is_finite()) {
             return Err("stiffness.schedule_times_s must be finite and increasing".into());
         }
         if let Some(k) = s.schedule_stiffness_n_per_m.iter().find(|k| !(k.is_finite() && **k >= s.min_stiffness_n_per_m && **k <= s.max_stiffness_n_per_m)) {
@@ -191,20 +199,27 @@ fn run() -> anyhow::Result<()> {
     let cmd_q = if p.lockstep { qos::lockstep() } else { qos::command() };
     let state_sub = rt.subscription::<VirtualLegState>("state", q)?;
     let k_sub = rt.subscription::<StiffnessCommand>("stiffness_command", qos::command())?;
-    let cmd_pub = rt.publisher::<VirtualLegCommand>("command", cmd_q)?;
+    let cmd_pub = rt.publisher::<VirtualLegCommand>("command", cmd_q.clone())?;
+    let upstream = p.stiffness.source == "upstream";
+    let up_sub = if upstream { Some(rt.subscription::<StiffnessCommand>("scheduled_stiffness", cmd_q)?) } else { None };
     // The offline fits of §3.2/§3.3, done once at start-up (tens of ms).
     let tba = TorqueBalance::fit(&p.model.geometry, &p.model.vseu).context("TBA fit (eqs. 4-5)")?;
     let sfa = SurfaceFit::fit(&p.model.geometry, &p.model.vseu).context("SFA fit (eq. 8)")?;
     rt.info(&format!("virtual leg controller at {} Hz, law {}, stiffness from {}", p.rate_hz, p.law, p.stiffness.source));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1) {
+    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && up_sub.as_ref().is_none_or(|u| u.publisher_count(rt) >= 1)
+    }) {
         Wait::Ready => rt.announce_ready()?,
         Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} / {} after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
+        Wait::Timeout => bail!("no plant on {} / {} (or no scheduler on scheduled_stiffness) after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
     }
 
     let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
     let mut profile = PhaseProfile::default();
+    let mut inbox = Inbox::<StiffnessCommand>::default();
+    let (mut upstream_timeouts, mut upstream_refused) = (0u64, 0u64);
+    let mut upstream_k = f64::NAN;
     let mut pending: Vec<(i64, f64, f64)> = Vec::new(); // (stamp, K, ramp)
     let mut over: Option<Override> = None;
     let mut next_tick_ns: Option<i64> = None;
@@ -216,7 +231,7 @@ fn run() -> anyhow::Result<()> {
         rt.spin_once(Duration::from_millis(50));
         while let Some(c) = k_sub.take() {
             let s = &p.stiffness;
-            if !c.stiffness_n_per_m.is_finite() || !(c.ramp_time_s.is_finite() && c.ramp_time_s >= 0.0) {
+            if !(c.stiffness_n_per_m.is_finite() && c.ramp_time_s.is_finite() && c.ramp_time_s >= 0.0) {
                 refused += 1;
                 rt.warn(&format!("refused stiffness command {} N/m (ramp {} s): not finite / negative ramp", c.stiffness_n_per_m, c.ramp_time_s));
                 continue;
@@ -237,7 +252,38 @@ fn run() -> anyhow::Result<()> {
             next_tick_ns = Some(t_ns + period);
             let t = (t_ns - t0) as f64 / 1e9;
             let s = &p.stiffness;
-            let base = if s.source == "phase_profile" {
+            let base = if let Some(up) = &up_sub {
+                // Chained lockstep: answer t_k only with the scheduler's K for t_k.
+                let w = rt.wait_until(Duration::from_secs_f64(s.upstream_timeout_s), |_| {
+                    while let Some(c) = up.take() {
+                        inbox.push(c);
+                    }
+                    inbox.queue_has(t_ns)
+                });
+                match (w, inbox.take_for(t_ns)) {
+                    (Wait::Shutdown, _) => break,
+                    (Wait::Ready, Some(c)) if c.stiffness_n_per_m.is_finite() => {
+                        let k = c.stiffness_n_per_m.clamp(s.min_stiffness_n_per_m, s.max_stiffness_n_per_m);
+                        if k != c.stiffness_n_per_m && upstream_refused == 0 {
+                            rt.warn(&format!("scheduled stiffness {} N/m outside [{}, {}]: clamped", c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
+                        }
+                        upstream_k = k;
+                        k
+                    }
+                    (Wait::Ready, Some(c)) => {
+                        upstream_refused += 1;
+                        rt.warn(&format!("refused scheduled stiffness {} N/m for t = {t:.4} s; holding {upstream_k} N/m", c.stiffness_n_per_m));
+                        upstream_k
+                    }
+                    _ => {
+                        upstream_timeouts += 1;
+                        if upstream_timeouts == 1 || upstream_timeouts.is_power_of_two() {
+                            rt.warn(&format!("no scheduled stiffness stamped t = {t:.6} s; holding {upstream_k} N/m ({upstream_timeouts} so far)"));
+                        }
+                        upstream_k
+                    }
+                }
+            } else if s.source == "phase_profile" {
                 let o = profile.step(&s.phase_profile, t, m.ground_force_n);
                 if let Some(ev) = o.event {
                     rt.info(&format!("phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m", m.ground_force_n, o.stiffness_n_per_m));
@@ -284,6 +330,7 @@ fn run() -> anyhow::Result<()> {
                 ("phase_profile", Phase::Flight) => "flight",
                 ("phase_profile", Phase::Landing { .. }) => "landing",
                 ("phase_profile", Phase::Stance { .. }) => "stance",
+                ("upstream", _) => "upstream",
                 _ => "none",
             };
             last_k = k;
@@ -308,6 +355,8 @@ fn run() -> anyhow::Result<()> {
         "law_failures": failed,
         "touchdown_s": touchdown_s,
         "ramp_done_s": ramp_done_s,
+        "upstream_timeouts": upstream_timeouts,
+        "upstream_refused": upstream_refused,
     }));
     Ok(())
 }

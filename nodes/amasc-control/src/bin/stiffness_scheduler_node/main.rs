@@ -13,6 +13,9 @@
 //! (`direct` → [`amasc`]; later profiles add their own module and a `main` arm).
 
 mod amasc;
+mod phase;
+mod terrain;
+mod frequency;
 
 use amasc_control::{
     calibration::{self, Calibration},
@@ -41,6 +44,12 @@ pub struct SchedulerNodeParams {
     pub fiberglass_rate_n_per_m: f64,
     /// The scheduler law (joint, fits, inversion `closed_form` | `numerical`, range, rate limit).
     pub scheduler: SchedulerParams,
+    /// `phase` profile (virtual-leg landing, seed 004 §4.2): the touchdown → ramp → stance profile.
+    pub phase: phase::PhaseParams,
+    /// `terrain` profile (Raibert hopper, issue 6): series-stiffness target, leg range, ground fit.
+    pub terrain: raibert::ScheduleParams,
+    /// `frequency` profile (quadruped, seed 002 §VI-C): leg variant from a sweep table by gait frequency.
+    pub frequency: frequency::FrequencyParams,
 }
 
 impl Default for SchedulerNodeParams {
@@ -54,6 +63,9 @@ impl Default for SchedulerNodeParams {
             calibration: Calibration::SmallDeflection,
             fiberglass_rate_n_per_m: sim_plant::amasc::BENCH_FIBERGLASS_RATE_N_PER_M,
             scheduler: SchedulerParams::default(),
+            phase: phase::PhaseParams::default(),
+            terrain: raibert::ScheduleParams::default(),
+            frequency: frequency::FrequencyParams::default(),
         }
     }
 }
@@ -79,6 +91,9 @@ impl NodeParams for SchedulerNodeParams {
             return Err(format!("fiberglass_rate_n_per_m must be finite and > 0, got {}", self.fiberglass_rate_n_per_m));
         }
         self.direct.validate()?;
+        self.phase.validate()?;
+        self.terrain.validate().map_err(|e| format!("terrain: {e}"))?;
+        self.frequency.validate()?;
         self.law()?.validate().map_err(|e| e.to_string())
     }
 }
@@ -94,5 +109,8 @@ fn run() -> anyhow::Result<()> {
     let rt = Runtime::<SchedulerNodeParams>::from_env("stiffness_scheduler")?;
     match rt.params().get().profile {
         ProfileKind::Direct => amasc::run(rt),
+        ProfileKind::Phase => phase::run(rt),
+        ProfileKind::Terrain => terrain::run(rt),
+        ProfileKind::Frequency => frequency::run(rt),
     }
 }

@@ -1,0 +1,159 @@
+//! Issue 6 through the stack: the Raibert hopper graphs (`hopper.yaml`: plant → raibert → AMASC
+//! set-point law; `hopper_ideal.yaml`; `terrain.yaml`: + the stiffness scheduler's `terrain` profile,
+//! four processes) run by `tendon launch` in a private network namespace, lockstep at 1 kHz, short
+//! simulated times (the `tendon experiment hopper_*` runs are longer). Asserted from the nodes'
+//! `TENDON_SUMMARY` figures: apex height, pitch, speed, no fall, ground estimate, leg stiffness, COT,
+//! no lockstep timeouts, faster than real time. Experiment 2 runs whole (`tendon experiment
+//! hopper_running`, speed changes from rclpy; needs the venv of `scripts/setup-venv.sh`).
+
+use std::collections::HashMap;
+use std::time::Duration;
+
+use anyhow::{ensure, Context, Result};
+use serde_json::Value;
+use tendon_tests::{bin, repo_root, Netns, Proc, TestDir};
+
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// `node: key = value` summary lines of a launch, by node then key.
+type Summaries = HashMap<String, HashMap<String, Value>>;
+
+fn launch(tag: &str, config: &str, args: &[&str]) -> Result<Summaries> {
+    let _g = serial();
+    let dir = TestDir::new(tag)?;
+    let ns = Netns::new(tag)?;
+    ns.assert_isolated()?;
+    let mut cmd = ns.command(bin("tendon"));
+    cmd.arg("launch").arg(repo_root().join("launch-configs").join(config)).arg("record:=false").args(args);
+    let mut p = Proc::spawn(&dir, tag, cmd)?;
+    let status = p.wait_timeout(Duration::from_secs(120))?;
+    let all = format!("{}\n{}", p.stdout()?, p.stderr()?);
+    ensure!(status.success(), "{tag}: launcher exit {status}\n{}", p.tails());
+    ensure!(!all.contains("panicked") && !all.contains("[fatal]"), "{tag}: a node failed\n{}", p.tails());
+    let mut out: Summaries = HashMap::new();
+    for line in all.lines() {
+        let Some((node, rest)) = line.split_once(": ") else { continue };
+        let Some((key, value)) = rest.split_once(" = ") else { continue };
+        if node.contains(' ') || key.contains(' ') {
+            continue;
+        }
+        let v = serde_json::from_str(value.trim()).unwrap_or(Value::String(value.trim().to_string()));
+        out.entry(node.to_string()).or_default().insert(key.to_string(), v);
+    }
+    ensure!(out.contains_key("plant"), "{tag}: no plant summary\n{}", p.tails());
+    for (node, kv) in &out {
+        eprintln!("{tag}: {node}: {kv:?}");
+    }
+    Ok(out)
+}
+
+fn num(s: &Summaries, node: &str, key: &str) -> Result<f64> {
+    s.get(node).and_then(|m| m.get(key)).and_then(Value::as_f64).with_context(|| format!("no number {node}: {key}"))
+}
+
+fn no_fall_no_timeouts(s: &Summaries, sim_s: f64) -> Result<()> {
+    ensure!(s["plant"].get("fell").is_some_and(Value::is_null), "fell: {:?}", s["plant"].get("fell"));
+    ensure!((num(s, "plant", "simulated_s")? - sim_s).abs() < 1e-6, "simulated {} s", num(s, "plant", "simulated_s")?);
+    ensure!(num(s, "plant", "command_timeouts")? == 0.0, "lockstep timeouts");
+    ensure!(num(s, "plant", "rejected_commands")? == 0.0, "rejected commands");
+    Ok(())
+}
+
+/// Experiment 1 (short): hopping in place on the AMASC knee, 8 s: apex within 5 % of 1.1 m, pitch
+/// within ±5°, no drift, and the 3-process lockstep graph faster than real time at 1 kHz.
+#[test]
+fn hopper_in_place_amasc_apex_and_pitch() -> Result<()> {
+    let s = launch("hopper_in_place", "hopper.yaml", &["sim_duration_s:=8", "apex_height_m:=1.1"])?;
+    no_fall_no_timeouts(&s, 8.0)?;
+    let apex = num(&s, "raibert", "last_apex_height_m")?;
+    ensure!((apex - 1.1).abs() <= 0.05 * 1.1, "apex {apex} m");
+    ensure!(num(&s, "plant", "hops")? >= 15.0, "hops {}", num(&s, "plant", "hops")?);
+    ensure!(num(&s, "plant", "max_abs_pitch_deg")? <= 5.0, "pitch {}", num(&s, "plant", "max_abs_pitch_deg")?);
+    ensure!(num(&s, "plant", "distance_m")?.abs() < 0.05, "drift {}", num(&s, "plant", "distance_m")?);
+    ensure!(num(&s, "setpoint_controller", "refused_steps")? == 0.0, "set-point law refused steps");
+    ensure!(num(&s, "plant", "lockstep_speed_x_realtime")? > 1.0, "lockstep speed {}", num(&s, "plant", "lockstep_speed_x_realtime")?);
+    Ok(())
+}
+
+/// Experiments 2/3/5 (short): running at 1 m/s with the AMASC and with the ideal knee, same controller:
+/// both stable, mean speed near 1 m/s, a finite positive cost of transport.
+#[test]
+fn hopper_running_amasc_and_ideal_knee_cost_of_transport() -> Result<()> {
+    let mut cots = Vec::new();
+    for (knee, config) in [("amasc", "running.yaml"), ("ideal", "hopper_ideal.yaml")] {
+        let s = launch(&format!("hopper_run_{knee}"), config, &["sim_duration_s:=8", "speed_m_per_s:=1.0", "initial_speed_m_per_s:=1.0"])?;
+        no_fall_no_timeouts(&s, 8.0)?;
+        let v = num(&s, "plant", "mean_speed_m_per_s")?;
+        ensure!((v - 1.0).abs() < 0.1, "{knee}: mean speed {v} m/s");
+        let cot = num(&s, "plant", "cost_of_transport")?;
+        ensure!(cot > 0.0 && cot < 2.0, "{knee}: COT {cot}");
+        // Running has no pitch target in the issue (±5° is for hopping in place); measured 5.4° (AMASC)
+        // in the landing transient at 1 m/s. Asserted: the body stays upright.
+        ensure!(num(&s, "plant", "max_abs_pitch_deg")? <= 10.0, "{knee}: pitch {}", num(&s, "plant", "max_abs_pitch_deg")?);
+        cots.push(cot);
+    }
+    eprintln!("COT amasc {:.3}, ideal {:.3}", cots[0], cots[1]);
+    Ok(())
+}
+
+/// Experiment 4 (short): the four-process graph with the scheduler's `terrain` profile, rigid → soft
+/// (3e4 N/m) at x = 4 m: the ground estimate finds the soft ground and the leg is stiffened for it,
+/// the robot keeps running, every chained answer arrives.
+#[test]
+fn hopper_terrain_scheduler_estimates_soft_ground_and_stiffens_the_leg() -> Result<()> {
+    let s = launch("hopper_terrain", "terrain.yaml", &["sim_duration_s:=9"])?;
+    no_fall_no_timeouts(&s, 9.0)?;
+    ensure!(num(&s, "plant", "distance_m")? > 6.0, "distance {}", num(&s, "plant", "distance_m")?);
+    let kg = num(&s, "stiffness_scheduler", "ground_stiffness_estimate_n_per_m")?;
+    ensure!((kg - 3.0e4).abs() < 0.2 * 3.0e4, "ground estimate {kg} N/m (true 3e4)");
+    ensure!(num(&s, "raibert", "upstream_missing")? == 0.0, "raibert missed leg_stiffness answers");
+    // K_leg for 3e4 N/m ground and a 1e4 N/m series target: 1.5e4 N/m effective (small-signal command
+    // divided by the measured leg ratio); on rigid ground it was ≈ 1.01e4.
+    let k = num(&s, "stiffness_scheduler", "leg_stiffness_n_per_m")?;
+    let rho = num(&s, "stiffness_scheduler", "leg_ratio")?;
+    ensure!((k * rho - 1.5e4).abs() < 0.1 * 1.5e4 || k >= 2.0e4 - 1.0, "K_leg {k} N/m × ρ {rho}");
+    Ok(())
+}
+
+/// Experiment 2 as the user runs it: `tendon experiment hopper_running` (30 s simulated, the speed
+/// changes 1.0 → 0.5 → 1.5 m/s sent live from `examples/rclpy/hopper_speed_height.py`): every figure
+/// holds — within 0.05 m/s from the 6th hop after each change (settled within 5 hops), no fall.
+#[test]
+fn hopper_running_speed_changes_from_rclpy() -> Result<()> {
+    tendon_tests::require_venv_python()?;
+    let _g = serial();
+    let name = "hopper_running";
+    let dir = TestDir::new(name)?;
+    let ns = Netns::new(name)?;
+    ns.assert_isolated()?;
+    let out = dir.path().join("out");
+    let mut cmd = ns.command(bin("tendon"));
+    cmd.args(["experiment", name, "--out"]).arg(&out).arg("--launch-dir").arg(repo_root().join("launch-configs"));
+    let mut p = Proc::spawn(&dir, name, cmd)?;
+    let status = p.wait_timeout(Duration::from_secs(150))?;
+    let text = std::fs::read_to_string(out.join("results.json")).with_context(|| format!("no results.json; {}", p.tails()))?;
+    let r: Value = serde_json::from_str(&text)?;
+    let figures = r["figures"].as_array().context("figures")?;
+    for f in figures {
+        eprintln!("{name}: {} = {} (target {}) {}", f["name"], f["value"], f["target"], if f["holds"] == true { "holds" } else { "FAILS" });
+    }
+    let failing: Vec<&Value> = figures.iter().filter(|f| f["holds"] != true).collect();
+    ensure!(failing.is_empty(), "figures that do not hold: {failing:#?}");
+    ensure!(status.success(), "experiment exit {status}");
+    for v in ["0.5", "1.5"] {
+        let f = figures
+            .iter()
+            .find(|f| f["name"] == format!("{v} m/s: hops until within 0.05 m/s for good"))
+            .with_context(|| format!("no settling figure for {v} m/s"))?;
+        ensure!(f["value"].as_f64().is_some_and(|h| h <= 5.0), "{v} m/s settles after {} hops", f["value"]);
+    }
+    for plot in r["plots"].as_array().context("plots")? {
+        let path = out.join(plot.as_str().unwrap_or(""));
+        let bytes = std::fs::read(&path).with_context(|| format!("plot {}", path.display()))?;
+        ensure!(bytes.starts_with(b"\x89PNG") && bytes.len() > 2000, "{} is not a PNG plot", path.display());
+    }
+    Ok(())
+}
