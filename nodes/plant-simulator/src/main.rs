@@ -144,10 +144,7 @@ impl SeaNode {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] plant_simulator: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("plant_simulator", run);
 }
 
 fn run() -> anyhow::Result<()> {

@@ -41,4 +41,15 @@ pub enum RuntimeError {
     /// control); nothing was sent, retrying later is the remedy.
     #[error("publish on {topic}: would block (readers have not acknowledged the writer's history)")]
     WouldBlock { topic: String },
+    #[error("{missing} after {waited_s} s")]
+    StartupTimeout { missing: String, waited_s: f64 },
+}
+
+/// A node binary's `main`: runs `run` and, on error, prints `[fatal] <node>: <error chain>` and
+/// exits 1 (the launcher and the tests read that line).
+pub fn run_main(node: &str, run: impl FnOnce() -> anyhow::Result<()>) {
+    if let Err(e) = run() {
+        eprintln!("[fatal] {node}: {e:#}");
+        std::process::exit(1);
+    }
 }

@@ -416,6 +416,22 @@ impl<P: NodeParams> Runtime<P> {
         }
     }
 
+    /// The start-up every lockstep node does: wait (≤ `timeout`) until `peers_ready` (its plant,
+    /// its consumers), then [`Self::announce_ready`]. `Ok(true)`: go on; `Ok(false)`: shutdown was
+    /// requested meanwhile; a timeout is [`RuntimeError::StartupTimeout`] with `missing()`'s words.
+    pub fn start_when(
+        &mut self,
+        timeout: Duration,
+        peers_ready: impl FnMut(&Self) -> bool,
+        missing: impl FnOnce() -> String,
+    ) -> Result<bool, RuntimeError> {
+        match self.wait_until(timeout, peers_ready) {
+            Wait::Ready => self.announce_ready().map(|()| true),
+            Wait::Shutdown => Ok(false),
+            Wait::Timeout => Err(RuntimeError::StartupTimeout { missing: missing(), waited_s: timeout.as_secs_f64() }),
+        }
+    }
+
     /// Logs to stderr (the launcher prefixes the node name) and to `/rosout`.
     pub fn log(&self, level: LogLevel, msg: &str) {
         if (level as u8) < (self.log_level as u8) {

@@ -11,7 +11,6 @@
 
 use std::time::Duration;
 
-use anyhow::bail;
 use sea_control::{
     force_reference_n,
     impedance::ImpedanceOptions,
@@ -152,10 +151,7 @@ impl NodeParams for SeaNodeParams {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] sea_impedance_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("sea_impedance_node", run);
 }
 
 fn stamp_of(h: &Header) -> i64 {
@@ -183,12 +179,11 @@ fn run() -> anyhow::Result<()> {
     ));
 
     // Ready for lockstep once we see the plant's state writer and the plant reads our commands.
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || force_sub.publisher_count(rt) >= 1)
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} / {} after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} / {}", state_sub.topic(), cmd_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let mut override_n: Option<f64> = None;

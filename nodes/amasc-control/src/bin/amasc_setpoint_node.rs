@@ -15,7 +15,7 @@ use amasc_control::{
     calibration::{self, Calibration},
     AmascMeasurement, Corrections, ImpedanceCommand, SetpointController, SetpointParams, SetpointStatus,
 };
-use anyhow::{bail, Context as _};
+use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 use tendon_msgs::{
     msg::{AmascCommand, AmascImpedance, AmascState, AmascStatus},
@@ -143,10 +143,7 @@ fn corrections_text(c: &Corrections) -> String {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] amasc_setpoint_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("amasc_setpoint_node", run);
 }
 
 fn run() -> anyhow::Result<()> {
@@ -177,12 +174,11 @@ fn run() -> anyhow::Result<()> {
         cmd_pub.topic()
     ));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || imp_sub.publisher_count(rt) >= 1)
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} / {} (or no scheduler on {}) after {} s", state_sub.topic(), cmd_pub.topic(), imp_sub.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} / {} (or no scheduler on {})", state_sub.topic(), cmd_pub.topic(), imp_sub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let mut ctrl = SetpointController::new();

@@ -11,7 +11,6 @@
 
 use std::time::Duration;
 
-use anyhow::bail;
 use cpg::{Cpg, CpgOutput, CpgParams, Gait, GaitCommand as CpgGaitCommand, LegVariant, PerLeg};
 use serde::{Deserialize, Serialize};
 use tendon_msgs::{
@@ -21,7 +20,7 @@ use tendon_msgs::{
 };
 use tendon_runtime::{
     lockstep::{period_ns, Stamped},
-    qos, NodeParams, Runtime, Wait,
+    qos, NodeParams, Runtime,
 };
 
 const JOINT_NAMES: [&str; 8] = ["fl_hip", "fr_hip", "rl_hip", "rr_hip", "fl_knee", "fr_knee", "rl_knee", "rr_knee"];
@@ -189,10 +188,7 @@ fn apply_gait_command(c: &GaitCommand, gait: Gait, current: &CpgParams) -> Resul
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] cpg_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("cpg_node", run);
 }
 
 fn cpg_state_msg(stamp: &Header, gait: Gait, cpg: &Cpg, out: &CpgOutput) -> CpgState {
@@ -238,12 +234,11 @@ fn run() -> anyhow::Result<()> {
         cmd_pub.topic()
     ));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} / {} after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} / {}", state_sub.topic(), cmd_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let (mut answered, mut switches, mut refused) = (0u64, 0u64, 0u64);

@@ -254,10 +254,7 @@ impl Plant for Node {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] amasc_plant: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("amasc_plant", run);
 }
 
 fn run() -> anyhow::Result<()> {

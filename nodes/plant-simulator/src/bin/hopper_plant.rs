@@ -407,10 +407,7 @@ impl Plant for Node {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] hopper_plant: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("hopper_plant", run);
 }
 
 fn run() -> anyhow::Result<()> {

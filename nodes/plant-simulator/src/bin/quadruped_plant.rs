@@ -262,10 +262,7 @@ impl Plant for Node {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] quadruped_plant: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("quadruped_plant", run);
 }
 
 /// The 8 positions of a JointState in command order (by name if named).

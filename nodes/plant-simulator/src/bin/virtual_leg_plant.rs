@@ -136,10 +136,7 @@ impl Plant for Node {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] virtual_leg_plant: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("virtual_leg_plant", run);
 }
 
 fn run() -> anyhow::Result<()> {

@@ -17,7 +17,6 @@
 
 use std::time::Duration;
 
-use anyhow::bail;
 use raibert::{HopCommand, HopMeasurement, KneeSpringMeasurement, Phase, RaibertController, RaibertParams};
 use serde::{Deserialize, Serialize};
 use sim_plant::amasc::{PulleyFit, PulleyGeometry, RUNNING_FIBERGLASS_RATE_N_PER_M};
@@ -156,10 +155,7 @@ fn phase_name(p: Phase) -> &'static str {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] raibert_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("raibert_node", run);
 }
 
 fn run() -> anyhow::Result<()> {
@@ -188,20 +184,14 @@ fn run() -> anyhow::Result<()> {
         imp_pub.as_ref().map(|i| format!(" + {}", i.topic())).unwrap_or_default()
     ));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1
             && cmd_pub.subscription_count(rt) >= 1
             && imp_pub.as_ref().is_none_or(|i| i.subscription_count(rt) >= 1)
             && (!upstream || k_sub.publisher_count(rt) >= 1)
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!(
-            "no plant on {} / {} (or no set-point law / scheduler) after {} s",
-            state_sub.topic(),
-            cmd_pub.topic(),
-            p.startup_timeout_s
-        ),
+    }, || format!("no plant on {} / {} (or no set-point law / scheduler)", state_sub.topic(), cmd_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let mut ctl = RaibertController::new();

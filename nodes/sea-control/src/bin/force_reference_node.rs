@@ -5,14 +5,13 @@
 
 use std::time::Duration;
 
-use anyhow::bail;
 use sea_control::{force_reference_n, ReferenceProfile};
 use serde::{Deserialize, Serialize};
 use tendon_msgs::{
     msg::{ForceCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime, Wait};
+use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -36,10 +35,7 @@ impl NodeParams for RefParams {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] force_reference_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("force_reference_node", run);
 }
 
 fn run() -> anyhow::Result<()> {
@@ -47,12 +43,11 @@ fn run() -> anyhow::Result<()> {
     let p = rt.params().get();
     let state_sub = rt.subscription::<SeaState>("state", qos::lockstep())?;
     let out = rt.publisher::<ForceCommand>("force_command", qos::lockstep())?;
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && out.subscription_count(rt) >= 1
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} or no reader of {} after {} s", state_sub.topic(), out.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} or no reader of {}", state_sub.topic(), out.topic()))?;
+    if !started {
+        return Ok(());
     }
     let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
     let (mut next, mut t0, mut sent) = (None::<i64>, None::<i64>, 0u64);

@@ -12,7 +12,7 @@
 
 use std::time::Duration;
 
-use anyhow::{bail, Context as _};
+use anyhow::Context as _;
 use sea_control::{
     phase_profile::{Phase, PhaseProfile, PhaseProfileParams},
     virtual_leg::{StiffnessLaw, SurfaceFit, TorqueBalance},
@@ -186,10 +186,7 @@ fn leg_state(m: &VirtualLegState) -> LegState {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] virtual_leg_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("virtual_leg_node", run);
 }
 
 fn run() -> anyhow::Result<()> {
@@ -207,12 +204,11 @@ fn run() -> anyhow::Result<()> {
     let sfa = SurfaceFit::fit(&p.model.geometry, &p.model.vseu).context("SFA fit (eq. 8)")?;
     rt.info(&format!("virtual leg controller at {} Hz, law {}, stiffness from {}", p.rate_hz, p.law, p.stiffness.source));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && up_sub.as_ref().is_none_or(|u| u.publisher_count(rt) >= 1)
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} / {} (or no scheduler on scheduled_stiffness) after {} s", state_sub.topic(), cmd_pub.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} / {} (or no scheduler on scheduled_stiffness)", state_sub.topic(), cmd_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let period = period_ns(p.rate_hz).unwrap_or(1_000_000);

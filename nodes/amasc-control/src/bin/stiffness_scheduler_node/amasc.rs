@@ -4,14 +4,14 @@
 use std::time::Duration;
 
 use amasc_control::{profile::DirectProfile, ScheduleStatus, SchedulerParams, StiffnessRequest, StiffnessScheduler};
-use anyhow::{bail, Context as _};
+use anyhow::Context as _;
 use tendon_msgs::{
     msg::{AmascImpedance, AmascState, StiffnessCommand},
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
     lockstep::{period_ns, Stamped},
-    qos, Runtime, Wait,
+    qos, Runtime,
 };
 
 use crate::SchedulerNodeParams;
@@ -82,12 +82,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         imp_pub.topic()
     ));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && imp_pub.subscription_count(rt) >= 1
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} or no set-point law on {} after {} s", state_sub.topic(), imp_pub.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} or no set-point law on {}", state_sub.topic(), imp_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let mut sched = StiffnessScheduler::new();

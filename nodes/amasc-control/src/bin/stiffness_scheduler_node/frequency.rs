@@ -12,7 +12,7 @@
 use std::collections::VecDeque;
 use std::time::Duration;
 
-use anyhow::{bail, Context as _};
+use anyhow::Context as _;
 use cpg::frequency_schedule::{FrequencySchedule, Objective, DEFAULT_SWEEP_TABLE_JSON};
 use cpg::LegVariant;
 use serde::{Deserialize, Serialize};
@@ -22,7 +22,7 @@ use tendon_msgs::{
 };
 use tendon_runtime::{
     lockstep::Stamped,
-    qos, Runtime, Wait,
+    qos, Runtime,
 };
 
 use crate::SchedulerNodeParams;
@@ -124,20 +124,13 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         gait_pub.topic()
     ));
 
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1
             && leg_pub.subscription_count(rt) >= 1
             && (!fp.send_gait_command || gait_pub.subscription_count(rt) >= 1)
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!(
-            "no CPG on {} or no plant on {} / CPG on {} after {} s",
-            state_sub.topic(),
-            leg_pub.topic(),
-            gait_pub.topic(),
-            p.startup_timeout_s
-        ),
+    }, || format!("no CPG on {} or no plant on {} / CPG on {}", state_sub.topic(), leg_pub.topic(), gait_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let window_ns = (fp.settle_window_s * 1e9).round() as i64;

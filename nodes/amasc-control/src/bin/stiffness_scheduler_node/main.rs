@@ -99,10 +99,7 @@ impl NodeParams for SchedulerNodeParams {
 }
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("[fatal] stiffness_scheduler_node: {e:#}");
-        std::process::exit(1);
-    }
+    tendon_runtime::run_main("stiffness_scheduler_node", run);
 }
 
 fn run() -> anyhow::Result<()> {

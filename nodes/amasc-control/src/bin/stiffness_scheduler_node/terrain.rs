@@ -14,7 +14,6 @@
 
 use std::time::Duration;
 
-use anyhow::bail;
 use raibert::StiffnessSchedule;
 use tendon_msgs::{
     msg::{HopperState, StiffnessCommand},
@@ -22,7 +21,7 @@ use tendon_msgs::{
 };
 use tendon_runtime::{
     lockstep::{period_ns, Stamped},
-    qos, Runtime, Wait,
+    qos, Runtime,
 };
 
 use crate::SchedulerNodeParams;
@@ -47,12 +46,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         state_sub.topic(),
         k_pub.topic()
     ));
-    match rt.wait_until(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
+    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
         state_sub.publisher_count(rt) >= 1 && k_pub.subscription_count(rt) >= 1
-    }) {
-        Wait::Ready => rt.announce_ready()?,
-        Wait::Shutdown => return Ok(()),
-        Wait::Timeout => bail!("no plant on {} or no controller on {} after {} s", state_sub.topic(), k_pub.topic(), p.startup_timeout_s),
+    }, || format!("no plant on {} or no controller on {}", state_sub.topic(), k_pub.topic()))?;
+    if !started {
+        return Ok(());
     }
 
     let mut sched = StiffnessSchedule::new();
