@@ -79,11 +79,60 @@ impl<T: RosMessage + Stamped> Inbox<T> {
     }
 }
 
+/// Commands that take effect at a stamped time: each applies at the first tick t_k ≥ its stamp
+/// (a zero or past stamp = the next tick). A sender that publishes ahead of the stamp gets the same
+/// tick in every run, however late the message arrives before it.
+#[derive(Debug)]
+pub struct Due<T> {
+    pending: Vec<(i64, T)>,
+}
+
+impl<T> Default for Due<T> {
+    fn default() -> Self {
+        Due { pending: Vec::new() }
+    }
+}
+
+impl<T> Due<T> {
+    pub fn push(&mut self, stamp_ns: i64, item: T) {
+        self.pending.push((stamp_ns, item));
+    }
+
+    /// Removes and returns, in arrival order, every item stamped ≤ `t_ns`.
+    pub fn take_due(&mut self, t_ns: i64) -> Vec<(i64, T)> {
+        let (due, rest): (Vec<_>, Vec<_>) = std::mem::take(&mut self.pending).into_iter().partition(|(s, _)| *s <= t_ns);
+        self.pending = rest;
+        due
+    }
+
+    pub fn len(&self) -> usize {
+        self.pending.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.pending.is_empty()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::clock::ns_to_time;
     use tendon_msgs::msg::SeaCommand;
+
+    #[test]
+    fn due_items_apply_at_the_first_tick_at_or_after_their_stamp_in_arrival_order() {
+        let mut d = Due::default();
+        d.push(2_000, "b");
+        d.push(0, "now");
+        d.push(1_000, "a");
+        d.push(1_000, "a2");
+        assert_eq!(d.take_due(500), vec![(0, "now")]);
+        assert_eq!(d.take_due(1_000), vec![(1_000, "a"), (1_000, "a2")]);
+        assert_eq!(d.len(), 1);
+        assert!(d.take_due(1_999).is_empty());
+        assert_eq!(d.take_due(3_000), vec![(2_000, "b")]);
+        assert!(d.is_empty());
+    }
 
     fn cmd(t: i64) -> SeaCommand {
         let mut c = SeaCommand::default();

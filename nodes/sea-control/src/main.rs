@@ -22,7 +22,7 @@ use tendon_msgs::{
     msg::{ForceCommand, ImpedanceCommand, SeaCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
+use tendon_runtime::{lockstep::{period_ns, Due, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -187,7 +187,7 @@ fn run() -> anyhow::Result<()> {
     }
 
     let mut override_n: Option<f64> = None;
-    let mut pending_modes: Vec<(i64, ActiveMode)> = Vec::new();
+    let mut pending_modes = Due::<ActiveMode>::default();
     let mut next_tick_ns: Option<i64> = None;
     let mut t0_ns: Option<i64> = None;
     let mut last_tick_ns: Option<i64> = None;
@@ -207,7 +207,7 @@ fn run() -> anyhow::Result<()> {
             if new_mode != old_mode {
                 // Validated by the parameter server already; a refused set never reaches here.
                 if let Ok(m) = p.param_mode() {
-                    pending_modes.push((0, m));
+                    pending_modes.push(0, m);
                 }
             }
             rt.info(&format!("parameters updated: mode {}, kp {:.4e}, ki {:.4e}, kd {:.4e}", p.mode, p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m));
@@ -219,7 +219,7 @@ fn run() -> anyhow::Result<()> {
                     for c in clamps {
                         rt.warn(&format!("impedance command {} = {} outside its range: clamped to {}", c.field, c.requested, c.applied));
                     }
-                    pending_modes.push((stamp_of(&mc.header), m));
+                    pending_modes.push(stamp_of(&mc.header), m);
                 }
                 Err(e) => {
                     refused_modes += 1;
@@ -253,18 +253,12 @@ fn run() -> anyhow::Result<()> {
             };
             last_tick_ns = Some(t_ns);
             // Mode commands due at this tick, in arrival order.
-            let mut i = 0;
-            while i < pending_modes.len() {
-                if pending_modes[i].0 <= t_ns {
-                    let (_, m) = pending_modes.remove(i);
-                    if m != ctrl.mode {
-                        rt.info(&format!("mode {} -> {} at t = {:.6} s", ctrl.mode.name(), m.name(), t_ns as f64 / 1e9));
-                        switches += 1;
-                    }
-                    ctrl.mode = m;
-                } else {
-                    i += 1;
+            for (_, m) in pending_modes.take_due(t_ns) {
+                if m != ctrl.mode {
+                    rt.info(&format!("mode {} -> {} at t = {:.6} s", ctrl.mode.name(), m.name(), t_ns as f64 / 1e9));
+                    switches += 1;
                 }
+                ctrl.mode = m;
             }
             let t_rel_s = (t_ns - t0) as f64 / 1e9;
             let exc = |target: ExcitationTarget| excitation.as_ref().filter(|e| e.target == target).map(|e| e.at(t_rel_s));

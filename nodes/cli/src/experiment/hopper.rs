@@ -345,7 +345,8 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
     }
     r.data("segments", rows);
     report_energy(&mut r, "amasc", &run);
-    r.note("Speed commands sent live by examples/rclpy/hopper_speed_height.py on /hopper/hop_command at t = 0, 10, 20 s (simulated, from /clock). \
+    r.note("Speed commands sent live by examples/rclpy/hopper_speed_height.py on /hopper/hop_command, stamped t = 0, 10, 20 s and sent 1 s (simulated, from /clock) \
+            ahead; raibert_node applies each at the first tick at or after its stamp, so the run is deterministic. \
             Flight speed = body v_x at the apex before each touchdown. AMASC knee, Raibert defaults, rigid ground.");
 
     let speed: Vec<(f64, f64)> = all.iter().map(|h| (h.touchdown_s, h.flight_speed_m_per_s)).collect();

@@ -5,7 +5,9 @@
 //!
 //! Desired speed and apex height: the `command.*` parameters (a `param set` applies at the next
 //! tick) and the `hop_command` topic (`tendon_msgs/msg/HopCommand`, any publisher; the newer of the
-//! two wins). A command with a non-finite value or an apex not above the leg is refused, logged.
+//! two wins). A `hop_command` applies at the first tick t_k ≥ its header stamp (zero stamp = at the
+//! next tick), so a script that sends ahead of the stamp gets the same run every time. A command
+//! with a non-finite value or an apex not above the leg is refused, logged.
 //!
 //! Leg stiffness (`stiffness_source`): `internal` = the controller's own terrain schedule
 //! (`controller.schedule.*`, `raibert::schedule`); `upstream` = chained lockstep on `leg_stiffness`
@@ -25,7 +27,7 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
-    lockstep::{period_ns, Inbox, Stamped},
+    lockstep::{period_ns, Due, Inbox, Stamped},
     qos, NodeParams, Runtime, Wait,
 };
 
@@ -196,6 +198,7 @@ fn run() -> anyhow::Result<()> {
 
     let mut ctl = RaibertController::new();
     let mut cmd = p.command;
+    let mut pending = Due::<HopCommand>::default();
     let mut inbox = Inbox::<StiffnessCommand>::default();
     let mut k_upstream: Option<f64> = None;
     let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
@@ -219,10 +222,7 @@ fn run() -> anyhow::Result<()> {
         while let Some(h) = hop_sub.take() {
             let c = HopCommand { apex_height_m: h.apex_height_m, forward_speed_m_per_s: h.forward_speed_m_per_s, body_pitch_rad: cmd.body_pitch_rad };
             match check_command(&c, &p.controller) {
-                Ok(()) => {
-                    rt.info(&format!("hop_command: speed {} m/s, apex {} m", c.forward_speed_m_per_s, c.apex_height_m));
-                    cmd = c;
-                }
+                Ok(()) => pending.push(h.stamp_ns(), c),
                 Err(why) => rt.warn(&format!("hop_command refused: {why}")),
             }
         }
@@ -237,6 +237,18 @@ fn run() -> anyhow::Result<()> {
                 _ => period as f64 / 1e9,
             };
             last_tick_ns = Some(t_ns);
+            // Commands due by this tick (stamp ≤ t_k; a zero stamp = "now"), in stamp order: a
+            // command sent ahead of its stamp lands on the same tick in every run.
+            for (due_ns, c) in pending.take_due(t_ns) {
+                rt.info(&format!(
+                    "t = {:.3} s: hop_command (stamped {:.3} s) applied: speed {} m/s, apex {} m",
+                    t_ns as f64 / 1e9,
+                    due_ns as f64 / 1e9,
+                    c.forward_speed_m_per_s,
+                    c.apex_height_m
+                ));
+                cmd = c;
+            }
             if upstream {
                 let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
                     while let Some(k) = k_sub.take() {
