@@ -143,21 +143,20 @@ fn hopper_running_speed_changes_from_rclpy() -> Result<()> {
     // The script stamps each change with its due time (0, 10, 20 s) and sends it 1 s ahead;
     // raibert_node applies a command at the first tick at or after its stamp. So the changes land on
     // exactly those ticks on every machine, and the run is deterministic: the targets are
-    // held exactly (0.05 m/s from the 6th hop after each change, i.e. settled within 5 hops).
+    // held exactly (0.05 m/s from the 6th hop after the start and after each change, i.e. settled
+    // within 5 hops).
     let changes: Vec<(f64, f64)> = serde_json::from_value(r["data"]["command_changes"].clone()).context("command_changes")?;
     ensure!(changes == vec![(0.0, 1.0), (10.0, 0.5), (20.0, 1.5)], "speed changes applied at {changes:?}, not at their stamps");
     let fig = |name: &str| -> Result<f64> {
         figures.iter().find(|f| f["name"] == name).and_then(|f| f["value"].as_f64()).with_context(|| format!("no figure `{name}`"))
     };
     ensure!(fig("no fall")? == 1.0, "the hopper fell");
-    for v in ["0.5", "1.5"] {
+    for v in ["1", "0.5", "1.5"] {
         let worst = fig(&format!("{v} m/s: worst |v_flight - v*| from the 6th hop on"))?;
         let hops = fig(&format!("{v} m/s: hops until within 0.05 m/s for good"))?;
         ensure!(worst <= 0.05, "{v} m/s: worst speed error {worst} m/s from the 6th hop");
         ensure!(hops <= 5.0, "{v} m/s settles after {hops} hops");
     }
-    let start = fig("1 m/s (start): worst |v_flight - v*| over the last 10 hops of the segment")?;
-    ensure!(start <= 0.05, "1 m/s: worst speed error {start} m/s over the last 10 hops");
     let failing: Vec<&Value> = figures.iter().filter(|f| f["holds"] != true).collect();
     ensure!(failing.is_empty() && status.success(), "figures missing their targets: {failing:?}; experiment exit {status}");
     for plot in r["plots"].as_array().context("plots")? {

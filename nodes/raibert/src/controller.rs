@@ -163,6 +163,22 @@ pub struct RaibertParams {
     pub speed_integral_gain_s: f64,
     /// `|bias| ≤` this, m.
     pub placement_bias_limit_m: f64,
+    /// The integral learns only from hops whose speed error is below this, m/s (conditional
+    /// integration: right after a speed command step the error is the P-law's to remove; summing
+    /// those 0.5 m/s errors wound the bias up by 0.007 m and left a 0.07 m/s offset that took
+    /// 10+ hops to unwind).
+    pub speed_integral_window_m_per_s: f64,
+    /// Gain on the foot-impact term of the neutral point (1 = the model, 0 = Raibert's `v T_s / 2`
+    /// alone). Ours, issue 6: at touchdown the foot's horizontal momentum `m_f v` goes into the
+    /// ground, a loss of `ε v` per hop (`ε = m_f / M`; 0.033 m/s at 1 m/s) that `v T_s / 2` does not
+    /// see, so the P-law ran 0.05–0.08 m/s slow until the integral had learnt the bias (10 hops).
+    /// Model: the stance starts at `(1 − ε) v`, and the foot goes `ε v / G` behind that neutral
+    /// point to win the loss back, `G = g T_stride / l` being the speed change per hop per metre of
+    /// placement (`∫F_n dt = M g T_stride`, horizontal force `F_n δ / l`). At 0.5–2 m/s it predicts
+    /// the bias the integral alone learns to 66–88 % (1 m/s: −0.0103 m against −0.0076 m learnt,
+    /// AMASC; `nodes/raibert/tests/closed_loop.rs::foot_impact_model_predicts_the_learnt_bias`); the
+    /// integral keeps only the rest.
+    pub foot_impact_compensation: f64,
     /// Contact loss during compression shorter than this is a foot rebound, s.
     pub liftoff_debounce_s: f64,
     /// A foot contact in flight starts a stance only while the centre of mass rises slower than
@@ -199,6 +215,8 @@ impl Default for RaibertParams {
             touchdown_max_rise_rate_m_per_s: 0.1,
             speed_integral_gain_s: 0.01,
             placement_bias_limit_m: 0.1,
+            speed_integral_window_m_per_s: 0.1,
+            foot_impact_compensation: 1.0,
             schedule: ScheduleParams::default(),
         }
     }
@@ -230,6 +248,7 @@ impl RaibertParams {
             ("initial_stance_duration_s", self.initial_stance_duration_s),
             ("hip_torque_limit_n_m", self.hip_torque_limit_n_m),
             ("max_leg_angle_rad", self.max_leg_angle_rad),
+            ("speed_integral_window_m_per_s", self.speed_integral_window_m_per_s),
             (
                 "setpoint_return_rate_m_per_s",
                 self.setpoint_return_rate_m_per_s,
@@ -257,6 +276,7 @@ impl RaibertParams {
             ("liftoff_debounce_s", self.liftoff_debounce_s),
             ("speed_integral_gain_s", self.speed_integral_gain_s),
             ("placement_bias_limit_m", self.placement_bias_limit_m),
+            ("foot_impact_compensation", self.foot_impact_compensation),
         ];
         if self.touchdown_max_rise_rate_m_per_s.is_nan() {
             return Err(RaibertParamsError::OutOfRange {
@@ -320,6 +340,13 @@ pub struct RaibertState {
     pub touchdown_s: f64,
     /// Last measured stance duration `T_s`, s (0 = none yet).
     pub stance_duration_s: f64,
+    /// Last stride, touchdown to touchdown, s (0 = none yet).
+    #[serde(default)]
+    pub stride_duration_s: f64,
+    /// Centre-of-mass forward speed on the last flight tick without contact, m/s (the touchdown
+    /// tick's own speed already has part of the foot impact in it).
+    #[serde(default)]
+    pub flight_speed_m_per_s: f64,
     /// Knee set-point now, m.
     pub setpoint_m: f64,
     /// Leg stiffness latched for the current hop, N/m (0 = not yet).
@@ -479,6 +506,9 @@ impl RaibertController {
                     s.flight_apex_energy_j = mass * g * m.com_height_m
                         + 0.5 * mass * m.com_velocity_m_per_s[0].powi(2);
                 }
+                if !m.in_contact {
+                    s.flight_speed_m_per_s = m.com_velocity_m_per_s[0];
+                }
                 if m.in_contact && m.com_velocity_m_per_s[1] <= p.touchdown_max_rise_rate_m_per_s {
                     // Apex of the flight just ended: learn the loss against the last target.
                     if s.last_target_energy_j > 0.0 && s.flight_max_height_m > 0.0 {
@@ -489,11 +519,16 @@ impl RaibertController {
                     if s.flight_max_height_m > 0.0 {
                         s.last_apex_height_m = s.flight_max_height_m;
                     }
-                    let ev = m.com_velocity_m_per_s[0] - cmd.forward_speed_m_per_s;
-                    s.placement_bias_m = (s.placement_bias_m + p.speed_integral_gain_s * ev)
-                        .clamp(-p.placement_bias_limit_m, p.placement_bias_limit_m);
+                    let ev = s.flight_speed_m_per_s - cmd.forward_speed_m_per_s;
+                    if ev.abs() < p.speed_integral_window_m_per_s {
+                        s.placement_bias_m = (s.placement_bias_m + p.speed_integral_gain_s * ev)
+                            .clamp(-p.placement_bias_limit_m, p.placement_bias_limit_m);
+                    }
                     s.phase = Phase::Compression;
                     s.phase_start_s = t;
+                    if s.hops > 0 {
+                        s.stride_duration_s = t - s.touchdown_s;
+                    }
                     s.touchdown_s = t;
                     s.contact_lost_s = 0.0;
                 }
@@ -600,10 +635,18 @@ impl RaibertController {
                     p.initial_stance_duration_s
                 };
                 let v = m.com_velocity_m_per_s[0];
-                let xf = v * ts / 2.0
+                let l = m.leg_length_m.max(0.1 * p.leg_rest_length_m);
+                // Foot-impact term (see `foot_impact_compensation`); before the first stride is
+                // measured, the stride is T_s plus the ballistic flight to the commanded apex.
+                let eps = (p.foot_mass_kg / mass).min(1.0) * p.foot_impact_compensation;
+                let t_stride = if s.stride_duration_s > 0.0 {
+                    s.stride_duration_s
+                } else {
+                    ts + 2.0 * (2.0 * (cmd.apex_height_m - p.leg_rest_length_m).max(0.0) / g).sqrt()
+                };
+                let xf = (1.0 - eps) * v * ts / 2.0 - eps * v * l / (g * t_stride)
                     + p.speed_gain_s * (v - cmd.forward_speed_m_per_s)
                     + s.placement_bias_m;
-                let l = m.leg_length_m.max(0.1 * p.leg_rest_length_m);
                 let target = (xf / l)
                     .clamp(-1.0, 1.0)
                     .asin()

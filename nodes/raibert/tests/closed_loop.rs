@@ -7,7 +7,7 @@ mod common;
 
 use common::{mean, Hop, Knee, Sim};
 use raibert::RaibertParams;
-use sim_plant::hopper::{Terrain, TerrainSegment};
+use sim_plant::hopper::{HopperState, Terrain, TerrainSegment};
 
 /// Experiment 1: hopping in place 60 s, apex within 5% of 1.10 m, pitch within ±5°.
 fn hop_in_place(knee: Knee) {
@@ -57,7 +57,7 @@ fn running_speed_steps() {
             let start = sim.hops.len();
             let settle = if i == 0 { 8.0 } else { 5.0 };
             assert!(sim.run(settle), "{knee:?} fell at {v} m/s");
-            let speeds: Vec<f64> = sim.hops[start..].iter().map(|h| h.apex_speed_m_per_s).collect();
+            let speeds: Vec<f64> = sim.hops[start..].iter().map(|h| h.flight_com_speed_m_per_s).collect();
             // Hops after the 5th since the command, within 0.05 m/s?
             let first_ok = speeds
                 .iter()
@@ -71,18 +71,57 @@ fn running_speed_steps() {
         for r in &report {
             println!("  {:.1} m/s: first ok hop {}, worst {:.3} m/s, mean {:.3} m/s", r.0, r.1, r.2, r.3);
         }
-        // Speed = body speed at the apex (as before). Also printed: the stride-average speed
-        // (hip travel touchdown to touchdown / period), which is the robot's running speed.
+        // Also printed: the stride-average speed (hip travel touchdown to touchdown / period).
         let st = common::stride_speeds(&sim.hops);
         println!("  stride speeds (all hops): {:?}", st.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>());
-        // Ideal knee: every step asserted. AMASC: 1.0 and 0.5 m/s asserted (0.040 / 0.021 after
-        // the knee-energy and leg-stiffness fixes); 1.5 m/s misses (0.058 m/s worst after 5 hops):
-        // the placement integral (0.01 s/hop) is still unwinding the bias of the 1.0 m/s step
-        // (−0.021 m vs the −0.018 m it converges to) — open item of issue 6, printed, not hidden.
+        // Speed = the flight (ballistic centre-of-mass) speed, as the stack experiment measures it;
+        // the body's apex speed reads up to 0.03 m/s low from the leg-swing recoil. Ideal knee: every
+        // step asserted. AMASC: 1.0 and 0.5 m/s asserted; 1.5 m/s here, from a standing start and an
+        // 8 s first step, is 0.055 m/s worst after 5 hops (printed, not asserted); through the stack
+        // (tendon experiment hopper_running) it holds, 0.033 m/s and 4 hops.
         for r in &report {
             if knee == Knee::Ideal || r.0 < 1.2 {
                 assert!(r.2 < 0.05, "{knee:?} {} m/s: worst {:.3}", r.0, r.2);
             }
+        }
+    }
+}
+
+/// The foot-impact term of the neutral point (`RaibertParams::foot_impact_compensation`): with it
+/// off, the speed integral alone learns the placement bias that steady running at v needs; the model
+/// `−ε (v T_s / 2 + v l / (g T_stride))`, ε = m_f / M, must predict it (same sign, ∝ v, most of its
+/// size), and with it on the integral must be left only a small residual.
+#[test]
+fn foot_impact_model_predicts_the_learnt_bias() {
+    let learnt = |knee: Knee, v: f64, compensation: f64| {
+        let mut p = RaibertParams::default();
+        p.foot_impact_compensation = compensation;
+        p.speed_integral_gain_s = 0.02;
+        p.speed_integral_window_m_per_s = 100.0;
+        let mut sim = Sim::new(knee, Terrain::default(), p);
+        let mut st = HopperState::dropped(sim.plant.params(), 0.1, 0.08);
+        st.body_velocity_m_per_s[0] = v;
+        st.foot_velocity_m_per_s[0] = v;
+        sim.plant.set_state(st).unwrap();
+        sim.cmd.forward_speed_m_per_s = v;
+        sim.cmd.apex_height_m = 1.1;
+        assert!(sim.run(30.0), "{knee:?} fell at {v} m/s");
+        let n = sim.hops.len();
+        let last = &sim.hops[n - 10..];
+        let speed = mean(&last.iter().map(|h| h.flight_com_speed_m_per_s).collect::<Vec<_>>());
+        assert!((speed - v).abs() < 0.01, "{knee:?} {v} m/s: not steady ({speed})");
+        let s = sim.ctl.snapshot();
+        let eps = p.foot_mass_kg / p.total_mass_kg;
+        let model = -eps * (v * s.stance_duration_s / 2.0 + v * p.leg_rest_length_m / (p.gravity_m_per_s2 * s.stride_duration_s));
+        (s.placement_bias_m, model)
+    };
+    for knee in [Knee::Amasc, Knee::Ideal] {
+        for v in [0.5, 1.0, 1.5, 2.0] {
+            let (bias, model) = learnt(knee, v, 0.0);
+            let (residual, _) = learnt(knee, v, 1.0);
+            println!("{knee:?} {v} m/s: learnt bias {bias:.5} m, model {model:.5} m (ratio {:.2}); residual with the model {residual:+.5} m", bias / model);
+            assert!(bias < 0.0 && (0.6..=1.0).contains(&(bias / model)), "{knee:?} {v}: bias {bias} vs model {model}");
+            assert!(residual.abs() < 0.55 * bias.abs(), "{knee:?} {v}: residual {residual} vs {bias}");
         }
     }
 }

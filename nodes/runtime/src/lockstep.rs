@@ -10,6 +10,7 @@ use std::collections::VecDeque;
 
 use tendon_msgs::RosMessage;
 
+use crate::node::Wait;
 
 /// Messages that carry the t_k they belong to; generated in `tendon_msgs` for every header-first message.
 pub use tendon_msgs::Stamped;
@@ -26,6 +27,58 @@ pub fn period_ns(rate_hz: f64) -> Option<i64> {
     }
     let p = (1e9 / rate_hz).round();
     (p >= 1.0 && p < i64::MAX as f64).then_some(p as i64)
+}
+
+/// A node's tick grid: it answers a state only once `period_ns` has passed since the last state it
+/// answered (the first state is always answered), so the grid is counted from the first state, not from
+/// t = 0. In lockstep dt is the period; in real time it is the measured gap (≥ 1 µs).
+#[derive(Debug, Clone)]
+pub struct TickGrid {
+    /// ns; may be changed between ticks (a node whose `rate_hz` is settable at run time).
+    pub period_ns: i64,
+    /// dt = the period (lockstep) or the measured gap since the last answered tick (real time).
+    pub lockstep: bool,
+    first_ns: Option<i64>,
+    next_ns: Option<i64>,
+    last_ns: Option<i64>,
+}
+
+impl TickGrid {
+    pub fn new(period_ns: i64, lockstep: bool) -> Self {
+        TickGrid { period_ns, lockstep, first_ns: None, next_ns: None, last_ns: None }
+    }
+
+    /// `Some(dt_s)` if the state stamped `t_ns` is to be answered (and remembers it as the last tick),
+    /// `None` if it falls before the next tick of the grid.
+    pub fn accept(&mut self, t_ns: i64) -> Option<f64> {
+        self.first_ns.get_or_insert(t_ns);
+        if self.next_ns.is_some_and(|n| t_ns < n) {
+            return None;
+        }
+        self.next_ns = Some(t_ns + self.period_ns);
+        let dt_s = match self.last_ns {
+            Some(l) if !self.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
+            _ => self.period_ns as f64 / 1e9,
+        };
+        self.last_ns = Some(t_ns);
+        Some(dt_s)
+    }
+
+    /// Seconds from the first state seen to `t_ns` (0 before any state).
+    pub fn elapsed_s(&self, t_ns: i64) -> f64 {
+        (t_ns - self.first_ns.unwrap_or(t_ns)) as f64 / 1e9
+    }
+}
+
+/// What a chained consumer got from one upstream input for its tick t_k.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Upstream<T> {
+    /// The message stamped t_k.
+    Got(T),
+    /// None stamped t_k in time: the consumer holds the last ([`Inbox::last`]) and says so.
+    Missing,
+    /// Shutdown was requested while waiting.
+    Shutdown,
 }
 
 /// Keeps the messages of one input that are not yet consumed, so the waiting side can ask
@@ -64,6 +117,16 @@ impl<T: RosMessage + Stamped> Inbox<T> {
             }
         }
         None
+    }
+
+    /// The outcome of waiting (see [`crate::Runtime::wait_for_stamped`]) for the message stamped `t_ns`:
+    /// takes it (dropping stale ones) whatever the wait ended with, and gives it only if the wait found it.
+    pub fn after_wait(&mut self, w: Wait, t_ns: i64) -> Upstream<T> {
+        match (w, self.take_for(t_ns)) {
+            (Wait::Shutdown, _) => Upstream::Shutdown,
+            (Wait::Ready, Some(m)) => Upstream::Got(m),
+            _ => Upstream::Missing,
+        }
     }
 
     /// Is a message stamped exactly `t_ns` queued (without consuming it)?
@@ -150,6 +213,67 @@ mod tests {
         assert_eq!(ib.len(), 1);
         assert_eq!(ib.take_for(4).map(|c| c.stamp_ns()), Some(4));
         assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(4));
+    }
+
+    #[test]
+    fn wait_outcome_gives_the_tick_only_when_the_wait_found_it() {
+        let mut ib = Inbox::default();
+        ib.push(cmd(1));
+        ib.push(cmd(2));
+        assert_eq!(ib.after_wait(Wait::Ready, 2).map_stamp(), Upstream::Got(2));
+        assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(2));
+        assert!(ib.is_empty(), "the stale t = 1 is dropped");
+        assert_eq!(ib.after_wait(Wait::Timeout, 3).map_stamp(), Upstream::Missing);
+        // Out of order: t = 5 is queued but t = 6 stands in front; the consumer holds the last.
+        ib.push(cmd(6));
+        ib.push(cmd(5));
+        assert_eq!(ib.after_wait(Wait::Ready, 5).map_stamp(), Upstream::Missing);
+        ib.push(cmd(7));
+        assert_eq!(ib.after_wait(Wait::Shutdown, 7).map_stamp(), Upstream::Shutdown);
+        assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(7), "taken even on shutdown, as before");
+    }
+
+    impl Upstream<SeaCommand> {
+        fn map_stamp(self) -> Upstream<i64> {
+            match self {
+                Upstream::Got(m) => Upstream::Got(m.stamp_ns()),
+                Upstream::Missing => Upstream::Missing,
+                Upstream::Shutdown => Upstream::Shutdown,
+            }
+        }
+    }
+
+    #[test]
+    fn tick_grid_skips_states_before_the_next_tick_counted_from_the_first() {
+        let ms = 1_000_000;
+        let mut g = TickGrid::new(10 * ms, true);
+        assert_eq!(g.accept(3 * ms), Some(0.01), "the first state is a tick");
+        assert_eq!(g.accept(8 * ms), None);
+        assert_eq!(g.accept(12 * ms), None);
+        assert_eq!(g.accept(13 * ms), Some(0.01));
+        assert_eq!(g.elapsed_s(13 * ms), 0.01);
+        // A late state is answered and the grid restarts from it.
+        assert_eq!(g.accept(30 * ms), Some(0.01));
+        assert_eq!(g.accept(39 * ms), None);
+        assert_eq!(g.accept(40 * ms), Some(0.01));
+    }
+
+    #[test]
+    fn tick_grid_real_time_dt_is_the_measured_gap_at_least_1_us() {
+        let ms = 1_000_000;
+        let mut g = TickGrid::new(ms, false);
+        assert_eq!(g.accept(0), Some(0.001), "no previous tick: the period");
+        assert_eq!(g.accept(ms), Some(0.001));
+        assert_eq!(g.accept(4 * ms), Some(0.003));
+        assert_eq!(g.accept(4 * ms + 1), None);
+        g.period_ns = 1;
+        assert_eq!(g.accept(5 * ms), Some(0.001));
+        assert_eq!(g.accept(5 * ms), None, "the next tick is 1 ns later");
+        g.period_ns = 0;
+        assert_eq!(g.accept(5 * ms + 1), Some(1e-6), "the gap is 1 ns: clamped to 1 µs");
+        assert_eq!(g.accept(5 * ms + 1), Some(1e-6));
+        assert_eq!(g.elapsed_s(4 * ms), 0.004);
+        assert_eq!(TickGrid::new(ms, false).elapsed_s(7), 0.0);
     }
 
     #[test]

@@ -25,6 +25,7 @@ use tendon_msgs::{rosgraph_msgs::msg::Clock as ClockMsg, RosMessage};
 use crate::{
     args::RosArgs,
     clock::{time_to_ns, Clock, SimClock, WallClock},
+    lockstep::{Inbox, Stamped, Upstream},
     names,
     params::{self, NodeParams, ParamShared},
     qos, RuntimeError,
@@ -414,6 +415,25 @@ impl<P: NodeParams> Runtime<P> {
             }
             self.spin_once(deadline - now);
         }
+    }
+
+    /// Chained lockstep: drains `sub` into `inbox` until the message stamped `t_ns` is queued
+    /// (≤ `timeout`, wall), then takes it ([`Inbox::after_wait`]). On [`Upstream::Missing`] the caller
+    /// holds `inbox.last` and logs in its own words.
+    pub fn wait_for_stamped<T: RosMessage + Stamped>(
+        &mut self,
+        sub: &Sub<T>,
+        inbox: &mut Inbox<T>,
+        t_ns: i64,
+        timeout: Duration,
+    ) -> Upstream<T> {
+        let w = self.wait_until(timeout, |_| {
+            while let Some(m) = sub.take() {
+                inbox.push(m);
+            }
+            inbox.queue_has(t_ns)
+        });
+        inbox.after_wait(w, t_ns)
     }
 
     /// The start-up every lockstep node does: wait (≤ `timeout`) until `peers_ready` (its plant,

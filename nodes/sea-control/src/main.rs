@@ -22,7 +22,7 @@ use tendon_msgs::{
     msg::{ForceCommand, ImpedanceCommand, SeaCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Due, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
+use tendon_runtime::{lockstep::{period_ns, Due, Inbox, Stamped, TickGrid, Upstream}, qos, NodeParams, Runtime};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -188,9 +188,7 @@ fn run() -> anyhow::Result<()> {
 
     let mut override_n: Option<f64> = None;
     let mut pending_modes = Due::<ActiveMode>::default();
-    let mut next_tick_ns: Option<i64> = None;
-    let mut t0_ns: Option<i64> = None;
-    let mut last_tick_ns: Option<i64> = None;
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let mut answered: u64 = 0;
     let (mut switches, mut refused_modes, mut clamped_forces) = (0u64, 0u64, 0u64);
     while !rt.shutdown_requested() {
@@ -238,20 +236,13 @@ fn run() -> anyhow::Result<()> {
             }
             override_n = Some(clamped);
         }
-        let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
+        // `rate_hz` may have been set since the last spin.
+        grid.period_ns = period_ns(p.rate_hz).unwrap_or(1_000_000);
+        grid.lockstep = p.lockstep;
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
-            let t0 = *t0_ns.get_or_insert(t_ns);
             // On the tick grid counted from the first state (t = 0 in lockstep).
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
-                continue;
-            }
-            next_tick_ns = Some(t_ns + period);
-            let dt_s = match last_tick_ns {
-                Some(l) if !p.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
-                _ => period as f64 / 1e9,
-            };
-            last_tick_ns = Some(t_ns);
+            let Some(dt_s) = grid.accept(t_ns) else { continue };
             // Mode commands due at this tick, in arrival order.
             for (_, m) in pending_modes.take_due(t_ns) {
                 if m != ctrl.mode {
@@ -260,23 +251,17 @@ fn run() -> anyhow::Result<()> {
                 }
                 ctrl.mode = m;
             }
-            let t_rel_s = (t_ns - t0) as f64 / 1e9;
+            let t_rel_s = grid.elapsed_s(t_ns);
             let exc = |target: ExcitationTarget| excitation.as_ref().filter(|e| e.target == target).map(|e| e.at(t_rel_s));
             let reference = match ctrl.mode {
                 ActiveMode::OpenLoop => exc(ExcitationTarget::MotorCommand).unwrap_or(0.0),
                 ActiveMode::Impedance(_) => 0.0,
                 ActiveMode::Force if upstream => {
                     // Chained lockstep: answer t_k only with the upstream's reference for t_k.
-                    let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
-                        while let Some(fc) = force_sub.take() {
-                            force_inbox.push(fc);
-                        }
-                        force_inbox.queue_has(t_ns)
-                    });
-                    match (w, force_inbox.take_for(t_ns)) {
-                        (Wait::Ready, Some(fc)) if fc.force_n.is_finite() => fc.force_n.clamp(-p.max_force_n, p.max_force_n),
-                        (Wait::Shutdown, _) => break,
-                        _ => {
+                    match rt.wait_for_stamped(&force_sub, &mut force_inbox, t_ns, Duration::from_secs_f64(p.upstream_timeout_s)) {
+                        Upstream::Got(fc) if fc.force_n.is_finite() => fc.force_n.clamp(-p.max_force_n, p.max_force_n),
+                        Upstream::Shutdown => break,
+                        Upstream::Got(_) | Upstream::Missing => {
                             let held = force_inbox.last.as_ref().map_or(0.0, |f| f.force_n);
                             rt.warn(&format!("no usable upstream force reference for t = {:.6} s; holding {held} N", t_ns as f64 / 1e9));
                             if held.is_finite() { held } else { 0.0 }

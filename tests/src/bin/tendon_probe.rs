@@ -2,12 +2,14 @@
 //! (`{"topic", "type", "msg"}`) in arrival order, so a test can compare runs message by message.
 //! f64s are written in shortest round-trip form, so equality of lines is equality of values.
 //!
-//! `tendon_probe --out FILE [--min-count N --timeout-s S] TOPIC:TYPE ...` with TYPE one of
+//! `tendon_probe --out FILE [--min-count N --timeout-s S --hold-s H] TOPIC:TYPE ...` with TYPE one of
 //! SeaState, SeaCommand, ForceCommand, StiffnessCommand, Clock, DiagnosticArray. Ends on SIGINT,
-//! after `--timeout-s`, or once every topic has `--min-count` messages.
+//! after `--timeout-s`, or once every topic has `--min-count` messages. `--hold-s` takes nothing for
+//! that long after start-up (DDS still receives and acknowledges): a reader lagging behind.
 //!
-//! `tendon_probe --pub TOPIC:TYPE YAML [--count N --interval-s S]` publishes a message given as YAML
-//! (`.nan`/`.inf` allowed, so tests can send bad numbers) once a subscriber is matched.
+//! `tendon_probe --pub TOPIC:TYPE YAML [--count N --interval-s S --linger-s L]` publishes a message
+//! given as YAML (`.nan`/`.inf` allowed, so tests can send bad numbers) once a subscriber is matched,
+//! and exits `L` s after the last.
 
 use std::{
     io::Write,
@@ -59,13 +61,14 @@ fn main() -> anyhow::Result<()> {
     if args.first().map(String::as_str) == Some("--pub") {
         return publish(&mut rt, &args[1..]);
     }
-    let (mut out_path, mut min_count, mut timeout_s, mut specs) = (None, usize::MAX, 60.0, Vec::new());
+    let (mut out_path, mut min_count, mut timeout_s, mut hold_s, mut specs) = (None, usize::MAX, 60.0, 0.0, Vec::new());
     let mut it = args.into_iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--out" => out_path = it.next(),
             "--min-count" => min_count = it.next().context("--min-count N")?.parse()?,
             "--timeout-s" => timeout_s = it.next().context("--timeout-s S")?.parse()?,
+            "--hold-s" => hold_s = it.next().context("--hold-s H")?.parse()?,
             s => specs.push(s.to_string()),
         }
     }
@@ -94,6 +97,10 @@ fn main() -> anyhow::Result<()> {
     }
     rt.announce_ready()?;
     eprintln!("[info] probe ready on {} topics", subs.len());
+    if hold_s > 0.0 {
+        let _ = rt.wait_until(Duration::from_secs_f64(hold_s), |_| false);
+        eprintln!("[info] probe held {hold_s} s; publishers now {:?}", subs.iter().map(|s| s.publishers(&rt)).collect::<Vec<_>>());
+    }
     while !rt.shutdown_requested() && Instant::now() < deadline && counts.iter().any(|c| *c < min_count) {
         rt.spin_once(Duration::from_millis(20));
         for (s, c) in subs.iter().zip(counts.iter_mut()) {
@@ -108,7 +115,7 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-fn publish_typed<T: RosMessage>(rt: &mut Runtime<NoParams>, topic: &str, yaml: &str, count: usize, interval_s: f64) -> anyhow::Result<()> {
+fn publish_typed<T: RosMessage>(rt: &mut Runtime<NoParams>, topic: &str, yaml: &str, count: usize, interval_s: f64, linger_s: f64) -> anyhow::Result<()> {
     // Missing fields take the message's defaults: merge the given YAML over the default, in YAML (keeps .nan).
     let given: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).with_context(|| format!("'{yaml}' is not YAML"))?;
     let mut merged = serde_yaml_ng::to_value(T::default())?;
@@ -122,6 +129,7 @@ fn publish_typed<T: RosMessage>(rt: &mut Runtime<NoParams>, topic: &str, yaml: &
         p.publish(msg.clone())?;
         let _ = rt.wait_until(Duration::from_secs_f64(interval_s), |_| false);
     }
+    let _ = rt.wait_until(Duration::from_secs_f64(linger_s), |_| false);
     eprintln!("[info] probe published {count} x {} on {topic}", T::TYPE_NAME);
     Ok(())
 }
@@ -129,20 +137,21 @@ fn publish_typed<T: RosMessage>(rt: &mut Runtime<NoParams>, topic: &str, yaml: &
 fn publish(rt: &mut Runtime<NoParams>, args: &[String]) -> anyhow::Result<()> {
     let spec = args.first().context("--pub TOPIC:TYPE YAML")?;
     let yaml = args.get(1).context("--pub TOPIC:TYPE YAML")?;
-    let (mut count, mut interval_s) = (1usize, 0.1);
+    let (mut count, mut interval_s, mut linger_s) = (1usize, 0.1, 0.0);
     let mut it = args[2..].iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--count" => count = it.next().context("--count N")?.parse()?,
             "--interval-s" => interval_s = it.next().context("--interval-s S")?.parse()?,
+            "--linger-s" => linger_s = it.next().context("--linger-s L")?.parse()?,
             other => bail!("unknown argument '{other}'"),
         }
     }
     let (topic, ty) = spec.split_once(':').with_context(|| format!("'{spec}' is not TOPIC:TYPE"))?;
     match ty {
-        "ForceCommand" => publish_typed::<ForceCommand>(rt, topic, yaml, count, interval_s),
-        "StiffnessCommand" => publish_typed::<StiffnessCommand>(rt, topic, yaml, count, interval_s),
-        "SeaCommand" => publish_typed::<SeaCommand>(rt, topic, yaml, count, interval_s),
+        "ForceCommand" => publish_typed::<ForceCommand>(rt, topic, yaml, count, interval_s, linger_s),
+        "StiffnessCommand" => publish_typed::<StiffnessCommand>(rt, topic, yaml, count, interval_s, linger_s),
+        "SeaCommand" => publish_typed::<SeaCommand>(rt, topic, yaml, count, interval_s, linger_s),
         other => bail!("cannot publish type '{other}'"),
     }
 }

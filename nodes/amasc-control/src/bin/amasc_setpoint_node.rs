@@ -22,8 +22,8 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
-    lockstep::{period_ns, Inbox, Stamped},
-    qos, NodeParams, Runtime, Wait,
+    lockstep::{period_ns, Inbox, Stamped, TickGrid, Upstream},
+    qos, NodeParams, Runtime,
 };
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -183,24 +183,14 @@ fn run() -> anyhow::Result<()> {
 
     let mut ctrl = SetpointController::new();
     let mut inbox = Inbox::<AmascImpedance>::default();
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
-    let mut next_tick_ns: Option<i64> = None;
-    let mut last_tick_ns: Option<i64> = None;
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let mut last_status = String::new();
     let (mut answered, mut corrected, mut refused, mut emulating_ticks) = (0u64, 0u64, 0u64, 0u64);
     while !rt.shutdown_requested() {
         rt.spin_once(Duration::from_millis(50));
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
-                continue;
-            }
-            next_tick_ns = Some(t_ns + period);
-            let dt_s = match last_tick_ns {
-                Some(l) if !p.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
-                _ => period as f64 / 1e9,
-            };
-            last_tick_ns = Some(t_ns);
+            let Some(dt_s) = grid.accept(t_ns) else { continue };
             let m = AmascMeasurement {
                 motor_position_m: s.motor_position_m,
                 motor_velocity_m_per_s: s.motor_velocity_m_per_s,
@@ -211,16 +201,10 @@ fn run() -> anyhow::Result<()> {
                 pretension_velocity_m_per_s: s.pretension_velocity_m_per_s,
             };
             let cmd = if upstream {
-                let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
-                    while let Some(i) = imp_sub.take() {
-                        inbox.push(i);
-                    }
-                    inbox.queue_has(t_ns)
-                });
-                let imp = match (w, inbox.take_for(t_ns)) {
-                    (Wait::Shutdown, _) => break,
-                    (Wait::Ready, Some(i)) => Some(i),
-                    _ => {
+                let imp = match rt.wait_for_stamped(&imp_sub, &mut inbox, t_ns, Duration::from_secs_f64(p.upstream_timeout_s)) {
+                    Upstream::Shutdown => break,
+                    Upstream::Got(i) => Some(i),
+                    Upstream::Missing => {
                         rt.warn(&format!("no impedance stamped t = {:.6} s from {}; holding the last", t_ns as f64 / 1e9, imp_sub.topic()));
                         inbox.last.clone()
                     }

@@ -323,22 +323,16 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let settle = (0..errs.len()).find(|&i| errs[i..].iter().all(|e| *e <= 0.05));
         let worst_after5 = errs.iter().skip(5).copied().fold(0.0, f64::max);
         let stride_speed = mean(seg.windows(2).skip(5).map(|w| (w[1].touchdown_x_m - w[0].touchdown_x_m) / (w[1].touchdown_s - w[0].touchdown_s)));
-        if pos == 0 {
-            // The start: dropped at 1 m/s from standing height, the first hops are the landing transient;
-            // the commanded changes below are what "within 5 hops" is about. Steady speed = last 10 hops.
-            let worst_last10 = errs.iter().rev().take(10).copied().fold(0.0, f64::max);
-            r.check(&format!("{v} m/s (start): worst |v_flight - v*| over the last 10 hops of the segment"), if errs.len() >= 10 { worst_last10 } else { f64::NAN }, "m/s", Target::AtMost(0.05));
-            r.figure(&format!("{v} m/s (start): hops until within 0.05 m/s for good"), settle.map_or(f64::NAN, |i| i as f64), "hops", "reported (landing transient)", true);
-        } else {
-            r.check(&format!("{v} m/s: worst |v_flight - v*| from the 6th hop on"), if errs.len() > 5 { worst_after5 } else { f64::NAN }, "m/s", Target::AtMost(0.05));
-            r.figure(
-                &format!("{v} m/s: hops until within 0.05 m/s for good"),
-                settle.map_or(f64::NAN, |i| i as f64),
-                "hops",
-                "<= 5",
-                settle.is_some_and(|i| i <= 5),
-            );
-        }
+        // The start (pos 0) is judged like the changes: dropped at 1 m/s from standing height, the
+        // first hops are its landing transient.
+        r.check(&format!("{v} m/s: worst |v_flight - v*| from the 6th hop on"), if errs.len() > 5 { worst_after5 } else { f64::NAN }, "m/s", Target::AtMost(0.05));
+        r.figure(
+            &format!("{v} m/s: hops until within 0.05 m/s for good"),
+            settle.map_or(f64::NAN, |i| i as f64),
+            "hops",
+            "<= 5",
+            settle.is_some_and(|i| i <= 5),
+        );
         r.figure(&format!("{v} m/s: mean stride-average speed from the 6th hop on"), stride_speed, "m/s", "reported", true);
         rows.push(serde_json::json!({"command_m_per_s": v, "from_s": t0, "to_s": t1, "hops": seg.len(), "first_within": first_in, "settled_at_hop": settle,
             "flight_speeds": seg.iter().map(|h| h.flight_speed_m_per_s).collect::<Vec<_>>(), "apex_m": seg.iter().map(|h| h.apex_m).collect::<Vec<_>>()}));

@@ -27,8 +27,8 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
-    lockstep::{period_ns, Due, Inbox, Stamped},
-    qos, NodeParams, Runtime, Wait,
+    lockstep::{period_ns, Due, Inbox, Stamped, TickGrid, Upstream},
+    qos, NodeParams, Runtime,
 };
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -201,9 +201,7 @@ fn run() -> anyhow::Result<()> {
     let mut pending = Due::<HopCommand>::default();
     let mut inbox = Inbox::<StiffnessCommand>::default();
     let mut k_upstream: Option<f64> = None;
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
-    let mut next_tick_ns: Option<i64> = None;
-    let mut last_tick_ns: Option<i64> = None;
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let mut pretension_m = p.pretension_range_m[0].max(0.08).min(p.pretension_range_m[1]);
     let (mut answered, mut refused, mut upstream_missing) = (0u64, 0u64, 0u64);
     let mut last_phase = Phase::Flight;
@@ -218,6 +216,7 @@ fn run() -> anyhow::Result<()> {
                 cmd = np.command;
             }
             p = np;
+            grid.lockstep = p.lockstep;
         }
         while let Some(h) = hop_sub.take() {
             let c = HopCommand { apex_height_m: h.apex_height_m, forward_speed_m_per_s: h.forward_speed_m_per_s, body_pitch_rad: cmd.body_pitch_rad };
@@ -228,15 +227,7 @@ fn run() -> anyhow::Result<()> {
         }
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
-                continue;
-            }
-            next_tick_ns = Some(t_ns + period);
-            let dt_s = match last_tick_ns {
-                Some(l) if !p.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
-                _ => period as f64 / 1e9,
-            };
-            last_tick_ns = Some(t_ns);
+            let Some(dt_s) = grid.accept(t_ns) else { continue };
             // Commands due by this tick (stamp ≤ t_k; a zero stamp = "now"), in stamp order: a
             // command sent ahead of its stamp lands on the same tick in every run.
             for (due_ns, c) in pending.take_due(t_ns) {
@@ -250,19 +241,11 @@ fn run() -> anyhow::Result<()> {
                 cmd = c;
             }
             if upstream {
-                let w = rt.wait_until(Duration::from_secs_f64(p.upstream_timeout_s), |_| {
-                    while let Some(k) = k_sub.take() {
-                        inbox.push(k);
-                    }
-                    inbox.queue_has(t_ns)
-                });
-                match (w, inbox.take_for(t_ns)) {
-                    (Wait::Shutdown, _) => break,
-                    (Wait::Ready, Some(k)) if k.stiffness_n_per_m.is_finite() && k.stiffness_n_per_m > 0.0 => {
-                        k_upstream = Some(k.stiffness_n_per_m)
-                    }
-                    (Wait::Ready, Some(k)) => rt.warn(&format!("leg_stiffness {} N/m refused; holding the last", k.stiffness_n_per_m)),
-                    _ => {
+                match rt.wait_for_stamped(&k_sub, &mut inbox, t_ns, Duration::from_secs_f64(p.upstream_timeout_s)) {
+                    Upstream::Shutdown => break,
+                    Upstream::Got(k) if k.stiffness_n_per_m.is_finite() && k.stiffness_n_per_m > 0.0 => k_upstream = Some(k.stiffness_n_per_m),
+                    Upstream::Got(k) => rt.warn(&format!("leg_stiffness {} N/m refused; holding the last", k.stiffness_n_per_m)),
+                    Upstream::Missing => {
                         upstream_missing += 1;
                         if upstream_missing.is_power_of_two() {
                             rt.warn(&format!("no leg_stiffness stamped t = {:.6} s; holding the last (count {upstream_missing})", t_ns as f64 / 1e9));

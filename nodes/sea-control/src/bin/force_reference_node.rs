@@ -11,7 +11,7 @@ use tendon_msgs::{
     msg::{ForceCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Stamped}, qos, NodeParams, Runtime};
+use tendon_runtime::{lockstep::{period_ns, Stamped, TickGrid}, qos, NodeParams, Runtime};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,21 +49,20 @@ fn run() -> anyhow::Result<()> {
     if !started {
         return Ok(());
     }
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
-    let (mut next, mut t0, mut sent) = (None::<i64>, None::<i64>, 0u64);
+    // dt is not used: the reference is a function of time.
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), true);
+    let mut sent = 0u64;
     while !rt.shutdown_requested() {
         rt.spin_once(Duration::from_millis(50));
         while let Some(s) = state_sub.take() {
             let t = s.stamp_ns();
-            let t0 = *t0.get_or_insert(t);
-            if next.is_some_and(|n| t < n) {
+            if grid.accept(t).is_none() {
                 continue;
             }
-            next = Some(t + period);
             out.publish(ForceCommand {
                 header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
                 joint: p.joint.clone(),
-                force_n: force_reference_n(&p.reference, (t - t0) as f64 / 1e9),
+                force_n: force_reference_n(&p.reference, grid.elapsed_s(t)),
             })?;
             sent += 1;
         }

@@ -23,7 +23,7 @@ use tendon_msgs::{
     msg::{StiffnessCommand, VirtualLegCommand, VirtualLegState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped}, qos, NodeParams, Runtime, Wait};
+use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped, TickGrid, Upstream}, qos, NodeParams, Runtime};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -211,15 +211,14 @@ fn run() -> anyhow::Result<()> {
         return Ok(());
     }
 
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
+    // dt is not used: the laws are static maps of the state.
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let mut profile = PhaseProfile::default();
     let mut inbox = Inbox::<StiffnessCommand>::default();
     let (mut upstream_timeouts, mut upstream_refused) = (0u64, 0u64);
     let mut upstream_k = f64::NAN;
     let mut pending: Vec<(i64, f64, f64)> = Vec::new(); // (stamp, K, ramp)
     let mut over: Option<Override> = None;
-    let mut next_tick_ns: Option<i64> = None;
-    let mut t0_ns: Option<i64> = None;
     let mut last_k = f64::NAN;
     let (mut answered, mut refused, mut failed) = (0u64, 0u64, 0u64);
     let (mut touchdown_s, mut ramp_done_s) = (f64::NAN, f64::NAN);
@@ -241,24 +240,16 @@ fn run() -> anyhow::Result<()> {
         }
         while let Some(m) = state_sub.take() {
             let t_ns = m.stamp_ns();
-            let t0 = *t0_ns.get_or_insert(t_ns);
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
+            if grid.accept(t_ns).is_none() {
                 continue;
             }
-            next_tick_ns = Some(t_ns + period);
-            let t = (t_ns - t0) as f64 / 1e9;
+            let t = grid.elapsed_s(t_ns);
             let s = &p.stiffness;
             let base = if let Some(up) = &up_sub {
                 // Chained lockstep: answer t_k only with the scheduler's K for t_k.
-                let w = rt.wait_until(Duration::from_secs_f64(s.upstream_timeout_s), |_| {
-                    while let Some(c) = up.take() {
-                        inbox.push(c);
-                    }
-                    inbox.queue_has(t_ns)
-                });
-                match (w, inbox.take_for(t_ns)) {
-                    (Wait::Shutdown, _) => break,
-                    (Wait::Ready, Some(c)) if c.stiffness_n_per_m.is_finite() => {
+                match rt.wait_for_stamped(up, &mut inbox, t_ns, Duration::from_secs_f64(s.upstream_timeout_s)) {
+                    Upstream::Shutdown => break,
+                    Upstream::Got(c) if c.stiffness_n_per_m.is_finite() => {
                         let k = c.stiffness_n_per_m.clamp(s.min_stiffness_n_per_m, s.max_stiffness_n_per_m);
                         if k != c.stiffness_n_per_m && upstream_refused == 0 {
                             rt.warn(&format!("scheduled stiffness {} N/m outside [{}, {}]: clamped", c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
@@ -266,12 +257,12 @@ fn run() -> anyhow::Result<()> {
                         upstream_k = k;
                         k
                     }
-                    (Wait::Ready, Some(c)) => {
+                    Upstream::Got(c) => {
                         upstream_refused += 1;
                         rt.warn(&format!("refused scheduled stiffness {} N/m for t = {t:.4} s; holding {upstream_k} N/m", c.stiffness_n_per_m));
                         upstream_k
                     }
-                    _ => {
+                    Upstream::Missing => {
                         upstream_timeouts += 1;
                         if upstream_timeouts == 1 || upstream_timeouts.is_power_of_two() {
                             rt.warn(&format!("no scheduled stiffness stamped t = {t:.6} s; holding {upstream_k} N/m ({upstream_timeouts} so far)"));

@@ -10,7 +10,7 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
-    lockstep::{period_ns, Stamped},
+    lockstep::{period_ns, Stamped, TickGrid},
     qos, Runtime,
 };
 
@@ -92,10 +92,7 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
     let mut sched = StiffnessScheduler::new();
     let mut direct = DirectProfile::new();
     let mut requested = f64::NAN;
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
-    let mut next_tick_ns: Option<i64> = None;
-    let mut t0_ns: Option<i64> = None;
-    let mut last_tick_ns: Option<i64> = None;
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let mut last_status = "";
     let mut answered: u64 = 0;
     let mut refused_steps: u64 = 0;
@@ -113,20 +110,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         }
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
-            let t0 = *t0_ns.get_or_insert(t_ns);
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
-                continue;
-            }
-            next_tick_ns = Some(t_ns + period);
-            let dt_s = match last_tick_ns {
-                Some(l) if !p.lockstep => ((t_ns - l) as f64 / 1e9).max(1e-6),
-                _ => period as f64 / 1e9,
-            };
-            last_tick_ns = Some(t_ns);
+            let Some(dt_s) = grid.accept(t_ns) else { continue };
             let x3 = s.pretension_m;
             let [lo, hi] = law.pretension_range_m;
             let k_now = law.model_stiffness_n_per_m(if x3.is_finite() { x3.clamp(lo, hi) } else { lo });
-            for req in direct.due(&p.direct, &law.joint, (t_ns - t0) as f64 / 1e9, k_now) {
+            for req in direct.due(&p.direct, &law.joint, grid.elapsed_s(t_ns), k_now) {
                 accept(&rt, &mut sched, &law, &req, "direct profile", &mut requested);
             }
             let mut msg = AmascImpedance {

@@ -18,7 +18,7 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
-    lockstep::{period_ns, Stamped},
+    lockstep::{period_ns, Stamped, TickGrid},
     qos, Runtime,
 };
 
@@ -98,9 +98,8 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
     }
 
     let mut profile = PhaseProfile::default();
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
-    let mut next_tick_ns: Option<i64> = None;
-    let mut t0_ns: Option<i64> = None;
+    // dt is not used: the profile is stepped with t.
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let (mut answered, mut touchdowns) = (0u64, 0u64);
     let (mut touchdown_s, mut stance_s) = (f64::NAN, f64::NAN);
     let mut last_k = f64::NAN;
@@ -109,13 +108,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         rt.spin_once(Duration::from_millis(50));
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
-            let t0 = *t0_ns.get_or_insert(t_ns);
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
+            if grid.accept(t_ns).is_none() {
                 continue;
             }
-            next_tick_ns = Some(t_ns + period);
             // Same clock as virtual_leg_node's own profile: time from the first state.
-            let t = (t_ns - t0) as f64 / 1e9;
+            let t = grid.elapsed_s(t_ns);
             let o = profile.step(&pp, t, s.ground_force_n);
             if let Some(ev) = o.event {
                 rt.info(&format!(

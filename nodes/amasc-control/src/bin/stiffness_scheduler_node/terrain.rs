@@ -20,7 +20,7 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 use tendon_runtime::{
-    lockstep::{period_ns, Stamped},
+    lockstep::{period_ns, Stamped, TickGrid},
     qos, Runtime,
 };
 
@@ -54,8 +54,8 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
     }
 
     let mut sched = StiffnessSchedule::new();
-    let period = period_ns(p.rate_hz).unwrap_or(1_000_000);
-    let mut next_tick_ns: Option<i64> = None;
+    // dt is not used: the schedule counts stances.
+    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
     let mut touchdown_ns: Option<i64> = None;
     let (mut answered, mut stances) = (0u64, 0u64);
     let mut last_k = sched.leg_stiffness_n_per_m(&tp);
@@ -63,10 +63,9 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         rt.spin_once(Duration::from_millis(50));
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
-            if next_tick_ns.is_some_and(|n| t_ns < n) {
+            if grid.accept(t_ns).is_none() {
                 continue;
             }
-            next_tick_ns = Some(t_ns + period);
             if s.in_contact {
                 touchdown_ns.get_or_insert(t_ns);
                 sched.stance_sample(&tp, s.foot_normal_force_n, s.foot_penetration_m, s.foot_penetration_rate_m_per_s);
