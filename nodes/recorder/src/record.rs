@@ -8,10 +8,12 @@
 //! `tick` is called every loop, so a SIGKILL loses at most the last 50 ms plus one loop period.
 //!
 //! Drops: per writer, sequence numbers skipped between received samples (a reliable writer that
-//! overwrote unacknowledged samples, or best-effort loss), plus writes the bag refused. One loss leaves
-//! no gap: rustdds discards the samples a reader holds but has not taken when their reliable writer
-//! leaves. When a writer leaves while the recorder is more than 20 ms behind, the recorder warns and
-//! reports `suspected_tail_loss` ≈ receive rate × backlog (an estimate, kept apart from `drops`).
+//! overwrote unacknowledged samples, or best-effort loss), plus writes the bag refused. rustdds 0.15.1
+//! also discarded, without a gap, the samples a reader held but had not taken when their reliable
+//! writer left; the vendored patch keeps them (third_party/rustdds/TENDON_PATCH.md,
+//! tests/tests/dds_delivery.rs). The guard for that loss stays: when a writer leaves while the
+//! recorder is more than 20 ms behind, it warns and reports `suspected_tail_loss` ≈ receive rate ×
+//! backlog (an estimate, kept apart from `drops`).
 
 use std::{
     collections::BTreeMap,
