@@ -74,11 +74,12 @@ fn running_speed_steps() {
         // Also printed: the stride-average speed (hip travel touchdown to touchdown / period).
         let st = common::stride_speeds(&sim.hops);
         println!("  stride speeds (all hops): {:?}", st.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>());
-        // Speed = the flight (ballistic centre-of-mass) speed, as the stack experiment measures it;
-        // the body's apex speed reads up to 0.03 m/s low from the leg-swing recoil. Ideal knee: every
-        // step asserted. AMASC: 1.0 and 0.5 m/s asserted; 1.5 m/s here, from a standing start and an
-        // 8 s first step, is 0.055 m/s worst after 5 hops (printed, not asserted); through the stack
-        // (tendon experiment hopper_running) it holds, 0.033 m/s and 4 hops.
+        // Speed = the flight (ballistic centre-of-mass) speed; the body's apex speed reads up to
+        // 0.03 m/s low from the leg-swing recoil. NOTE: the stack experiment (tendon experiment
+        // hopper_running) still measures the body's apex v_x; by it 1.5 m/s holds there (0.033 m/s,
+        // 4 hops), by the centre-of-mass speed it does not (0.059 m/s, 7 hops): open in issue 6.
+        // Ideal knee: every step asserted. AMASC: 1.0 and 0.5 m/s asserted; 1.5 m/s here, from a
+        // standing start and an 8 s first step, is 0.055 m/s worst after 5 hops (printed, not asserted).
         for r in &report {
             if knee == Knee::Ideal || r.0 < 1.2 {
                 assert!(r.2 < 0.05, "{knee:?} {} m/s: worst {:.3}", r.0, r.2);

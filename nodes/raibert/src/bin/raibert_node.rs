@@ -228,7 +228,7 @@ fn run() -> anyhow::Result<()> {
         while let Some(s) = state_sub.take() {
             let t_ns = s.stamp_ns();
             let Some(dt_s) = grid.accept(t_ns) else { continue };
-            // Commands due by this tick (stamp ≤ t_k; a zero stamp = "now"), in stamp order: a
+            // Commands due by this tick (stamp ≤ t_k; a zero stamp = "now"), in arrival order: a
             // command sent ahead of its stamp lands on the same tick in every run.
             for (due_ns, c) in pending.take_due(t_ns) {
                 rt.info(&format!(
