@@ -286,6 +286,12 @@ proptest::proptest! {
             }
         }
         let bal = pl.energy_j() - e0 - (pl.input_work_j() - pl.dissipated_energy_j());
-        proptest::prop_assert!(bal.abs() < 1e-6 * (1.0 + pl.dissipated_energy_j()), "{bal}");
+        // The residual is RK4 truncation through the steep regularised stiction and the
+        // power-limit kink: 1.2e-6 J on 0.22 J of throughput at this step, 16× less per
+        // halving of it, ≤ 1.6e-6 J over 3000 random runs. A missing or wrong power term
+        // is of the order of the throughput, so a bound of 1e-5 (1 J + throughput) still
+        // catches it.
+        let throughput = pl.input_work_j().abs() + pl.dissipated_energy_j();
+        proptest::prop_assert!(bal.abs() < 1e-5 * (1.0 + throughput), "{bal} J on {throughput} J");
     }
 }

@@ -120,7 +120,8 @@ fn hopper_terrain_scheduler_estimates_soft_ground_and_stiffens_the_leg() -> Resu
 
 /// Experiment 2 as the user runs it: `tendon experiment hopper_running` (30 s simulated, the speed
 /// changes 1.0 → 0.5 → 1.5 m/s sent live from `examples/rclpy/hopper_speed_height.py`): every figure
-/// holds — within 0.05 m/s from the 6th hop after each change (settled within 5 hops), no fall.
+/// holds — the flight (centre-of-mass) speed within 0.05 m/s from the 6th hop after each change
+/// (settled within 5 hops), no fall.
 #[test]
 fn hopper_running_speed_changes_from_rclpy() -> Result<()> {
     tendon_tests::require_venv_python()?;

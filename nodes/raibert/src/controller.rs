@@ -15,7 +15,8 @@
 //!   of the stance from each apex: `Ê_loss += γ (E*_apex − E_apex)` — `γ = 0` is the paper's law.
 //! * Forward speed: foot placement `x_f = v T_s / 2 + k_v (v − v*)` ahead of the hip, leg angle
 //!   `φ* = asin(x_f / l)`, hip PD on the absolute leg angle in flight.
-//! * Attitude: hip PD on body pitch in stance, `τ = k_p (θ − θ*) + k_d θ̇` (the body feels `−τ`).
+//! * Attitude: hip PD on body pitch in stance, `τ = k_p (θ − θ*) + k_d θ̇ + k_i ∫_stance (θ − θ*) dt`
+//!   (the body feels `−τ`; the integral is ours, see `attitude_integral_gain_n_m_per_rad_s`).
 //! * Leg stiffness: from the [`crate::schedule`] (terrain adaptation), changed in flight only; the
 //!   knee force and compression of each stance feed its leg correction.
 //! * Touchdown only while the centre of mass is not rising faster than
@@ -130,7 +131,9 @@ pub struct RaibertParams {
     pub leg_rest_length_m: f64,
     /// Gravity, m/s².
     pub gravity_m_per_s2: f64,
-    /// Foot-placement speed gain `k_v`, s (Raibert's `K_ẋ`).
+    /// Foot-placement speed gain `k_v`, s (Raibert's `K_ẋ`). A metre of placement changes the
+    /// speed by about `G = 6.3` m/s per hop here (0.5 → 1.5 m/s step: −0.1 m gave +0.63 m/s), so
+    /// the error shrinks by `1 − G k_v` = 0.24 per hop at 0.12 s; 0.16 s and more overshoot.
     pub speed_gain_s: f64,
     /// Stance duration before the first stance is measured, s.
     pub initial_stance_duration_s: f64,
@@ -140,9 +143,23 @@ pub struct RaibertParams {
     pub flight_rate_gain_n_m_s_per_rad: f64,
     /// Stance attitude PD: N m/rad.
     pub attitude_gain_n_m_per_rad: f64,
-    /// Stance attitude PD: N m s/rad.
+    /// Stance attitude PD: N m s/rad. Default `2 sqrt(k_p I_b)` (I_b = 3 kg m²): critically
+    /// damped. Issue 6: each flight's leg swing pitches the body by `−(m_f l² / I_b) Δφ` (−0.09 rad
+    /// at 1.5 m/s) and the stance servo's torque reaches the ground as a horizontal force `τ / l`;
+    /// under-damped (40) the lift-off pitch rate alternated 0.30 / 0.63 rad/s hop to hop, which
+    /// made the speed alternate ±0.05 m/s for 8 hops after a 0.5 → 1.5 m/s step.
     pub attitude_rate_gain_n_m_s_per_rad: f64,
-    /// `|τ_hip| ≤` this, N m.
+    /// Stance attitude integral `k_i`, N m/(rad s): integrates the pitch error in stance only
+    /// (ours, issue 6). Over a steady stride the hip torque's impulse is fixed by the leg: flight
+    /// stops the leg's backward sweep (`∫τ = m_f l v`, 1.5 N m s at 1.5 m/s), so stance must give it
+    /// back, and with the pitch rising through stance the D term pushes the other way; a PD alone
+    /// pays for both with a mean pitch error (at 1.5 m/s: mean −7.1°, −9.1° to −3.6°). The integral
+    /// carries that torque instead, so the mean stance pitch is the command (stride: −2.5° to +3.0°,
+    /// the swing's own range). `k_i / k_p` = 3.3 /s, well below the PD's 10 rad/s: the mean comes
+    /// back within ~2 s of a speed step (300 took 8 s). 0 = Raibert's PD.
+    #[serde(default)]
+    pub attitude_integral_gain_n_m_per_rad_s: f64,
+    /// `|τ_hip| ≤` this, N m (the attitude integral is limited to half of it).
     pub hip_torque_limit_n_m: f64,
     /// Largest foot-placement angle, rad.
     pub max_leg_angle_rad: f64,
@@ -197,12 +214,13 @@ impl Default for RaibertParams {
             foot_mass_kg: 1.0,
             leg_rest_length_m: 1.0,
             gravity_m_per_s2: 9.81,
-            speed_gain_s: 0.1,
+            speed_gain_s: 0.12,
             initial_stance_duration_s: 0.2,
             flight_angle_gain_n_m_per_rad: 400.0,
             flight_rate_gain_n_m_s_per_rad: 28.0,
             attitude_gain_n_m_per_rad: 300.0,
-            attitude_rate_gain_n_m_s_per_rad: 40.0,
+            attitude_rate_gain_n_m_s_per_rad: 60.0,
+            attitude_integral_gain_n_m_per_rad_s: 1000.0,
             hip_torque_limit_n_m: 150.0,
             max_leg_angle_rad: 0.5,
             setpoint_range_m: [-0.03, 0.08],
@@ -272,6 +290,10 @@ impl RaibertParams {
             ("loss_adaptation_gain", self.loss_adaptation_gain),
             ("loss_estimate_limit_j", self.loss_estimate_limit_j),
             ("knee_damping_n_s_per_m", self.knee_damping_n_s_per_m),
+            (
+                "attitude_integral_gain_n_m_per_rad_s",
+                self.attitude_integral_gain_n_m_per_rad_s,
+            ),
             ("min_compression_s", self.min_compression_s),
             ("liftoff_debounce_s", self.liftoff_debounce_s),
             ("speed_integral_gain_s", self.speed_integral_gain_s),
@@ -367,6 +389,9 @@ pub struct RaibertState {
     pub last_apex_height_m: f64,
     /// Foot-placement bias from the per-hop speed-error integral, m.
     pub placement_bias_m: f64,
+    /// Stance attitude integral `k_i ∫ (θ − θ*) dt` over the stances so far, N m.
+    #[serde(default)]
+    pub attitude_integral_n_m: f64,
     /// Time the foot has been off the ground during compression, s.
     pub contact_lost_s: f64,
     /// Terrain schedule.
@@ -658,9 +683,13 @@ impl RaibertController {
             }
             Phase::Compression | Phase::Thrust => {
                 out.leg_angle_target_rad = m.leg_angle_rad;
-                out.hip_torque_n_m = (p.attitude_gain_n_m_per_rad
-                    * (m.body_pitch_rad - cmd.body_pitch_rad)
-                    + p.attitude_rate_gain_n_m_s_per_rad * m.body_pitch_rate_rad_per_s)
+                let e = m.body_pitch_rad - cmd.body_pitch_rad;
+                s.attitude_integral_n_m = (s.attitude_integral_n_m
+                    + p.attitude_integral_gain_n_m_per_rad_s * e * dt_s)
+                    .clamp(-0.5 * lim, 0.5 * lim);
+                out.hip_torque_n_m = (p.attitude_gain_n_m_per_rad * e
+                    + p.attitude_rate_gain_n_m_s_per_rad * m.body_pitch_rate_rad_per_s
+                    + s.attitude_integral_n_m)
                     .clamp(-lim, lim);
             }
         }

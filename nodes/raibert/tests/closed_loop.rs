@@ -74,17 +74,57 @@ fn running_speed_steps() {
         // Also printed: the stride-average speed (hip travel touchdown to touchdown / period).
         let st = common::stride_speeds(&sim.hops);
         println!("  stride speeds (all hops): {:?}", st.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>());
-        // Speed = the flight (ballistic centre-of-mass) speed; the body's apex speed reads up to
-        // 0.03 m/s low from the leg-swing recoil. NOTE: the stack experiment (tendon experiment
-        // hopper_running) still measures the body's apex v_x; by it 1.5 m/s holds there (0.033 m/s,
-        // 4 hops), by the centre-of-mass speed it does not (0.059 m/s, 7 hops): open in issue 6.
-        // Ideal knee: every step asserted. AMASC: 1.0 and 0.5 m/s asserted; 1.5 m/s here, from a
-        // standing start and an 8 s first step, is 0.055 m/s worst after 5 hops (printed, not asserted).
+        // Speed = the flight (ballistic centre-of-mass) speed, as in `tendon experiment
+        // hopper_running`; the body's apex speed reads up to 0.04 m/s low from the leg-swing recoil.
         for r in &report {
-            if knee == Knee::Ideal || r.0 < 1.2 {
-                assert!(r.2 < 0.05, "{knee:?} {} m/s: worst {:.3}", r.0, r.2);
-            }
+            assert!(r.2 < 0.05, "{knee:?} {} m/s: worst {:.3}", r.0, r.2);
         }
+    }
+}
+
+/// Attitude in steady running (`RaibertParams::attitude_integral_gain_n_m_per_rad_s`): each flight's
+/// leg swing turns the body by `−(μ l² / I_b) Δφ` (μ = m_f m_b / M; angular momentum about the centre
+/// of mass), so the pitch must swing about the command, not sit beside it. With the stance PD alone
+/// the mean pitch at 1.5 m/s is offset by the torque the stance owes the leg; the integral takes that
+/// torque over: the mean stance pitch is the command (the stride mean −0.6°, measured) and the swing's
+/// own range is left (PD: mean −7.1°, range −9.1° to −3.6°).
+#[test]
+fn attitude_integral_centres_the_running_pitch() {
+    let run = |knee: Knee, ki: f64| {
+        let p = RaibertParams { attitude_integral_gain_n_m_per_rad_s: ki, ..RaibertParams::default() };
+        let mut sim = Sim::new(knee, Terrain::default(), p);
+        let mut st = HopperState::dropped(sim.plant.params(), 0.1, 0.08);
+        st.body_velocity_m_per_s[0] = 1.5;
+        st.foot_velocity_m_per_s[0] = 1.5;
+        sim.plant.set_state(st).unwrap();
+        sim.cmd.forward_speed_m_per_s = 1.5;
+        assert!(sim.run(12.0), "{knee:?} fell");
+        // 3 s of 1 ms samples: mean and range of the pitch, and the leg angles at the touchdowns.
+        let (mut sum, mut n, mut lo, mut hi) = (0.0, 0usize, f64::INFINITY, f64::NEG_INFINITY);
+        for _ in 0..3000 {
+            assert!(sim.run(1e-3));
+            let th = sim.plant.state().body_pitch_rad;
+            sum += th;
+            n += 1;
+            lo = lo.min(th);
+            hi = hi.max(th);
+        }
+        let speed = sim.hops.last().unwrap().flight_com_speed_m_per_s;
+        (sum / n as f64, lo, hi, speed)
+    };
+    for knee in [Knee::Amasc, Knee::Ideal] {
+        let (m0, lo0, hi0, _) = run(knee, 0.0);
+        let (m1, lo1, hi1, v1) = run(knee, RaibertParams::default().attitude_integral_gain_n_m_per_rad_s);
+        println!(
+            "{knee:?} 1.5 m/s pitch: PD mean {:+.2}° [{:+.2}°, {:+.2}°]; PID mean {:+.2}° [{:+.2}°, {:+.2}°], speed {v1:.3} m/s",
+            m0.to_degrees(), lo0.to_degrees(), hi0.to_degrees(), m1.to_degrees(), lo1.to_degrees(), hi1.to_degrees()
+        );
+        // Swing range predicted from the leg angles (±0.14 rad at touchdown / lift-off here):
+        // μ l² / I_b × 0.28 rad = 0.090 rad = 5.2°; measured 5.4–5.5° with either law.
+        assert!(m0.to_degrees() < -3.0, "{knee:?}: PD mean pitch {m0}");
+        assert!(m1.abs().to_degrees() < 1.0, "{knee:?}: PID mean pitch {m1}");
+        assert!((hi1 - lo1).to_degrees() < 7.0 && hi1.to_degrees() < 4.0 && lo1.to_degrees() > -4.0, "{knee:?}: range [{lo1}, {hi1}]");
+        assert!((v1 - 1.5).abs() < 0.05, "{knee:?}: speed {v1}");
     }
 }
 

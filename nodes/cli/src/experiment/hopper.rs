@@ -14,7 +14,9 @@
 //! Every run reports the mechanical cost of transport `COT = W⁺/(M g d)` (positive actuator work) from the
 //! plant's summary. Hops are read from `HopperState`: touchdown/lift-off from the contact flag (a flight
 //! shorter than 30 ms is a foot rebound and does not split the stance), apex = highest body point of the
-//! flight before a touchdown, flight speed = body v_x at that apex.
+//! flight before a touchdown, flight speed = the whole robot's centre-of-mass v_x in that flight (constant
+//! in flight: no horizontal force acts; the body's own v_x is not, the leg swing recoils it by up to
+//! 0.04 m/s, so it is only reported).
 
 use anyhow::{bail, Context as _};
 use tendon_msgs::{
@@ -76,8 +78,10 @@ struct Hop {
     stance_s: f64,
     /// Highest body point of the flight before this touchdown, m.
     apex_m: f64,
-    /// Body v_x at that apex, m/s.
+    /// Centre-of-mass v_x of that flight (taken at the apex), m/s.
     flight_speed_m_per_s: f64,
+    /// Body v_x at that apex, m/s (reported: includes the leg-swing recoil).
+    apex_body_speed_m_per_s: f64,
     /// Ground stiffness under the foot at touchdown (logged truth), N/m.
     ground_n_per_m: f64,
     /// Knee stiffness during the stance, N/m.
@@ -86,14 +90,14 @@ struct Hop {
 
 fn hops(st: &[HopperState]) -> Vec<Hop> {
     let mut out: Vec<Hop> = Vec::new();
-    let mut apex = (f64::NEG_INFINITY, 0.0);
+    let mut apex = (f64::NEG_INFINITY, 0.0, 0.0);
     let mut td: Option<(f64, f64, f64, f64)> = None;
     let mut lo_t: Option<f64> = None;
     let mut prev_contact = false;
     for m in st {
         let t = t_s(m);
         if !m.in_contact && m.body_z_m > apex.0 {
-            apex = (m.body_z_m, m.body_vx_m_per_s);
+            apex = (m.body_z_m, m.com_vx_m_per_s, m.body_vx_m_per_s);
         }
         if m.in_contact && !prev_contact {
             match (lo_t, out.last_mut()) {
@@ -103,7 +107,7 @@ fn hops(st: &[HopperState]) -> Vec<Hop> {
                     td = h.map(|h| (h.touchdown_s, h.touchdown_x_m, h.ground_n_per_m, h.knee_n_per_m));
                     // The rebound "apex" is not a flight apex; keep the flight before it.
                     if let Some(h) = h {
-                        apex = (h.apex_m, h.flight_speed_m_per_s);
+                        apex = (h.apex_m, h.flight_speed_m_per_s, h.apex_body_speed_m_per_s);
                         out.push(Hop { stance_s: f64::NAN, ..h });
                     }
                 }
@@ -115,6 +119,7 @@ fn hops(st: &[HopperState]) -> Vec<Hop> {
                         stance_s: f64::NAN,
                         apex_m: apex.0,
                         flight_speed_m_per_s: apex.1,
+                        apex_body_speed_m_per_s: apex.2,
                         ground_n_per_m: m.ground_stiffness_n_per_m,
                         knee_n_per_m: m.knee_stiffness_n_per_m,
                     });
@@ -126,7 +131,7 @@ fn hops(st: &[HopperState]) -> Vec<Hop> {
                 h.stance_s = t - t0;
             }
             lo_t = Some(t);
-            apex = (f64::NEG_INFINITY, 0.0);
+            apex = (f64::NEG_INFINITY, 0.0, 0.0);
         }
         prev_contact = m.in_contact;
     }
@@ -334,23 +339,31 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
             settle.is_some_and(|i| i <= 5),
         );
         r.figure(&format!("{v} m/s: mean stride-average speed from the 6th hop on"), stride_speed, "m/s", "reported", true);
+        let body_worst = seg.iter().skip(5).map(|h| (h.apex_body_speed_m_per_s - v).abs()).fold(0.0, f64::max);
+        r.figure(&format!("{v} m/s: worst |body v_x at apex - v*| from the 6th hop on"), body_worst, "m/s", "reported", true);
         rows.push(serde_json::json!({"command_m_per_s": v, "from_s": t0, "to_s": t1, "hops": seg.len(), "first_within": first_in, "settled_at_hop": settle,
             "flight_speeds": seg.iter().map(|h| h.flight_speed_m_per_s).collect::<Vec<_>>(), "apex_m": seg.iter().map(|h| h.apex_m).collect::<Vec<_>>()}));
     }
     r.data("segments", rows);
+    // Running pitches the body: each flight's leg swing turns it by −(m_f l²/I_b) Δφ.
+    let pitch_deg = st.iter().filter(|m| t_s(m) > 5.0).map(|m| m.body_pitch_rad.abs().to_degrees()).fold(0.0, f64::max);
+    r.figure("body pitch: largest |θ| after 5 s", pitch_deg, "deg", "reported", true);
     report_energy(&mut r, "amasc", &run);
     r.note("Speed commands sent live by examples/rclpy/hopper_speed_height.py on /hopper/hop_command, stamped t = 0, 10, 20 s and sent 1 s (simulated, from /clock) \
             ahead; raibert_node applies each at the first tick at or after its stamp, so the run is deterministic. \
-            Flight speed = body v_x at the apex before each touchdown. AMASC knee, Raibert defaults, rigid ground.");
+            Flight speed = centre-of-mass v_x of the flight before each touchdown. AMASC knee, Raibert defaults, rigid ground.");
 
     let speed: Vec<(f64, f64)> = all.iter().map(|h| (h.touchdown_s, h.flight_speed_m_per_s)).collect();
     let cmd_line: Vec<(f64, f64)> = every(&cmds, 20).iter().map(|c| (time_to_ns(&c.header.stamp) as f64 * 1e-9, c.commanded_speed_m_per_s)).collect();
-    let v_chart = Chart::new("running: flight speed per hop (AMASC knee)", "time (s)", "m/s")
-        .with(Series::points("flight speed", speed))
+    // The body line first, so the per-hop points stay visible on top of it.
+    let v_chart = Chart::new("running: flight (centre-of-mass) speed per hop (AMASC knee)", "time (s)", "m/s")
+        .with(Series::line("body v_x", every(&st, 10).iter().map(|m| (t_s(m), m.body_vx_m_per_s)).collect()))
         .with(Series::reference("command", cmd_line))
-        .with(Series::line("body v_x", every(&st, 10).iter().map(|m| (t_s(m), m.body_vx_m_per_s)).collect()));
+        .with(Series::points("flight speed", speed));
     let h_chart = Chart::new("apex height per hop", "time (s)", "m").with(Series::points("apex", all.iter().map(|h| (h.touchdown_s, h.apex_m)).collect()));
-    ctx.plot(&mut r, "running.png", &[v_chart, h_chart])?;
+    let p_chart = Chart::new("body pitch", "time (s)", "deg")
+        .with(Series::line("pitch", every(&st, 10).iter().map(|m| (t_s(m), m.body_pitch_rad.to_degrees())).collect()));
+    ctx.plot(&mut r, "running.png", &[v_chart, h_chart, p_chart])?;
     ctx.plot(&mut r, "running_motion.png", &[motion_chart("hopper motion, 8-12 s (0.5 m/s command from 10 s)", &st, 8.0, 12.0)])?;
     Ok(r)
 }
