@@ -14,7 +14,9 @@
 //!   ground term uses this stance's own force and penetration, not the last stance's `k̂_g`. `Ê_loss` (ours) learns the losses of the rest
 //!   of the stance from each apex: `Ê_loss += γ (E*_apex − E_apex)` — `γ = 0` is the paper's law.
 //! * Forward speed: foot placement `x_f = v T_s / 2 + k_v (v − v*)` ahead of the hip, leg angle
-//!   `φ* = asin(x_f / l)`, hip PD on the absolute leg angle in flight.
+//!   `φ* = asin(x_f / l)`, hip PD on the absolute leg angle in flight; ours: the foot-impact terms
+//!   and bias `b` (`foot_impact_compensation`, `speed_integral_gain_s`) and `v − v*` clamped
+//!   (`speed_error_limit_m_per_s`).
 //! * Attitude: hip PD on body pitch in stance, `τ = k_p (θ − θ*) + k_d θ̇ + k_i ∫_stance (θ − θ*) dt`
 //!   (the body feels `−τ`; the integral is ours, see `attitude_integral_gain_n_m_per_rad_s`).
 //! * Leg stiffness: from the [`crate::schedule`] (terrain adaptation), changed in flight only; the
@@ -135,6 +137,12 @@ pub struct RaibertParams {
     /// speed by about `G = 6.3` m/s per hop here (0.5 → 1.5 m/s step: −0.1 m gave +0.63 m/s), so
     /// the error shrinks by `1 − G k_v` = 0.24 per hop at 0.12 s; 0.16 s and more overshoot.
     pub speed_gain_s: f64,
+    /// The placement's speed correction uses `clamp(v − v*, ±this)`, m/s (ours): a large speed
+    /// step asks for one large placement, whose leg swing turns the body by `−(m_f l² / I_b) Δφ`
+    /// (a direct 2 → 0 m/s step: 0.43 m ahead, −12° in one flight). With 0.75 the 0.5 → 1.5 m/s
+    /// step settles in 3 hops on both knees (ideal knee: 5 without) with a 7.4–7.7° pitch peak
+    /// (10.1° without); the speed then changes by at most `G k_v` × 0.75 ≈ 0.57 m/s per hop.
+    pub speed_error_limit_m_per_s: f64,
     /// Stance duration before the first stance is measured, s.
     pub initial_stance_duration_s: f64,
     /// Flight leg-angle PD: N m/rad.
@@ -157,7 +165,6 @@ pub struct RaibertParams {
     /// carries that torque instead, so the mean stance pitch is the command (stride: −2.5° to +3.0°,
     /// the swing's own range). `k_i / k_p` = 3.3 /s, well below the PD's 10 rad/s: the mean comes
     /// back within ~2 s of a speed step (300 took 8 s). 0 = Raibert's PD.
-    #[serde(default)]
     pub attitude_integral_gain_n_m_per_rad_s: f64,
     /// `|τ_hip| ≤` this, N m (the attitude integral is limited to half of it).
     pub hip_torque_limit_n_m: f64,
@@ -215,6 +222,7 @@ impl Default for RaibertParams {
             leg_rest_length_m: 1.0,
             gravity_m_per_s2: 9.81,
             speed_gain_s: 0.12,
+            speed_error_limit_m_per_s: 0.75,
             initial_stance_duration_s: 0.2,
             flight_angle_gain_n_m_per_rad: 400.0,
             flight_rate_gain_n_m_s_per_rad: 28.0,
@@ -267,6 +275,7 @@ impl RaibertParams {
             ("hip_torque_limit_n_m", self.hip_torque_limit_n_m),
             ("max_leg_angle_rad", self.max_leg_angle_rad),
             ("speed_integral_window_m_per_s", self.speed_integral_window_m_per_s),
+            ("speed_error_limit_m_per_s", self.speed_error_limit_m_per_s),
             (
                 "setpoint_return_rate_m_per_s",
                 self.setpoint_return_rate_m_per_s,
@@ -670,7 +679,9 @@ impl RaibertController {
                     ts + 2.0 * (2.0 * (cmd.apex_height_m - p.leg_rest_length_m).max(0.0) / g).sqrt()
                 };
                 let xf = (1.0 - eps) * v * ts / 2.0 - eps * v * l / (g * t_stride)
-                    + p.speed_gain_s * (v - cmd.forward_speed_m_per_s)
+                    + p.speed_gain_s
+                        * (v - cmd.forward_speed_m_per_s)
+                            .clamp(-p.speed_error_limit_m_per_s, p.speed_error_limit_m_per_s)
                     + s.placement_bias_m;
                 let target = (xf / l)
                     .clamp(-1.0, 1.0)
@@ -796,6 +807,26 @@ mod tests {
         let target = m_tot * p.gravity_m_per_s2 * (1.1 - p.foot_mass_kg / m_tot) ;
         let e_now = m_tot * p.gravity_m_per_s2 * 0.95 + 45.0;
         assert!((out.energy_request_j - (target - e_now)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn placement_speed_correction_is_limited() {
+        // In flight at v = 2 m/s: a command of 0 asks for the same correction as 2 − 0.75 m/s.
+        let p = RaibertParams { foot_impact_compensation: 0.0, ..RaibertParams::default() };
+        let m = HopMeasurement {
+            com_velocity_m_per_s: [2.0, 0.0],
+            leg_length_m: 1.0,
+            knee_stiffness_n_per_m: 1.0e4,
+            ..HopMeasurement::default()
+        };
+        let target = |v_cmd: f64| {
+            let cmd = HopCommand { forward_speed_m_per_s: v_cmd, ..HopCommand::default() };
+            RaibertController::new().step(&m, &cmd, &p, 1e-3).unwrap().leg_angle_target_rad
+        };
+        let neutral = 2.0 * p.initial_stance_duration_s / 2.0;
+        assert!((target(0.0) - (neutral + p.speed_gain_s * 0.75).asin()).abs() < 1e-12);
+        assert_eq!(target(0.0), target(1.25));
+        assert!((target(1.5) - (neutral + p.speed_gain_s * 0.5).asin()).abs() < 1e-12);
     }
 
     #[test]
