@@ -135,7 +135,8 @@ pub struct RaibertParams {
     pub gravity_m_per_s2: f64,
     /// Foot-placement speed gain `k_v`, s (Raibert's `K_ẋ`). A metre of placement changes the
     /// speed by about `G = 6.3` m/s per hop here (0.5 → 1.5 m/s step: −0.1 m gave +0.63 m/s), so
-    /// the error shrinks by `1 − G k_v` = 0.24 per hop at 0.12 s; 0.16 s and more overshoot.
+    /// the error shrinks by `1 − G k_v` = 0.24 per hop at 0.12 s (0.16 s and more overshot, with
+    /// the attitude k_d at 40).
     pub speed_gain_s: f64,
     /// The placement's speed correction uses `clamp(v − v*, ±this)`, m/s (ours): a large speed
     /// step asks for one large placement, whose leg swing turns the body by `−(m_f l² / I_b) Δφ`
