@@ -99,18 +99,18 @@ fn attitude_integral_centres_the_running_pitch() {
         sim.plant.set_state(st).unwrap();
         sim.cmd.forward_speed_m_per_s = 1.5;
         assert!(sim.run(12.0), "{knee:?} fell");
-        // 3 s of 1 ms samples: mean and range of the pitch, and the leg angles at the touchdowns.
-        let (mut sum, mut n, mut lo, mut hi) = (0.0, 0usize, f64::INFINITY, f64::NEG_INFINITY);
-        for _ in 0..3000 {
+        // 3 s of 1 ms samples: mean and range of the pitch.
+        const N: usize = 3000;
+        let (mut sum, mut lo, mut hi) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for _ in 0..N {
             assert!(sim.run(1e-3));
             let th = sim.plant.state().body_pitch_rad;
             sum += th;
-            n += 1;
             lo = lo.min(th);
             hi = hi.max(th);
         }
         let speed = sim.hops.last().unwrap().flight_com_speed_m_per_s;
-        (sum / n as f64, lo, hi, speed)
+        (sum / N as f64, lo, hi, speed)
     };
     for knee in [Knee::Amasc, Knee::Ideal] {
         let (m0, lo0, hi0, _) = run(knee, 0.0);
