@@ -739,6 +739,10 @@ fn gen_msg(out: &mut String, ctx: &Ctx, spec: &MsgSpec, indent: &str) -> Result<
             let _ = writeln!(out, "{indent}impl ::tendon_msgs::Stamped for {} {{", spec.name);
             let _ = writeln!(out, "{indent}    fn stamp_ns(&self) -> i64 {{ ::tendon_msgs::time_to_ns(&self.header.stamp) }}");
             let _ = writeln!(out, "{indent}}}\n");
+            let _ = writeln!(out, "{indent}impl ::tendon_msgs::Headed for {} {{", spec.name);
+            let _ = writeln!(out, "{indent}    fn header(&self) -> &::tendon_msgs::std_msgs::msg::Header {{ &self.header }}");
+            let _ = writeln!(out, "{indent}    fn header_mut(&mut self) -> &mut ::tendon_msgs::std_msgs::msg::Header {{ &mut self.header }}");
+            let _ = writeln!(out, "{indent}}}\n");
         }
     }
     Ok(())

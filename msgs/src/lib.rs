@@ -27,9 +27,26 @@ pub trait Stamped {
     fn stamp_ns(&self) -> i64;
 }
 
-/// `builtin_interfaces/Time` as integer ns since the epoch (exact).
+/// Header-first messages: build.rs implements it beside [`Stamped`], so runtimes can read and set the
+/// header of any of them without per-type code.
+pub trait Headed: Stamped {
+    fn header(&self) -> &std_msgs::msg::Header;
+    fn header_mut(&mut self) -> &mut std_msgs::msg::Header;
+}
+
+/// `builtin_interfaces/Time` as integer ns since the epoch (exact). The one definition in the workspace.
 pub fn time_to_ns(t: &builtin_interfaces::msg::Time) -> i64 {
     i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
+}
+
+/// Inverse of [`time_to_ns`], exact for every `sec` that fits an `i32` (saturating outside).
+pub fn ns_to_time(ns: i64) -> builtin_interfaces::msg::Time {
+    let sec = ns.div_euclid(1_000_000_000);
+    let nanosec = ns.rem_euclid(1_000_000_000);
+    builtin_interfaces::msg::Time {
+        sec: i32::try_from(sec).unwrap_or(if sec < 0 { i32::MIN } else { i32::MAX }),
+        nanosec: u32::try_from(nanosec).unwrap_or(0),
+    }
 }
 
 impl Stamped for rosgraph_msgs::msg::Clock {

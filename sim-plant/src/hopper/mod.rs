@@ -49,7 +49,7 @@
 //! step). Running springs: `K_eff(x3, 0)` ≈ 7.7 / 10.7 / 14.9 / 20.8 kN/m at x3 = 0.06 / 0.08 /
 //! 0.10 / 0.12 m; one cable goes slack when `|Δx| > x3` and the leg then softens to one cable.
 //!
-//! Must not: read a clock, touch DDS/files, or contain control laws (those are in `nodes/raibert`).
+//! Must not: read a clock, touch DDS/files, or contain control laws (those are in `laws/raibert`).
 
 pub mod plant;
 pub mod terrain;

@@ -2,7 +2,7 @@
 //! locomotion): the knee mechanism of Fig. 1b/3b with its Appendix 1–2 kinematics, the
 //! variable series elasticity unit (VSEU, Table 2, eq. 1) and a quasi-static body on two
 //! such legs. Pure geometry and physics; the control laws (TBA, SFA) live in
-//! `sea_control::virtual_leg`.
+//! `virtual_leg`.
 //!
 //! Points (Fig. 1b): F hip, G knee, I foot (FG = GI), AF the thigh extension above the hip
 //! with the actuator base B offset BA from it (right angle at A), BD the hydraulic actuator

@@ -1,0 +1,312 @@
+//! The DDS driver of a [`Controller`]: the only loop any controller node runs.
+//!
+//! It subscribes and publishes what the controller declared (QoS by mode and kind), waits at the start
+//! for the plant, the answers' readers and the upstream writers, then feeds the pure
+//! [`Engine`]: inputs as they arrive, each state, and in lockstep the wait (≤ `upstream_timeout_s`)
+//! for upstream inputs stamped t_k. It publishes the answers, writes the engine's log lines, publishes
+//! `/diagnostics` once a second (wall), and in real time accounts command age and deadline misses and
+//! runs the watchdog. At the end it prints the summary.
+
+use std::{
+    any::Any,
+    time::{Duration, Instant},
+};
+
+use tendon_contract::{Backend, Controller, Engine, InputKind, InputSpec, LogLine, Msg, OutputKind, OutputSpec, Served};
+use tendon_msgs::{
+    diagnostic_msgs::msg::{DiagnosticArray, DiagnosticStatus, KeyValue},
+    std_msgs::msg::Header,
+};
+
+use crate::{ns_to_time, qos, NodeParams, Pub, Runtime, Sub};
+
+impl<C: Controller> NodeParams for Served<C> {
+    fn validate(&self) -> Result<(), String> {
+        Served::validate(self)
+    }
+}
+
+/// A controller binary's whole `main`: `fn main() { tendon_runtime::controller::main::<MyNode>("my_node") }`.
+pub fn main<C: Controller>(exe: &str) {
+    crate::run_main(exe, run::<C>);
+}
+
+trait Input {
+    fn drain(&self, idx: usize, sink: &mut dyn FnMut(usize, Box<dyn Any + Send>));
+    fn publishers(&self, node: &ros2_client::Node) -> usize;
+    fn topic(&self) -> &str;
+}
+impl<T: Msg> Input for Sub<T> {
+    fn drain(&self, idx: usize, sink: &mut dyn FnMut(usize, Box<dyn Any + Send>)) {
+        while let Some(m) = self.take() {
+            sink(idx, Box::new(m));
+        }
+    }
+    fn publishers(&self, node: &ros2_client::Node) -> usize {
+        self.inner.get_publisher_count(node)
+    }
+    fn topic(&self) -> &str {
+        Sub::topic(self)
+    }
+}
+
+trait Output {
+    fn publish_any(&self, m: Box<dyn Any + Send>) -> Result<(), String>;
+    fn readers(&self, node: &ros2_client::Node) -> usize;
+    fn topic(&self) -> &str;
+}
+impl<T: Msg> Output for Pub<T> {
+    fn publish_any(&self, m: Box<dyn Any + Send>) -> Result<(), String> {
+        let m = m.downcast::<T>().map_err(|_| format!("{}: message of the wrong type", self.topic()))?;
+        self.publish(*m).map_err(|e| e.to_string())
+    }
+    fn readers(&self, node: &ros2_client::Node) -> usize {
+        self.inner.get_subscription_count(node)
+    }
+    fn topic(&self) -> &str {
+        Pub::topic(self)
+    }
+}
+
+/// Creates the declared subscriptions and publishers on a node.
+struct Dds<'a, P: NodeParams> {
+    rt: &'a mut Runtime<P>,
+    inputs: Vec<(Box<dyn Input>, InputKind)>,
+    outputs: Vec<(Box<dyn Output>, OutputSpec)>,
+}
+
+impl<P: NodeParams> Backend for Dds<'_, P> {
+    fn subscribe<T: Msg>(&mut self, idx: usize, spec: &InputSpec<T>, lockstep: bool) -> Result<(), String> {
+        debug_assert_eq!(idx, self.inputs.len());
+        let q = match spec.kind {
+            InputKind::Upstream if lockstep => qos::lockstep(),
+            _ => qos::command(),
+        };
+        let sub = self.rt.subscription::<T>(&spec.topic, q).map_err(|e| e.to_string())?;
+        self.inputs.push((Box::new(sub), spec.kind));
+        Ok(())
+    }
+    fn advertise<T: Msg>(&mut self, idx: usize, spec: &OutputSpec, lockstep: bool) -> Result<(), String> {
+        debug_assert_eq!(idx, self.outputs.len());
+        let q = match spec.kind {
+            OutputKind::Answer | OutputKind::Status if lockstep => qos::lockstep(),
+            _ => qos::command(),
+        };
+        let p = self.rt.publisher::<T>(&spec.topic, q).map_err(|e| e.to_string())?;
+        self.outputs.push((Box::new(p), spec.clone()));
+        Ok(())
+    }
+}
+
+/// Real-time accounting: how old a state is when its answer goes out, and deadline misses.
+#[derive(Debug, Default)]
+struct Age {
+    ages_us: Vec<u32>,
+    deadline_misses: u64,
+    watchdog_fires: u64,
+}
+
+impl Age {
+    fn pct(&self, q: f64) -> f64 {
+        if self.ages_us.is_empty() {
+            return f64::NAN;
+        }
+        let mut v = self.ages_us.clone();
+        v.sort_unstable();
+        let i = ((v.len() - 1) as f64 * q).round() as usize;
+        f64::from(v[i.min(v.len() - 1)])
+    }
+}
+
+fn wall_ns() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
+}
+
+/// Runs controller `C` as a node until shutdown (SIGINT/SIGTERM, or the plant's end in lockstep).
+pub fn run<C: Controller>() -> anyhow::Result<()> {
+    let mut rt = Runtime::<Served<C>>::from_env(C::NAME)?;
+    let params = rt.params().get();
+    let lockstep = params.run.lockstep;
+    let startup = Duration::from_secs_f64(params.run.startup_timeout_s);
+    let state_q = if lockstep { qos::lockstep() } else { qos::sensor_data() };
+    let state_sub = rt.subscription::<C::State>(C::STATE_TOPIC, state_q)?;
+    let mut dds = Dds { rt: &mut rt, inputs: Vec::new(), outputs: Vec::new() };
+    let mut engine = Engine::<C>::new(params, &mut dds).map_err(anyhow::Error::msg)?;
+    let (inputs, outputs) = (dds.inputs, dds.outputs);
+    let diag_pub = rt.publisher::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
+    let said = engine.describe();
+    rt.info(&format!(
+        "{} at {} Hz ({}), {} -> {}{}",
+        C::NAME,
+        engine.params().run.rate_hz,
+        if lockstep { "lockstep" } else { "real time" },
+        state_sub.topic(),
+        outputs.iter().map(|(o, _)| o.topic().to_string()).collect::<Vec<_>>().join(", "),
+        if said.is_empty() { String::new() } else { format!("; {said}") }
+    ));
+
+    // Start once the plant's state writer, the answers' readers and the upstream writers are matched
+    // from this side (a reader that has not matched yet would miss what comes first).
+    let started = rt.wait_until(startup, |rt| {
+        let n = rt.node_ref();
+        state_sub.publisher_count(rt) >= 1
+            && outputs.iter().all(|(o, s)| !s.wait_for_reader || o.readers(n) >= 1)
+            && inputs.iter().all(|(i, k)| *k != InputKind::Upstream || i.publishers(n) >= 1)
+    });
+    match started {
+        crate::Wait::Ready => rt.announce_ready()?,
+        crate::Wait::Shutdown => return Ok(()),
+        crate::Wait::Timeout => {
+            let n = rt.node_ref();
+            let mut missing = Vec::new();
+            if state_sub.publisher_count(&rt) == 0 {
+                missing.push(format!("no publisher on {}", state_sub.topic()));
+            }
+            for (o, s) in &outputs {
+                if s.wait_for_reader && o.readers(n) == 0 {
+                    missing.push(format!("no reader on {}", o.topic()));
+                }
+            }
+            for (i, k) in &inputs {
+                if *k == InputKind::Upstream && i.publishers(n) == 0 {
+                    missing.push(format!("no upstream publisher on {}", i.topic()));
+                }
+            }
+            return Err(crate::RuntimeError::StartupTimeout { missing: missing.join(", "), waited_s: startup.as_secs_f64() }.into());
+        }
+    }
+
+    let node = rt.fully_qualified_name();
+    let mut seen_version = rt.params().version();
+    let mut age = Age::default();
+    let mut publish_failures = 0u64;
+    let mut last_diag = Instant::now();
+    let mut last_state_wall = Instant::now();
+    let upstream_timeout = |e: &Engine<C>| Duration::from_secs_f64(e.params().run.upstream_timeout_s);
+
+    let pump = |engine: &mut Engine<C>| {
+        for (i, (inp, _)) in inputs.iter().enumerate() {
+            inp.drain(i, &mut |idx, m| engine.push(idx, m));
+        }
+    };
+    let write_logs = |rt: &Runtime<Served<C>>, logs: Vec<LogLine>| {
+        for l in logs {
+            match l {
+                LogLine::Info(s) => rt.info(&s),
+                LogLine::Warn(s) => rt.warn(&s),
+            }
+        }
+    };
+
+    'run: while !rt.shutdown_requested() {
+        rt.spin_once(Duration::from_millis(50));
+        if rt.params().version() != seen_version {
+            seen_version = rt.params().version();
+            let logs = engine.params_changed(rt.params().get());
+            write_logs(&rt, logs);
+        }
+        pump(&mut engine);
+        write_logs(&rt, engine.drain_logs());
+        while let Some(s) = state_sub.take() {
+            last_state_wall = Instant::now();
+            if !engine.offer(s) {
+                continue;
+            }
+            if engine.waiting() {
+                let timeout = upstream_timeout(&engine);
+                let w = rt.wait_until(timeout, |_| {
+                    pump(&mut engine);
+                    !engine.waiting()
+                });
+                if w == crate::Wait::Shutdown {
+                    break 'run;
+                }
+            }
+            let Some(ans) = engine.complete() else { continue };
+            write_logs(&rt, ans.logs);
+            for (idx, m) in ans.outputs {
+                if let Some((o, _)) = outputs.get(idx) {
+                    // A reader that cannot keep up makes a reliable publish fail: count, warn, go on (the
+                    // plant's timeout path covers the missing answer).
+                    if let Err(e) = o.publish_any(m) {
+                        publish_failures += 1;
+                        if publish_failures.is_power_of_two() {
+                            rt.warn(&format!("answer for t = {:.6} s not published on {}: {e} ({publish_failures} so far)", ans.t_ns as f64 / 1e9, o.topic()));
+                        }
+                    }
+                }
+            }
+            if !lockstep {
+                // Command age: from the state's stamp (the plant's wall clock) to this answer.
+                let a_ns = (wall_ns() - ans.t_ns).max(0);
+                age.ages_us.push(u32::try_from(a_ns / 1000).unwrap_or(u32::MAX));
+                let deadline = engine.params().run.realtime.deadline_s;
+                if deadline > 0.0 && a_ns as f64 > deadline * 1e9 {
+                    age.deadline_misses += 1;
+                }
+            }
+        }
+        if !lockstep {
+            let wd = engine.params().run.realtime.watchdog_s;
+            let silent = last_state_wall.elapsed().as_secs_f64();
+            if wd > 0.0 && silent > wd {
+                age.watchdog_fires += 1;
+                let ans = engine.watchdog(wall_ns(), silent);
+                write_logs(&rt, ans.logs);
+                for (idx, m) in ans.outputs {
+                    if let Some((o, _)) = outputs.get(idx) {
+                        let _ = o.publish_any(m);
+                    }
+                }
+                last_state_wall = Instant::now();
+            }
+        }
+        if last_diag.elapsed() >= Duration::from_secs(1) {
+            last_diag = Instant::now();
+            let t = engine.pending_t_ns().unwrap_or_else(|| if lockstep { 0 } else { wall_ns() });
+            if diag_pub.publish(diagnostics(&node, t, &engine, &age, publish_failures)).is_err() {
+                publish_failures += 1;
+            }
+        }
+    }
+    let _ = diag_pub.publish(diagnostics(&node, 0, &engine, &age, publish_failures));
+    let mut summary = engine.summary();
+    if let Some(m) = summary.as_object_mut() {
+        m.insert("publish_failures".into(), publish_failures.into());
+        if !lockstep {
+            m.insert(
+                "realtime".into(),
+                serde_json::json!({
+                    "command_age_p50_us": age.pct(0.5),
+                    "command_age_p99_us": age.pct(0.99),
+                    "deadline_misses": age.deadline_misses,
+                    "watchdog_fires": age.watchdog_fires,
+                }),
+            );
+        }
+    }
+    rt.summary(&summary);
+    Ok(())
+}
+
+fn diagnostics<C: Controller>(node: &str, t_ns: i64, e: &Engine<C>, age: &Age, publish_failures: u64) -> DiagnosticArray {
+    let kv = |k: String, v: String| KeyValue { key: k, value: v };
+    let faults = e.faults() + publish_failures + age.deadline_misses + age.watchdog_fires;
+    let mut values: Vec<KeyValue> = e.diagnostics().into_iter().map(|(k, v)| kv(k, v)).collect();
+    values.push(kv("publish_failures".into(), publish_failures.to_string()));
+    if !e.lockstep() {
+        values.push(kv("command_age_p99_us".into(), format!("{:.0}", age.pct(0.99))));
+        values.push(kv("deadline_misses".into(), age.deadline_misses.to_string()));
+        values.push(kv("watchdog_fires".into(), age.watchdog_fires.to_string()));
+    }
+    DiagnosticArray {
+        header: Header { stamp: ns_to_time(t_ns), frame_id: String::new() },
+        status: vec![DiagnosticStatus {
+            level: u8::from(faults > 0),
+            name: format!("{node}: controller"),
+            message: if faults == 0 { "ok".into() } else { "inputs missing, late or bad, or answers not published (see values)".into() },
+            hardware_id: node.to_string(),
+            values,
+        }],
+    }
+}
