@@ -1,19 +1,19 @@
-//! The AMASC part of the scheduler (profile `direct`): `state` (`AmascState`) and
-//! `stiffness_command` → [`amasc_control::StiffnessScheduler`] → `impedance` (`AmascImpedance`).
+//! The AMASC part of the scheduler (profile `direct`): `state` (`AmascState`), `stiffness_command`
+//! (any publisher: rclpy, `tendon topic pub`; applied at its header stamp, so a sender that publishes
+//! ahead gets the same tick every run) and the timed `direct.*` requests →
+//! [`amasc_control::StiffnessScheduler`] → `impedance` (`AmascImpedance`: ramped K*, b*, x2*, the
+//! rate-limited pretension target, scheduled and achieved stiffness).
+//!
+//! A command with NaN/inf fields is the runtime's (policy `hold_last`: ignored, logged, counted); K* ≤ 0,
+//! negative damping or ramp is refused by the law with a logged reason (the schedule continues); a K*
+//! outside the mechanism's range is accepted, its pretension clamped to the range with a logged
+//! warning, and handed to the set-point law to emulate (eq. 7). Safe output (and before any request):
+//! tuned at the measured pretension, the leg held where it is.
 
-use std::time::Duration;
-
+use amasc_control::{ScheduleStatus, SchedulerError, SchedulerParams, StiffnessRequest, StiffnessScheduler};
 use stiffness_schedule::direct::DirectProfile;
-use amasc_control::{ScheduleStatus, SchedulerParams, StiffnessRequest, StiffnessScheduler};
-use anyhow::Context as _;
-use tendon_msgs::{
-    msg::{AmascImpedance, AmascState, StiffnessCommand},
-    std_msgs::msg::Header,
-};
-use tendon_runtime::{
-    lockstep::{period_ns, Stamped, TickGrid},
-    qos, Runtime,
-};
+use tendon_contract::{Backend, Binder, Controller, In, InputSpec, Io, Out, OutputSpec, Policy, RunParams, Tick};
+use tendon_msgs::msg::{AmascImpedance, AmascState, StiffnessCommand};
 
 use crate::SchedulerNodeParams;
 
@@ -25,81 +25,117 @@ fn status_name(s: &ScheduleStatus) -> &'static str {
     }
 }
 
+#[derive(Debug)]
+pub struct DirectScheduler {
+    p: SchedulerNodeParams,
+    law: SchedulerParams,
+    sched: StiffnessScheduler,
+    direct: DirectProfile,
+    commands: In<StiffnessCommand>,
+    impedance: Out<AmascImpedance>,
+    requested: f64,
+    last_status: &'static str,
+    answered: u64,
+    refused_steps: u64,
+}
 
-/// Accept one request; logs why it was refused or clamped.
-fn accept(
-    rt: &Runtime<SchedulerNodeParams>,
-    sched: &mut StiffnessScheduler,
-    law: &SchedulerParams,
-    req: &StiffnessRequest,
-    source: &str,
-    requested: &mut f64,
-) {
-    match sched.request(req, law) {
-        Ok(st) => {
-            *requested = req.stiffness_n_per_m;
-            match st {
-                ScheduleStatus::InRange => rt.info(&format!(
-                    "{source}: K* {:.1} N/m, b* {:.1} N s/m, x2* {:.4} m, ramp {} s",
-                    req.stiffness_n_per_m, req.damping_n_s_per_m, req.setpoint_m, req.ramp_time_s
-                )),
-                ScheduleStatus::ClampedLow { requested_n_per_m, achievable_n_per_m }
-                | ScheduleStatus::ClampedHigh { requested_n_per_m, achievable_n_per_m } => rt.warn(&format!(
-                    "{source}: K* {requested_n_per_m:.1} N/m outside the mechanism's range {:.1}..{:.1} N/m: pretension clamped \
-                     (springs give {achievable_n_per_m:.1} N/m), the set-point law emulates the rest",
-                    law.stiffness_range_n_per_m()[0],
-                    law.stiffness_range_n_per_m()[1]
-                )),
+impl DirectScheduler {
+    /// Accept one request; logs why it was refused or clamped.
+    fn accept(&mut self, req: &StiffnessRequest, source: &str, io: &mut Io<'_>) {
+        let law = &self.law;
+        match self.sched.request(req, law) {
+            Ok(st) => {
+                self.requested = req.stiffness_n_per_m;
+                match st {
+                    ScheduleStatus::InRange => io.info(format!(
+                        "{source}: K* {:.1} N/m, b* {:.1} N s/m, x2* {:.4} m, ramp {} s",
+                        req.stiffness_n_per_m, req.damping_n_s_per_m, req.setpoint_m, req.ramp_time_s
+                    )),
+                    ScheduleStatus::ClampedLow { requested_n_per_m, achievable_n_per_m }
+                    | ScheduleStatus::ClampedHigh { requested_n_per_m, achievable_n_per_m } => io.warn(format!(
+                        "{source}: K* {requested_n_per_m:.1} N/m outside the mechanism's range {:.1}..{:.1} N/m: pretension clamped \
+                         (springs give {achievable_n_per_m:.1} N/m), the set-point law emulates the rest",
+                        law.stiffness_range_n_per_m()[0],
+                        law.stiffness_range_n_per_m()[1]
+                    )),
+                }
             }
+            Err(e) => io.warn(format!("{source}: refused ({e}); keeping the current schedule")),
         }
-        Err(e) => rt.warn(&format!("{source}: refused ({e}); keeping the current schedule")),
+    }
+
+    /// Tuned at the measured pretension, leg held where it is (no request yet, or a refused step).
+    fn hold(&self, tick: &Tick, s: Option<&AmascState>) -> AmascImpedance {
+        let law = &self.law;
+        let [lo, hi] = law.pretension_range_m;
+        let x3 = s.map_or(f64::NAN, |s| s.pretension_m);
+        let x3c = if x3.is_finite() { x3.clamp(lo, hi) } else { lo };
+        let k_now = law.model_stiffness_n_per_m(x3c);
+        let leg = s.map_or(f64::NAN, |s| s.leg_position_m);
+        AmascImpedance {
+            header: tick.header.clone(),
+            joint: law.joint.clone(),
+            profile: "direct".into(),
+            stiffness_n_per_m: k_now,
+            damping_n_s_per_m: 38.0,
+            setpoint_m: if leg.is_finite() { leg } else { 0.0 },
+            pretension_target_m: x3c,
+            pretension_goal_m: x3c,
+            requested_stiffness_n_per_m: self.requested,
+            scheduled_stiffness_n_per_m: k_now,
+            achieved_stiffness_n_per_m: k_now,
+            schedule_status: "no_request".into(),
+            ..AmascImpedance::default()
+        }
     }
 }
 
-/// The `direct` profile: AMASC state in, AMASC impedance out (chained lockstep).
-pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
-    let p = rt.params().get();
-    let law = p.law().map_err(anyhow::Error::msg).context("scheduler parameters")?;
-    let state_q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
-    let out_q = if p.lockstep { qos::lockstep() } else { qos::command() };
-    let state_sub = rt.subscription::<AmascState>("state", state_q)?;
-    let cmd_sub = rt.subscription::<StiffnessCommand>("stiffness_command", qos::command())?;
-    let imp_pub = rt.publisher::<AmascImpedance>("impedance", out_q)?;
-    let [k_lo, k_hi] = law.stiffness_range_n_per_m();
-    rt.info(&format!(
-        "stiffness scheduler '{}' at {} Hz, profile {:?}, {:?} inversion, calibration {:?}: K_eff = {:.1} + {:.1} x3 + {:.1} x3^2, \
-         pretension {:?} m (<= {} m/s), stiffness range {k_lo:.1}..{k_hi:.1} N/m; {} -> {}",
-        law.joint,
-        p.rate_hz,
-        p.profile,
-        law.inversion,
-        p.calibration,
-        law.k_eff_fit.a0_n_per_m,
-        law.k_eff_fit.a1_n_per_m2,
-        law.k_eff_fit.a2_n_per_m3,
-        law.pretension_range_m,
-        law.pretension_rate_limit_m_per_s,
-        cmd_sub.topic(),
-        imp_pub.topic()
-    ));
+impl Controller for DirectScheduler {
+    const NAME: &'static str = crate::NODE_NAME;
+    type Params = SchedulerNodeParams;
+    type State = AmascState;
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && imp_pub.subscription_count(rt) >= 1
-    }, || format!("no plant on {} or no set-point law on {}", state_sub.topic(), imp_pub.topic()))?;
-    if !started {
-        return Ok(());
+    fn run_defaults() -> RunParams {
+        // 1 kHz: the set-point law's rate.
+        RunParams::at(1000.0).input("stiffness_command", Policy::HoldLast)
+    }
+    fn validate(p: &SchedulerNodeParams, run: &RunParams) -> Result<(), String> {
+        crate::validate(p, run)
+    }
+    fn new<B: Backend>(p: &SchedulerNodeParams, _: &RunParams, b: &mut Binder<'_, B>) -> Result<Self, String> {
+        Ok(DirectScheduler {
+            law: p.law()?,
+            p: p.clone(),
+            sched: StiffnessScheduler::new(),
+            direct: DirectProfile::new(),
+            commands: b.input(InputSpec::command_at_stamp("stiffness_command"))?,
+            impedance: b.output(OutputSpec::answer("impedance"))?,
+            requested: f64::NAN,
+            last_status: "",
+            answered: 0,
+            refused_steps: 0,
+        })
+    }
+    fn describe(&self) -> String {
+        let law = &self.law;
+        let [k_lo, k_hi] = law.stiffness_range_n_per_m();
+        format!(
+            "'{}', profile direct, {:?} inversion, calibration {:?}: K_eff = {:.1} + {:.1} x3 + {:.1} x3^2, pretension {:?} m (<= {} m/s), \
+             stiffness range {k_lo:.1}..{k_hi:.1} N/m",
+            law.joint,
+            law.inversion,
+            self.p.calibration,
+            law.k_eff_fit.a0_n_per_m,
+            law.k_eff_fit.a1_n_per_m2,
+            law.k_eff_fit.a2_n_per_m3,
+            law.pretension_range_m,
+            law.pretension_rate_limit_m_per_s
+        )
     }
 
-    let mut sched = StiffnessScheduler::new();
-    let mut direct = DirectProfile::new();
-    let mut requested = f64::NAN;
-    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
-    let mut last_status = "";
-    let mut answered: u64 = 0;
-    let mut refused_steps: u64 = 0;
-    while !rt.shutdown_requested() {
-        rt.spin_once(Duration::from_millis(50));
-        while let Some(c) = cmd_sub.take() {
+    fn update(&mut self, tick: &Tick, s: &AmascState, io: &mut Io<'_>) -> Result<(), String> {
+        // Live commands due now first, then the profile's entries (the later wins, as it did by arrival).
+        for c in io.take(&self.commands) {
             let req = StiffnessRequest {
                 joint: c.joint.clone(),
                 stiffness_n_per_m: c.stiffness_n_per_m,
@@ -107,67 +143,64 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
                 setpoint_m: c.setpoint_m,
                 ramp_time_s: c.ramp_time_s,
             };
-            accept(&rt, &mut sched, &law, &req, &format!("stiffness_command from {}", cmd_sub.topic()), &mut requested);
+            self.accept(&req, "stiffness_command", io);
         }
-        while let Some(s) = state_sub.take() {
-            let t_ns = s.stamp_ns();
-            let Some(dt_s) = grid.accept(t_ns) else { continue };
-            let x3 = s.pretension_m;
-            let [lo, hi] = law.pretension_range_m;
-            let k_now = law.model_stiffness_n_per_m(if x3.is_finite() { x3.clamp(lo, hi) } else { lo });
-            for req in direct.due(&p.direct, &law.joint, grid.elapsed_s(t_ns), k_now) {
-                accept(&rt, &mut sched, &law, &req, "direct profile", &mut requested);
-            }
-            let mut msg = AmascImpedance {
-                header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
-                joint: law.joint.clone(),
-                profile: "direct".into(),
-                ..AmascImpedance::default()
-            };
-            match sched.step(x3, &law, dt_s) {
-                Ok(o) => {
-                    let st = status_name(&o.status);
-                    if st != last_status {
-                        rt.info(&format!("t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m", t_ns as f64 / 1e9, o.stiffness_n_per_m, o.pretension_goal_m));
-                        last_status = st;
-                    }
-                    msg.stiffness_n_per_m = o.stiffness_n_per_m;
-                    msg.damping_n_s_per_m = o.damping_n_s_per_m;
-                    msg.setpoint_m = o.setpoint_m;
-                    msg.setpoint_velocity_m_per_s = o.setpoint_velocity_m_per_s;
-                    msg.pretension_target_m = o.pretension_target_m;
-                    msg.pretension_goal_m = o.pretension_goal_m;
-                    msg.requested_stiffness_n_per_m = requested;
-                    msg.scheduled_stiffness_n_per_m = o.scheduled_stiffness_n_per_m;
-                    msg.achieved_stiffness_n_per_m = o.achieved_stiffness_n_per_m;
-                    msg.settled = o.settled;
-                    msg.clamped = o.status != ScheduleStatus::InRange;
-                    msg.schedule_status = st.into();
+        let x3 = s.pretension_m;
+        let [lo, hi] = self.law.pretension_range_m;
+        let k_now = self.law.model_stiffness_n_per_m(x3.clamp(lo, hi));
+        for req in self.direct.due(&self.p.direct, &self.law.joint, tick.elapsed_s, k_now) {
+            self.accept(&req, "direct profile", io);
+        }
+        let msg = match self.sched.step(x3, &self.law, tick.dt_s) {
+            Ok(o) => {
+                let st = status_name(&o.status);
+                if st != self.last_status {
+                    io.info(format!("t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m", tick.t_s(), o.stiffness_n_per_m, o.pretension_goal_m));
+                    self.last_status = st;
                 }
-                Err(e) => {
-                    // Still answer the tick (the set-point law waits): tuned at the measured pretension.
-                    refused_steps += 1;
-                    if refused_steps == 1 || refused_steps.is_power_of_two() {
-                        rt.warn(&format!("schedule step at t = {:.6} s refused ({e}); holding x3 (count {refused_steps})", t_ns as f64 / 1e9));
-                    }
-                    let x3c = if x3.is_finite() { x3.clamp(lo, hi) } else { lo };
-                    msg.stiffness_n_per_m = k_now;
-                    msg.damping_n_s_per_m = 38.0;
-                    msg.setpoint_m = if s.leg_position_m.is_finite() { s.leg_position_m } else { 0.0 };
-                    msg.pretension_target_m = x3c;
-                    msg.pretension_goal_m = x3c;
-                    msg.requested_stiffness_n_per_m = requested;
-                    msg.scheduled_stiffness_n_per_m = k_now;
-                    msg.achieved_stiffness_n_per_m = k_now;
-                    msg.schedule_status = "no_request".into();
+                AmascImpedance {
+                    header: tick.header.clone(),
+                    joint: self.law.joint.clone(),
+                    profile: "direct".into(),
+                    stiffness_n_per_m: o.stiffness_n_per_m,
+                    damping_n_s_per_m: o.damping_n_s_per_m,
+                    setpoint_m: o.setpoint_m,
+                    setpoint_velocity_m_per_s: o.setpoint_velocity_m_per_s,
+                    pretension_target_m: o.pretension_target_m,
+                    pretension_goal_m: o.pretension_goal_m,
+                    requested_stiffness_n_per_m: self.requested,
+                    scheduled_stiffness_n_per_m: o.scheduled_stiffness_n_per_m,
+                    achieved_stiffness_n_per_m: o.achieved_stiffness_n_per_m,
+                    settled: o.settled,
+                    clamped: o.status != ScheduleStatus::InRange,
+                    schedule_status: st.into(),
                 }
             }
-            if let Err(e) = imp_pub.publish(msg) {
-                rt.warn(&format!("impedance for t = {:.6} s not published: {e}", t_ns as f64 / 1e9));
+            // Nothing asked yet: not a fault, the leg is held tuned.
+            Err(SchedulerError::NoRequest) => self.hold(tick, Some(s)),
+            Err(e) => {
+                self.refused_steps += 1;
+                return Err(e.to_string());
             }
-            answered += 1;
-        }
+        };
+        io.publish(&self.impedance, msg);
+        self.answered += 1;
+        Ok(())
     }
-    rt.summary(&serde_json::json!({ "impedances_sent": answered, "refused_steps": refused_steps }));
-    Ok(())
+
+    fn safe_output(&mut self, tick: &Tick, s: Option<&AmascState>, io: &mut Io<'_>) {
+        let m = self.hold(tick, s);
+        io.publish(&self.impedance, m);
+        self.answered += 1;
+    }
+
+    fn params_changed(&mut self, p: &SchedulerNodeParams, _: &RunParams) -> Result<Option<String>, String> {
+        self.law = p.law()?;
+        self.p = p.clone();
+        Ok(None)
+    }
+
+    fn summary(&self) -> serde_json::Value {
+        serde_json::json!({ "impedances_sent": self.answered, "refused_steps": self.refused_steps })
+    }
 }

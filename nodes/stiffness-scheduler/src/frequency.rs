@@ -8,22 +8,15 @@
 //! plant with `leg_variant_source: upstream` waits for it). A choice is made once f has been steady
 //! (max − min over `settle_window_s` ≤ `settle_tolerance_hz`), so a frequency ramp of eq. (6) does
 //! not flip legs on its way. The plant puts the new springs on each leg in its swing.
+//! Safe output: the current leg variant (no change on a bad state).
 
 use std::collections::VecDeque;
-use std::time::Duration;
 
-use anyhow::Context as _;
-use stiffness_schedule::frequency::{FrequencySchedule, Objective, DEFAULT_SWEEP_TABLE_JSON};
 use cpg::LegVariant;
 use serde::{Deserialize, Serialize};
-use tendon_msgs::{
-    msg::{CpgState, GaitCommand, LegVariantCommand},
-    std_msgs::msg::Header,
-};
-use tendon_runtime::{
-    lockstep::Stamped,
-    qos, Runtime,
-};
+use stiffness_schedule::frequency::{FrequencySchedule, Objective, DEFAULT_SWEEP_TABLE_JSON};
+use tendon_contract::{Backend, Binder, Controller, Io, Out, OutputSpec, RunParams, Tick};
+use tendon_msgs::msg::{CpgState, GaitCommand, LegVariantCommand};
 
 use crate::SchedulerNodeParams;
 
@@ -89,135 +82,168 @@ impl FrequencyParams {
         Ok(())
     }
 
-    fn schedule(&self) -> anyhow::Result<FrequencySchedule> {
+    fn schedule(&self) -> Result<FrequencySchedule, String> {
         let json = if self.table_path.is_empty() {
             DEFAULT_SWEEP_TABLE_JSON.to_string()
         } else {
-            std::fs::read_to_string(&self.table_path).with_context(|| format!("frequency.table_path {}", self.table_path))?
+            std::fs::read_to_string(&self.table_path).map_err(|e| format!("frequency.table_path {}: {e}", self.table_path))?
         };
-        FrequencySchedule::from_sweep_json(&json).map_err(|e| anyhow::anyhow!("sweep table: {e}"))
+        FrequencySchedule::from_sweep_json(&json).map_err(|e| format!("sweep table: {e}"))
     }
 }
 
-/// The `frequency` profile: CPG state in, leg variant out (chained lockstep), Table I preset to the CPG.
-pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
-    let p = rt.params().get();
-    let fp = p.frequency.clone();
-    let schedule = fp.schedule()?;
-    let mut current = parse_variant(&fp.initial_variant).map_err(anyhow::Error::msg)?;
-    let state_q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
-    let out_q = if p.lockstep { qos::lockstep() } else { qos::command() };
-    let state_sub = rt.subscription::<CpgState>("cpg_state", state_q)?;
-    let leg_pub = rt.publisher::<LegVariantCommand>("leg_variant_command", out_q)?;
-    let gait_pub = rt.publisher::<GaitCommand>("gait_command", qos::command())?;
-    rt.info(&format!(
-        "stiffness scheduler, profile frequency: {} table ({} trot rows), objective {:?}, start {}; choose once f is steady \
-         ({} Hz over {} s); {} -> {} + {}",
-        if fp.table_path.is_empty() { "shipped" } else { fp.table_path.as_str() },
-        schedule.entries().len(),
-        fp.objective,
-        label(current),
-        fp.settle_tolerance_hz,
-        fp.settle_window_s,
-        state_sub.topic(),
-        leg_pub.topic(),
-        gait_pub.topic()
-    ));
+#[derive(Debug)]
+pub struct FrequencyScheduler {
+    fp: FrequencyParams,
+    schedule: FrequencySchedule,
+    current: LegVariant,
+    leg: Out<LegVariantCommand>,
+    gait: Out<GaitCommand>,
+    recent: VecDeque<(i64, f64)>,
+    last_f: f64,
+    last_speed: f64,
+    chosen_for: Option<f64>,
+    changes: Vec<serde_json::Value>,
+    answered: u64,
+}
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1
-            && leg_pub.subscription_count(rt) >= 1
-            && (!fp.send_gait_command || gait_pub.subscription_count(rt) >= 1)
-    }, || format!("no CPG on {} or no plant on {} / CPG on {}", state_sub.topic(), leg_pub.topic(), gait_pub.topic()))?;
-    if !started {
-        return Ok(());
+impl FrequencyScheduler {
+    fn send(&mut self, tick: &Tick, io: &mut Io<'_>) {
+        io.publish(
+            &self.leg,
+            LegVariantCommand { header: tick.header.clone(), leg_variant: label(self.current).into(), frequency_hz: self.last_f, predicted_speed_m_per_s: self.last_speed },
+        );
+        self.answered += 1;
     }
 
-    let window_ns = (fp.settle_window_s * 1e9).round() as i64;
-    let mut recent: VecDeque<(i64, f64)> = VecDeque::new();
-    let mut t0_ns: Option<i64> = None;
-    let (mut last_f, mut last_speed) = (f64::NAN, f64::NAN);
-    let mut chosen_for: Option<f64> = None;
-    let mut changes: Vec<serde_json::Value> = Vec::new();
-    let mut answered = 0u64;
-    while !rt.shutdown_requested() {
-        rt.spin_once(Duration::from_millis(50));
-        while let Some(s) = state_sub.take() {
-            let t_ns = s.stamp_ns();
-            let t0 = *t0_ns.get_or_insert(t_ns);
-            recent.push_back((t_ns, s.frequency_hz));
-            while recent.front().is_some_and(|(t, _)| t_ns - t > window_ns) {
-                recent.pop_front();
-            }
-            let full = recent.front().is_some_and(|(t, _)| t_ns - t >= window_ns - 1);
-            let (lo, hi) = recent.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, f)| (a.min(*f), b.max(*f)));
-            let steady = full && hi - lo <= fp.settle_tolerance_hz;
-            // Decide once per steady frequency (a new steady f after a change decides again).
-            if steady && chosen_for.is_none_or(|f| (f - s.frequency_hz).abs() > fp.settle_tolerance_hz) {
-                chosen_for = Some(s.frequency_hz);
-                match schedule.choose(s.frequency_hz, fp.objective) {
-                    Ok(c) => {
-                        last_f = s.frequency_hz;
-                        last_speed = c.predicted_speed_m_per_s;
-                        let t = (t_ns - t0) as f64 * 1e-9;
-                        if c.variant != current {
-                            rt.info(&format!(
-                                "t = {t:.3} s: f = {:.3} Hz steady; {} -> {} (predicted {:.3} m/s, COT {:.2})",
-                                s.frequency_hz,
-                                label(current),
-                                label(c.variant),
-                                c.predicted_speed_m_per_s,
-                                c.predicted_cost_of_transport
-                            ));
-                            changes.push(serde_json::json!({"t_s": t, "frequency_hz": s.frequency_hz, "from": label(current), "to": label(c.variant), "predicted_speed_m_per_s": c.predicted_speed_m_per_s}));
-                            current = c.variant;
-                            if fp.send_gait_command {
-                                // Table I lists f = 1, 2, 3, 4 Hz only; elsewhere keep the CPG's o_r.
-                                let f_table = s.frequency_hz.round();
-                                if (s.frequency_hz - f_table).abs() <= fp.settle_tolerance_hz && (1.0..=4.0).contains(&f_table) {
-                                    let g = GaitCommand {
-                                        header: Header { stamp: s.header.stamp.clone(), frame_id: String::new() },
-                                        gait: String::new(),
-                                        use_table_i: true,
-                                        leg_variant: label(current).into(),
-                                        frequency_hz: f_table,
-                                        duty_factor: -1.0,
-                                        knee_retraction_timing_fraction: -1.0,
-                                        set_joint_shape: false,
-                                        hip_amplitude_rad: [0.0; 4],
-                                        hip_offset_rad: [0.0; 4],
-                                        knee_amplitude_rad: [0.0; 4],
-                                        knee_offset_rad: [0.0; 4],
-                                    };
-                                    if let Err(e) = gait_pub.publish(g) {
-                                        rt.warn(&format!("Table I preset for {} not sent to the CPG: {e}", label(current)));
-                                    }
-                                } else {
-                                    rt.info(&format!("f = {:.3} Hz is not a Table I frequency: the CPG keeps its o_r", s.frequency_hz));
-                                }
-                            }
-                        }
-                    }
-                    Err(e) => rt.warn(&format!("no choice at f = {:.3} Hz: {e}; keeping {}", s.frequency_hz, label(current))),
+    /// Once f has been steady: the sweep table's choice, and Table I's preset to the CPG on a change.
+    fn choose(&mut self, tick: &Tick, s: &CpgState, io: &mut Io<'_>) {
+        let fp = &self.fp;
+        match self.schedule.choose(s.frequency_hz, fp.objective) {
+            Ok(c) => {
+                self.last_f = s.frequency_hz;
+                self.last_speed = c.predicted_speed_m_per_s;
+                let t = tick.elapsed_s;
+                if c.variant == self.current {
+                    return;
+                }
+                io.info(format!(
+                    "t = {t:.3} s: f = {:.3} Hz steady; {} -> {} (predicted {:.3} m/s, COT {:.2})",
+                    s.frequency_hz,
+                    label(self.current),
+                    label(c.variant),
+                    c.predicted_speed_m_per_s,
+                    c.predicted_cost_of_transport
+                ));
+                self.changes.push(serde_json::json!({"t_s": t, "frequency_hz": s.frequency_hz, "from": label(self.current), "to": label(c.variant), "predicted_speed_m_per_s": c.predicted_speed_m_per_s}));
+                self.current = c.variant;
+                if !fp.send_gait_command {
+                    return;
+                }
+                // Table I lists f = 1, 2, 3, 4 Hz only; elsewhere keep the CPG's o_r.
+                let f_table = s.frequency_hz.round();
+                if (s.frequency_hz - f_table).abs() <= fp.settle_tolerance_hz && (1.0..=4.0).contains(&f_table) {
+                    let mut header = tick.header.clone();
+                    header.frame_id = String::new();
+                    io.publish(
+                        &self.gait,
+                        GaitCommand {
+                            header,
+                            gait: String::new(),
+                            use_table_i: true,
+                            leg_variant: label(self.current).into(),
+                            frequency_hz: f_table,
+                            duty_factor: -1.0,
+                            knee_retraction_timing_fraction: -1.0,
+                            set_joint_shape: false,
+                            hip_amplitude_rad: [0.0; 4],
+                            hip_offset_rad: [0.0; 4],
+                            knee_amplitude_rad: [0.0; 4],
+                            knee_offset_rad: [0.0; 4],
+                        },
+                    );
+                } else {
+                    io.info(format!("f = {:.3} Hz is not a Table I frequency: the CPG keeps its o_r", s.frequency_hz));
                 }
             }
-            let msg = LegVariantCommand {
-                header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
-                leg_variant: label(current).into(),
-                frequency_hz: last_f,
-                predicted_speed_m_per_s: last_speed,
-            };
-            if let Err(e) = leg_pub.publish(msg) {
-                rt.warn(&format!("leg variant for t = {:.6} s not published: {e}", t_ns as f64 * 1e-9));
-            }
-            answered += 1;
+            Err(e) => io.warn(format!("no choice at f = {:.3} Hz: {e}; keeping {}", s.frequency_hz, label(self.current))),
         }
     }
-    rt.summary(&serde_json::json!({
-        "profile": "frequency",
-        "leg_variant_commands_sent": answered,
-        "final_variant": label(current),
-        "changes": changes,
-    }));
-    Ok(())
+}
+
+impl Controller for FrequencyScheduler {
+    const NAME: &'static str = crate::NODE_NAME;
+    const STATE_TOPIC: &'static str = "cpg_state";
+    type Params = SchedulerNodeParams;
+    type State = CpgState;
+
+    fn run_defaults() -> RunParams {
+        // The tick grid must not skip CPG states (100 Hz): 1 kHz answers every one of them.
+        RunParams::at(1000.0)
+    }
+    fn validate(p: &SchedulerNodeParams, run: &RunParams) -> Result<(), String> {
+        crate::validate(p, run)
+    }
+    fn new<B: Backend>(p: &SchedulerNodeParams, _: &RunParams, b: &mut Binder<'_, B>) -> Result<Self, String> {
+        let fp = p.frequency.clone();
+        let leg = b.output(OutputSpec::answer("leg_variant_command"))?;
+        let gait = b.output(OutputSpec::event("gait_command").wait_for_reader(fp.send_gait_command))?;
+        Ok(FrequencyScheduler {
+            schedule: fp.schedule()?,
+            current: parse_variant(&fp.initial_variant)?,
+            fp,
+            leg,
+            gait,
+            recent: VecDeque::new(),
+            last_f: f64::NAN,
+            last_speed: f64::NAN,
+            chosen_for: None,
+            changes: Vec::new(),
+            answered: 0,
+        })
+    }
+    fn describe(&self) -> String {
+        let fp = &self.fp;
+        format!(
+            "profile frequency: {} table ({} trot rows), objective {:?}, start {}; choose once f is steady ({} Hz over {} s)",
+            if fp.table_path.is_empty() { "shipped" } else { fp.table_path.as_str() },
+            self.schedule.entries().len(),
+            fp.objective,
+            label(self.current),
+            fp.settle_tolerance_hz,
+            fp.settle_window_s
+        )
+    }
+
+    fn update(&mut self, tick: &Tick, s: &CpgState, io: &mut Io<'_>) -> Result<(), String> {
+        let t_ns = tick.t_ns;
+        let window_ns = (self.fp.settle_window_s * 1e9).round() as i64;
+        self.recent.push_back((t_ns, s.frequency_hz));
+        while self.recent.front().is_some_and(|(t, _)| t_ns - t > window_ns) {
+            self.recent.pop_front();
+        }
+        let full = self.recent.front().is_some_and(|(t, _)| t_ns - t >= window_ns - 1);
+        let (lo, hi) = self.recent.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, f)| (a.min(*f), b.max(*f)));
+        let steady = full && hi - lo <= self.fp.settle_tolerance_hz;
+        // Decide once per steady frequency (a new steady f after a change decides again).
+        if steady && self.chosen_for.is_none_or(|f| (f - s.frequency_hz).abs() > self.fp.settle_tolerance_hz) {
+            self.chosen_for = Some(s.frequency_hz);
+            self.choose(tick, s, io);
+        }
+        self.send(tick, io);
+        Ok(())
+    }
+
+    fn safe_output(&mut self, tick: &Tick, _: Option<&CpgState>, io: &mut Io<'_>) {
+        self.send(tick, io);
+    }
+
+    fn summary(&self) -> serde_json::Value {
+        serde_json::json!({
+            "profile": "frequency",
+            "leg_variant_commands_sent": self.answered,
+            "final_variant": label(self.current),
+            "changes": self.changes,
+        })
+    }
 }

@@ -7,20 +7,12 @@
 //! answered with a command stamped the same t_k; `virtual_leg_node` with `stiffness.source:
 //! upstream` waits for it before it answers the plant. `ramp_time_s` is 0 in every command (the
 //! profile itself ramps, one value per tick). Live overrides still go to the leg controller's own
-//! `stiffness_command` topic.
+//! `stiffness_command` topic. Safe output: the last stiffness sent (or the touchdown stiffness).
 
-use std::time::Duration;
-
-use stiffness_schedule::phase::{Phase, PhaseEvent, PhaseProfile, PhaseProfileParams};
 use serde::{Deserialize, Serialize};
-use tendon_msgs::{
-    msg::{StiffnessCommand, VirtualLegState},
-    std_msgs::msg::Header,
-};
-use tendon_runtime::{
-    lockstep::{period_ns, Stamped, TickGrid},
-    qos, Runtime,
-};
+use stiffness_schedule::phase::{Phase, PhaseEvent, PhaseProfile, PhaseProfileParams};
+use tendon_contract::{Backend, Binder, Controller, Io, Out, OutputSpec, RunParams, Tick};
+use tendon_msgs::msg::{StiffnessCommand, VirtualLegState};
 
 use crate::SchedulerNodeParams;
 
@@ -60,109 +52,107 @@ fn phase_name(p: Phase) -> &'static str {
     }
 }
 
-/// The `phase` profile: virtual-leg state in, K_virtual(t_k) out (chained lockstep).
-pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
-    let p = rt.params().get();
-    let pp = p.phase.profile;
-    let state_q = if p.lockstep {
-        qos::lockstep()
-    } else {
-        qos::sensor_data()
-    };
-    let out_q = if p.lockstep {
-        qos::lockstep()
-    } else {
-        qos::command()
-    };
-    let state_sub = rt.subscription::<VirtualLegState>("state", state_q)?;
-    let k_pub = rt.publisher::<StiffnessCommand>("scheduled_stiffness", out_q)?;
-    rt.info(&format!(
-        "stiffness scheduler at {} Hz, profile phase: K {:.0} N/m in flight and at touchdown (ground force >= {} N), hold {} s, \
-         ramp to {:.0} N/m over {} s, liftoff below {} N; {} -> {}",
-        p.rate_hz,
-        pp.touchdown_stiffness_n_per_m,
-        pp.contact_force_threshold_n,
-        pp.hold_s,
-        pp.stance_stiffness_n_per_m,
-        pp.ramp_duration_s,
-        pp.liftoff_force_threshold_n,
-        state_sub.topic(),
-        k_pub.topic()
-    ));
+#[derive(Debug)]
+pub struct PhaseScheduler {
+    p: PhaseParams,
+    profile: PhaseProfile,
+    out: Out<StiffnessCommand>,
+    answered: u64,
+    touchdowns: u64,
+    touchdown_s: f64,
+    stance_s: f64,
+    last_k: f64,
+    last_phase: &'static str,
+}
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && k_pub.subscription_count(rt) >= 1
-    }, || format!("no plant on {} or no leg controller on {}", state_sub.topic(), k_pub.topic()))?;
-    if !started {
-        return Ok(());
+impl PhaseScheduler {
+    fn send(&mut self, tick: &Tick, k: f64, io: &mut Io<'_>) {
+        io.publish(
+            &self.out,
+            StiffnessCommand { header: tick.header.clone(), joint: self.p.leg.clone(), stiffness_n_per_m: k, damping_n_s_per_m: 0.0, setpoint_m: 0.0, ramp_time_s: 0.0 },
+        );
+        self.answered += 1;
+    }
+}
+
+impl Controller for PhaseScheduler {
+    const NAME: &'static str = crate::NODE_NAME;
+    type Params = SchedulerNodeParams;
+    type State = VirtualLegState;
+
+    fn run_defaults() -> RunParams {
+        RunParams::at(1000.0)
+    }
+    fn validate(p: &SchedulerNodeParams, run: &RunParams) -> Result<(), String> {
+        crate::validate(p, run)
+    }
+    fn new<B: Backend>(p: &SchedulerNodeParams, _: &RunParams, b: &mut Binder<'_, B>) -> Result<Self, String> {
+        Ok(PhaseScheduler {
+            p: p.phase.clone(),
+            profile: PhaseProfile::default(),
+            out: b.output(OutputSpec::answer("scheduled_stiffness"))?,
+            answered: 0,
+            touchdowns: 0,
+            touchdown_s: f64::NAN,
+            stance_s: f64::NAN,
+            last_k: f64::NAN,
+            last_phase: "flight",
+        })
+    }
+    fn describe(&self) -> String {
+        let pp = &self.p.profile;
+        format!(
+            "profile phase: K {:.0} N/m in flight and at touchdown (ground force >= {} N), hold {} s, ramp to {:.0} N/m over {} s, liftoff below {} N",
+            pp.touchdown_stiffness_n_per_m, pp.contact_force_threshold_n, pp.hold_s, pp.stance_stiffness_n_per_m, pp.ramp_duration_s, pp.liftoff_force_threshold_n
+        )
     }
 
-    let mut profile = PhaseProfile::default();
-    // dt is not used: the profile is stepped with t.
-    let mut grid = TickGrid::new(period_ns(p.rate_hz).unwrap_or(1_000_000), p.lockstep);
-    let (mut answered, mut touchdowns) = (0u64, 0u64);
-    let (mut touchdown_s, mut stance_s) = (f64::NAN, f64::NAN);
-    let mut last_k = f64::NAN;
-    let mut last_phase = "flight";
-    while !rt.shutdown_requested() {
-        rt.spin_once(Duration::from_millis(50));
-        while let Some(s) = state_sub.take() {
-            let t_ns = s.stamp_ns();
-            if grid.accept(t_ns).is_none() {
-                continue;
-            }
-            // Same clock as virtual_leg_node's own profile: time from the first state.
-            let t = grid.elapsed_s(t_ns);
-            let o = profile.step(&pp, t, s.ground_force_n);
-            if let Some(ev) = o.event {
-                rt.info(&format!(
-                    "phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m",
-                    s.ground_force_n, o.stiffness_n_per_m
-                ));
-                match ev {
-                    PhaseEvent::Touchdown => {
-                        touchdowns += 1;
-                        if touchdown_s.is_nan() {
-                            touchdown_s = t;
-                        }
+    fn update(&mut self, tick: &Tick, s: &VirtualLegState, io: &mut Io<'_>) -> Result<(), String> {
+        // Same clock as virtual_leg_node's own profile: time from the first state (dt is not used).
+        let t = tick.elapsed_s;
+        let o = self.profile.step(&self.p.profile, t, s.ground_force_n);
+        if let Some(ev) = o.event {
+            io.info(format!("phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m", s.ground_force_n, o.stiffness_n_per_m));
+            match ev {
+                PhaseEvent::Touchdown => {
+                    self.touchdowns += 1;
+                    if self.touchdown_s.is_nan() {
+                        self.touchdown_s = t;
                     }
-                    PhaseEvent::StanceReached => {
-                        if stance_s.is_nan() {
-                            stance_s = t;
-                        }
-                    }
-                    PhaseEvent::Liftoff => {}
                 }
+                PhaseEvent::StanceReached => {
+                    if self.stance_s.is_nan() {
+                        self.stance_s = t;
+                    }
+                }
+                PhaseEvent::Liftoff => {}
             }
-            if phase_name(o.phase) != last_phase {
-                last_phase = phase_name(o.phase);
-            }
-            last_k = o.stiffness_n_per_m;
-            let msg = StiffnessCommand {
-                header: Header {
-                    stamp: s.header.stamp.clone(),
-                    frame_id: s.header.frame_id.clone(),
-                },
-                joint: p.phase.leg.clone(),
-                stiffness_n_per_m: o.stiffness_n_per_m,
-                damping_n_s_per_m: 0.0,
-                setpoint_m: 0.0,
-                ramp_time_s: 0.0,
-            };
-            if let Err(e) = k_pub.publish(msg) {
-                rt.warn(&format!("stiffness for t = {t:.6} s not published: {e}"));
-            }
-            answered += 1;
         }
+        self.last_phase = phase_name(o.phase);
+        self.last_k = o.stiffness_n_per_m;
+        self.send(tick, o.stiffness_n_per_m, io);
+        Ok(())
     }
-    rt.summary(&serde_json::json!({
-        "profile": "phase",
-        "stiffness_commands_sent": answered,
-        "touchdowns": touchdowns,
-        "touchdown_s": touchdown_s,
-        "stance_reached_s": stance_s,
-        "last_stiffness_n_per_m": last_k,
-        "last_phase": last_phase,
-    }));
-    Ok(())
+
+    fn safe_output(&mut self, tick: &Tick, _: Option<&VirtualLegState>, io: &mut Io<'_>) {
+        let k = if self.last_k.is_finite() { self.last_k } else { self.p.profile.touchdown_stiffness_n_per_m };
+        self.send(tick, k, io);
+    }
+
+    fn params_changed(&mut self, p: &SchedulerNodeParams, _: &RunParams) -> Result<Option<String>, String> {
+        self.p = p.phase.clone();
+        Ok(None)
+    }
+
+    fn summary(&self) -> serde_json::Value {
+        serde_json::json!({
+            "profile": "phase",
+            "stiffness_commands_sent": self.answered,
+            "touchdowns": self.touchdowns,
+            "touchdown_s": self.touchdown_s,
+            "stance_reached_s": self.stance_s,
+            "last_stiffness_n_per_m": self.last_k,
+            "last_phase": self.last_phase,
+        })
+    }
 }

@@ -655,14 +655,11 @@ impl<T: Msg> AnySlot for Slot<T> {
                 // Between the upstream's ticks: its last value holds (not a fault).
                 return true;
             }
-            // Older entries are ticks of the upstream this node does not answer at; newer ones stay.
-            while self.queue.front().is_some_and(|(s, _)| *s < t_ns) {
-                self.queue.pop_front();
-            }
-            match self.queue.front() {
-                Some((s, _)) if *s == t_ns => self.queue.pop_front().map(|(_, r)| r),
-                _ => None,
-            }
+            // Older entries are ticks of the upstream this node does not answer at; newer ones stay
+            // (arrival order need not be stamp order).
+            self.queue.retain(|(s, _)| *s >= t_ns);
+            let at = self.queue.iter().position(|(s, _)| *s == t_ns);
+            at.and_then(|i| self.queue.remove(i)).map(|(_, r)| r)
         } else {
             // Real time: the newest arrival, if any came since the last tick; else the last holds.
             let newest = self.queue.drain(..).last();
@@ -690,8 +687,10 @@ impl<T: Msg> AnySlot for Slot<T> {
         let (ok, what) = match self.policy {
             Policy::HoldLast => {
                 self.counters.held += 1;
-                self.current = Some(self.last_good.clone().unwrap_or_else(|| Self::zero(header)));
-                (true, if self.last_good.is_some() { "holding the last good message" } else { "none yet: using the zero message" })
+                // Before any good message there is nothing to hold: the node sees `None` and keeps its
+                // own start-up behaviour (e.g. hold the leg where it is).
+                self.current = self.last_good.clone();
+                (true, if self.last_good.is_some() { "holding the last good message" } else { "none yet: the node keeps its start-up behaviour" })
             }
             Policy::Zero => {
                 self.counters.zeroed += 1;
@@ -742,7 +741,7 @@ impl Io<'_> {
     }
 
     /// An upstream input's value for this tick (the message stamped t_k, or what its policy put in its
-    /// place); `None` only in real time before anything arrived.
+    /// place); `None` while nothing good has arrived (policy `hold_last`, or real time).
     pub fn upstream<T: Msg>(&self, h: &In<T>) -> Option<&T> {
         self.slot(h).and_then(|s| s.current.as_ref())
     }

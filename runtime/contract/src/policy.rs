@@ -7,7 +7,8 @@
 //! * **non-finite**: a NaN or ±inf in any floating-point field ([`non_finite_field`]);
 //! * **out of range**: the node's own check for that input refused it.
 //!
-//! `hold_last` uses the last good message (or, before any, the input's zero message), `zero` uses the
+//! `hold_last` uses the last good message (before any, the node sees none and keeps its start-up
+//! behaviour), `zero` uses the
 //! zero message (every field 0, stamped t_k), and `safe` answers the whole tick with the node's safe
 //! output instead of calling its law. Every choice is logged with its reason (the first time and then
 //! at powers of two per input and reason, so a fault at 1 kHz does not flood the log) and counted.
@@ -19,7 +20,7 @@ use std::fmt;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Policy {
-    /// The last good message; the zero message before any arrived.
+    /// The last good message (none before any arrived).
     HoldLast,
     /// The zero message (all fields 0), stamped t_k.
     Zero,

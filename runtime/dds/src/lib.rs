@@ -51,7 +51,12 @@ pub enum RuntimeError {
 /// exits 1 (the launcher and the tests read that line).
 pub fn run_main(node: &str, run: impl FnOnce() -> anyhow::Result<()>) {
     if let Err(e) = run() {
-        eprintln!("[fatal] {node}: {e:#}");
-        std::process::exit(1);
+        fatal(node, e);
     }
+}
+
+/// Prints `[fatal] <node>: <error chain>` and exits 1 (what [`run_main`] does on error).
+pub fn fatal(node: &str, e: impl Into<anyhow::Error>) -> ! {
+    eprintln!("[fatal] {node}: {:#}", e.into());
+    std::process::exit(1);
 }

@@ -162,6 +162,31 @@ pub fn context() -> Result<Context, RuntimeError> {
     Context::from_domain_participant(dp).map_err(|e| RuntimeError::Dds(format!("context: {e:?}")))
 }
 
+/// The node's name, namespace, fully qualified name and parameter overrides (params files, then `-p`).
+fn overrides(default_name: &str, args: &RosArgs) -> Result<(String, String, String, Vec<(String, serde_json::Value)>), RuntimeError> {
+    let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
+    names::validate_node_name(&name)?;
+    let namespace = names::normalize_namespace(args.namespace.as_deref().unwrap_or("/"))?;
+    let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
+    let mut overrides = Vec::new();
+    for f in &args.params_files {
+        overrides.extend(params::params_file_entries(f, &fqn)?);
+    }
+    for (k, v) in &args.params {
+        let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(v).map_err(|e| RuntimeError::BadArgs(format!("-p {k}:={v}: {e}")))?;
+        overrides.push((k.clone(), params::yaml_to_json(&y).map_err(RuntimeError::BadArgs)?));
+    }
+    Ok((name, namespace, fqn, overrides))
+}
+
+/// The value the process arguments give parameter `key` (the last override wins), before any node
+/// exists: for a binary whose node type depends on a parameter (the scheduler's `profile`).
+pub fn param_override_from_env(default_name: &str, key: &str) -> Result<Option<serde_json::Value>, RuntimeError> {
+    let args = RosArgs::parse(std::env::args().skip(1))?;
+    let (_, _, _, ov) = overrides(default_name, &args)?;
+    Ok(ov.into_iter().filter(|(k, _)| k == key).map(|(_, v)| v).last())
+}
+
 impl<P: NodeParams> Runtime<P> {
     /// Starts a node from the process arguments (the ROS 2 `--ros-args` protocol).
     pub fn from_env(default_name: &str) -> Result<Self, RuntimeError> {
@@ -169,20 +194,7 @@ impl<P: NodeParams> Runtime<P> {
     }
 
     pub fn new(default_name: &str, args: RosArgs) -> Result<Self, RuntimeError> {
-        let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
-        names::validate_node_name(&name)?;
-        let namespace = names::normalize_namespace(args.namespace.as_deref().unwrap_or("/"))?;
-        let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
-
-        let mut overrides = Vec::new();
-        for f in &args.params_files {
-            overrides.extend(params::params_file_entries(f, &fqn)?);
-        }
-        for (k, v) in &args.params {
-            let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(v)
-                .map_err(|e| RuntimeError::BadArgs(format!("-p {k}:={v}: {e}")))?;
-            overrides.push((k.clone(), params::yaml_to_json(&y).map_err(RuntimeError::BadArgs)?));
-        }
+        let (name, namespace, fqn, mut overrides) = overrides(default_name, &args)?;
         // use_sim_time belongs to ros2-client's own store; take it out of the typed set.
         let mut use_sim_time = false;
         overrides.retain(|(k, v)| {
