@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Step the AMASC stiffness K* from plain rclpy (issue 4, experiment 4) and print what was sent.
 
-Publishes tendon_msgs/msg/StiffnessCommand on <ns>/stiffness_command (the stiffness scheduler's input) at
-simulated times read from /clock (rosgraph_msgs/msg/Clock), so the steps land at the same simulated times
-whether the lockstep plant runs faster or slower than real time. Announces itself on /tendon/ready once its
-publisher is matched, so a lockstep plant started with lockstep.startup_min_ready counting it waits for it.
+Publishes tendon_msgs/msg/StiffnessCommand on <ns>/stiffness_command (the stiffness scheduler's input),
+each stamped with the simulated time it is for (step i at i * hold). The scheduler applies a command at the
+first tick at or after its stamp, so the script sends every step ahead, before the run starts: it waits until
+the scheduler has acknowledged them (reliable QoS), and only then announces itself on /tendon/ready, so a
+lockstep plant started with lockstep.startup_min_ready counting it waits for it. The steps then land on the
+same ticks in every run, however late DDS delivers them (NOTES: first samples from rclpy can come ~1 s late).
 Out-of-range values are accepted by the scheduler, clamped to the pretension range (logged) and emulated by
 the set-point law; NaN/inf or negative values are refused with a logged reason.
 
@@ -22,9 +24,9 @@ import json
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from tendon_msgs.msg import StiffnessCommand
 
@@ -47,36 +49,30 @@ def main() -> int:
     pub = node.create_publisher(StiffnessCommand, f"{ns}/stiffness_command", 10)
     ready_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ready = node.create_publisher(String, "/tendon/ready", ready_qos)
-    now = {"t": -1.0}
-
-    def on_clock(m: Clock) -> None:
-        now["t"] = m.clock.sec + m.clock.nanosec * 1e-9
-
-    node.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
     deadline = time.monotonic() + a.timeout_s
     while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    # Let the match settle both ways before the plant may start (NOTES.md: first samples can be late).
+    # Let the match settle both ways (NOTES.md: first samples can be late).
     t_end = time.monotonic() + 0.5
     while time.monotonic() < t_end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    ready.publish(String(data=node.get_fully_qualified_name()))
     sent = []
     for i, k in enumerate(steps):
         due = i * a.hold_s
-        while now["t"] < due and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.005)
         msg = StiffnessCommand(joint=a.joint, stiffness_n_per_m=k, damping_n_s_per_m=a.damping_n_s_per_m,
                                setpoint_m=a.setpoint_m, ramp_time_s=0.0)
-        msg.header.stamp.sec = int(max(now["t"], 0.0))
-        msg.header.stamp.nanosec = int((max(now["t"], 0.0) % 1.0) * 1e9)
+        due_ns = round(due * 1e9)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(due_ns, 1_000_000_000)
         pub.publish(msg)
-        sent.append({"k_star_n_per_m": k, "due_s": due, "sim_time_s": now["t"]})
+        sent.append({"k_star_n_per_m": k, "due_s": due, "stamp_ns": due_ns})
+    # Every step is in the scheduler's queue before the plant may start.
+    acked = pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
+    ready.publish(String(data=node.get_fully_qualified_name()))
     # Keep the participant alive briefly so reliable delivery completes.
     t_end = time.monotonic() + 0.5
     while time.monotonic() < t_end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    print(json.dumps({"sent": sent}), flush=True)
+    print(json.dumps({"sent": sent, "acknowledged": bool(acked)}), flush=True)
     node.destroy_node()
     rclpy.shutdown()
     return 0

@@ -97,7 +97,8 @@ fn bad_stiffness_commands_are_refused_or_clamped_and_logged() -> Result<()> {
         Proc::spawn(&dir, tag, c)?.wait_success(Duration::from_secs(60))
     };
     send("nan", "{joint: knee, stiffness_n_per_m: .nan, damping_n_s_per_m: 38.0, setpoint_m: 0.0, ramp_time_s: 0.0}")?;
-    launcher.wait_for_output("stiffness_n_per_m is not finite", Duration::from_secs(30))?;
+    // The runtime refuses it (policy hold_last) and names the field.
+    launcher.wait_for_output("non-finite stiffness_n_per_m", Duration::from_secs(30))?;
     send("neg", "{joint: knee, stiffness_n_per_m: 1000.0, damping_n_s_per_m: -5.0, setpoint_m: 0.0, ramp_time_s: 0.0}")?;
     launcher.wait_for_output("damping must be >= 0", Duration::from_secs(30))?;
     send("high", "{joint: knee, stiffness_n_per_m: 5000.0, damping_n_s_per_m: 38.0, setpoint_m: 0.0, ramp_time_s: 0.0}")?;

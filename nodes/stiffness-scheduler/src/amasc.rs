@@ -134,7 +134,14 @@ impl Controller for DirectScheduler {
     }
 
     fn update(&mut self, tick: &Tick, s: &AmascState, io: &mut Io<'_>) -> Result<(), String> {
-        // Live commands due now first, then the profile's entries (the later wins, as it did by arrival).
+        // The profile's entries due now, then the live commands due now: a live command overrides the
+        // profile until its next entry, also when both fall on the same tick.
+        let x3 = s.pretension_m;
+        let [lo, hi] = self.law.pretension_range_m;
+        let k_now = self.law.model_stiffness_n_per_m(x3.clamp(lo, hi));
+        for req in self.direct.due(&self.p.direct, &self.law.joint, tick.elapsed_s, k_now) {
+            self.accept(&req, "direct profile", io);
+        }
         for c in io.take(&self.commands) {
             let req = StiffnessRequest {
                 joint: c.joint.clone(),
@@ -144,12 +151,6 @@ impl Controller for DirectScheduler {
                 ramp_time_s: c.ramp_time_s,
             };
             self.accept(&req, "stiffness_command", io);
-        }
-        let x3 = s.pretension_m;
-        let [lo, hi] = self.law.pretension_range_m;
-        let k_now = self.law.model_stiffness_n_per_m(x3.clamp(lo, hi));
-        for req in self.direct.due(&self.p.direct, &self.law.joint, tick.elapsed_s, k_now) {
-            self.accept(&req, "direct profile", io);
         }
         let msg = match self.sched.step(x3, &self.law, tick.dt_s) {
             Ok(o) => {

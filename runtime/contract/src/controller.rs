@@ -188,8 +188,33 @@ impl<'de, C: Controller> Deserialize<'de> for Served<C> {
             }
         }
         let run = serde_json::from_value(Json::Object(base)).map_err(D::Error::custom)?;
-        let node = serde_json::from_value(Json::Object(node)).map_err(D::Error::custom)?;
+        let mut node_base = serde_json::to_value(C::Params::default()).map_err(D::Error::custom)?;
+        merge(&mut node_base, Json::Object(node));
+        let node = serde_json::from_value(node_base).map_err(D::Error::custom)?;
         Ok(Served { run, node })
+    }
+}
+
+/// Overlays `over` on `base`, object by object; a tagged enum whose `kind` changes is replaced whole
+/// (the other variant's fields would be unknown to it).
+fn merge(base: &mut Json, over: Json) {
+    match (base, over) {
+        (Json::Object(b), Json::Object(o)) => {
+            let kind_changes = matches!((b.get("kind"), o.get("kind")), (Some(x), Some(y)) if x != y);
+            if kind_changes {
+                *b = o;
+                return;
+            }
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o,
     }
 }
 
@@ -246,7 +271,8 @@ pub trait Controller: Sized + Send + 'static {
     /// One tick. An `Err` is logged and counted, and the tick is answered with [`Self::safe_output`].
     fn update(&mut self, tick: &Tick, state: &Self::State, io: &mut Io<'_>) -> Result<(), String>;
     /// What to answer when the tick cannot be computed (bad state or input under policy `safe`, a failed
-    /// update, the real-time watchdog). `state` is the tick's state if it was usable.
+    /// update, the real-time watchdog). `state` is the tick's state as it came (it may hold the very
+    /// non-finite or out-of-range value that caused this: check what you use); `None` for the watchdog.
     fn safe_output(&mut self, tick: &Tick, state: Option<&Self::State>, io: &mut Io<'_>);
 
     /// The node's range check of a state (non-finite values are the runtime's).
@@ -796,7 +822,8 @@ impl fmt::Debug for Answer {
 
 struct Pending<S> {
     tick: Tick,
-    state: Result<S, Fault>,
+    state: S,
+    fault: Option<Fault>,
 }
 
 /// Runs a [`Controller`] tick by tick; pure (the driver brings messages and wall time).
@@ -899,11 +926,11 @@ impl<C: Controller> Engine<C> {
         };
         let header = s.header().clone();
         let tick = Tick { t_ns, dt_s, elapsed_s: self.grid.elapsed_s(t_ns), header, index: self.ticks };
-        let state = match non_finite_field(&s) {
-            Some(f) => Err(Fault::NonFinite(f)),
-            None => self.ctrl.check_state(&s).map(|()| s).map_err(Fault::OutOfRange),
+        let fault = match non_finite_field(&s) {
+            Some(f) => Some(Fault::NonFinite(f)),
+            None => self.ctrl.check_state(&s).err().map(Fault::OutOfRange),
         };
-        self.pending = Some(Pending { tick, state });
+        self.pending = Some(Pending { tick, state: s, fault });
         true
     }
 
@@ -926,20 +953,20 @@ impl<C: Controller> Engine<C> {
 
     /// Ends the open tick: settles every input by its policy, runs the update (or the safe output).
     pub fn complete(&mut self) -> Option<Answer> {
-        let Pending { tick, state } = self.pending.take()?;
+        let Pending { tick, state: raw, fault } = self.pending.take()?;
         let lockstep = self.params.run.lockstep;
         let mut logs = std::mem::take(&mut self.logs);
         let mut outputs = Vec::new();
 
         // The driving state, by its own policy.
         let state_policy = self.params.run.inputs.get("state").map_or(Policy::Safe, |i| i.policy);
-        let state = match state {
-            Ok(s) => {
+        let state = match fault {
+            None => {
                 self.state_counters.used += 1;
-                self.last_state = Some(s.clone());
-                Ok(s)
+                self.last_state = Some(raw.clone());
+                Ok(raw.clone())
             }
-            Err(f) => {
+            Some(f) => {
                 self.state_counters.count(&f);
                 let n = self.state_counters.seen(&f);
                 let (s, what) = match (state_policy, &self.last_state) {
@@ -995,7 +1022,8 @@ impl<C: Controller> Engine<C> {
         }
         if safe {
             self.safe_ticks += 1;
-            let st = state.as_ref().ok();
+            // The safe output sees the tick's state as it came (it may hold the bad value).
+            let st = Some(&raw);
             let mut io = Io { slots: &mut self.slots, outputs: &mut outputs, logs: &mut logs, t_ns: tick.t_ns };
             self.ctrl.safe_output(&tick, st, &mut io);
         }

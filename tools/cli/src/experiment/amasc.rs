@@ -529,7 +529,9 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             let run = run?;
             r.data("rclpy_script_output", String::from_utf8_lossy(&out.stdout).trim().to_string());
             let st = states(&run)?;
-            let imp: Vec<AmascImpedance> = run.messages("/amasc/impedance")?;
+            let mut imp: Vec<AmascImpedance> = run.messages("/amasc/impedance")?;
+            // By stamp, not by the recorder's arrival order.
+            imp.sort_by_key(|i| tendon_msgs::time_to_ns(&i.header.stamp));
             // Step times as the scheduler saw them: where the requested K* changes.
             let mut changes: Vec<(f64, f64)> = Vec::new();
             for i in &imp {
