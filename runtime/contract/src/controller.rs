@@ -763,6 +763,12 @@ impl Io<'_> {
         self.slot(h).and_then(|s| s.last_good.as_ref())
     }
 
+    /// An input's counts so far, this tick's settlement included: for a node that reports a figure of
+    /// its own from them (e.g. a summary key its tests read) or reacts to a fault in its law.
+    pub fn counters<T: Msg>(&self, h: &In<T>) -> Option<&InputCounters> {
+        self.slot(h).map(|s| &s.counters)
+    }
+
     pub fn publish<T: Msg>(&mut self, h: &Out<T>, m: T) {
         self.outputs.push((h.idx, Box::new(m)));
     }
@@ -1086,5 +1092,69 @@ impl<C: Controller> Engine<C> {
             m.extend(own);
         }
         Json::Object(m)
+    }
+}
+
+#[cfg(test)]
+mod io_counters_tests {
+    //! [`Io::counters`]: what a node's update sees of an input's counts.
+    use super::*;
+    use tendon_msgs::msg::{ForceCommand, SeaState};
+
+    /// Records, at every tick, the upstream input's counts as the update sees them.
+    struct Probe {
+        up: In<ForceCommand>,
+        out: Out<ForceCommand>,
+        seen: Vec<InputCounters>,
+    }
+
+    impl Controller for Probe {
+        const NAME: &'static str = "probe";
+        type Params = ();
+        type State = SeaState;
+        fn run_defaults() -> RunParams {
+            RunParams::at(1000.0).input("force_command", Policy::HoldLast)
+        }
+        fn validate(_: &(), _: &RunParams) -> Result<(), String> {
+            Ok(())
+        }
+        fn new<B: Backend>(_: &(), _: &RunParams, b: &mut Binder<'_, B>) -> Result<Self, String> {
+            Ok(Probe { up: b.input(InputSpec::upstream("force_command"))?, out: b.output(OutputSpec::answer("out"))?, seen: Vec::new() })
+        }
+        fn update(&mut self, t: &Tick, _: &SeaState, io: &mut Io<'_>) -> Result<(), String> {
+            self.seen.push(io.counters(&self.up).cloned().unwrap_or_default());
+            let f = io.upstream(&self.up).map_or(f64::NAN, |m| m.force_n);
+            io.publish(&self.out, ForceCommand { header: t.header.clone(), joint: String::new(), force_n: f });
+            Ok(())
+        }
+        fn safe_output(&mut self, _: &Tick, _: Option<&SeaState>, _: &mut Io<'_>) {}
+    }
+
+    fn state(t_ns: i64) -> SeaState {
+        SeaState { header: Header { stamp: crate::ns_to_time(t_ns), frame_id: String::new() }, ..Default::default() }
+    }
+    fn force(t_ns: i64, f: f64) -> Box<ForceCommand> {
+        Box::new(ForceCommand { header: Header { stamp: crate::ns_to_time(t_ns), frame_id: String::new() }, joint: String::new(), force_n: f })
+    }
+
+    #[test]
+    fn the_update_sees_this_ticks_missing_and_non_finite_counts() {
+        let mut e = Engine::<Probe>::new(Served::default(), &mut Recorded::default()).expect("engine");
+        // t0: the upstream answer is there; t1: none (given up on); t2: NaN.
+        e.push(0, force(0, 5.0));
+        assert!(e.offer(state(0)));
+        let a0 = e.complete().expect("t0");
+        e.offer(state(1_000_000));
+        assert!(e.waiting());
+        e.complete().expect("t1");
+        e.push(0, force(2_000_000, f64::NAN));
+        e.offer(state(2_000_000));
+        assert!(!e.waiting());
+        let a2 = e.complete().expect("t2");
+        let seen = &e.controller().seen;
+        assert_eq!(seen.iter().map(|c| (c.used, c.missing, c.non_finite, c.held)).collect::<Vec<_>>(), vec![(1, 0, 0, 0), (1, 1, 0, 1), (1, 1, 1, 2)]);
+        // Held both times: the 5 N of t0.
+        let f = |a: &Answer| a.outputs[0].1.downcast_ref::<ForceCommand>().map(|m| m.force_n);
+        assert_eq!((f(&a0), f(&a2)), (Some(5.0), Some(5.0)));
     }
 }
