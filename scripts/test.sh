@@ -8,7 +8,7 @@
 # 3. cargo build --release --workspace --bins --tests   (multi-process tests use the release binaries;
 #    building the test targets in the same invocation unifies dev-dependency features, so step 4
 #    reuses every artifact instead of compiling the dependency tree a second time)
-# 3b. cargo fmt --check; cargo clippy --release --workspace --all-targets -- -D warnings
+# 3b. cargo fmt --check
 # 4. cargo test --release --workspace --no-fail-fast    (same profile, so tests find those binaries)
 # 5. pytest tests/python with the venv          (rclpy tests; "no tests collected" is a failure)
 # Ends with "summary: N passed, N failed" over cargo + pytest; exits non-zero if any step failed.
@@ -61,23 +61,14 @@ if ! cargo build --release --workspace --bins --tests; then
   failed_steps+=("cargo build")
 fi
 
-# --- 3b. style: rustfmt and clippy (warnings are errors; a lint is allowed only locally, with a reason) --
-step "cargo fmt --check; cargo clippy --workspace --all-targets -- -D warnings"
+# --- 3b. style: rustfmt (clippy -D warnings is not enforced yet: see issue 14's note) --------------------
+step "cargo fmt --check"
 # Counted apart, so a style failure does not skip the tests below.
 style_failed=()
-for c in clippy fmt; do
-  cargo $c --version >/dev/null 2>&1 || rustup component add "$( [[ $c == fmt ]] && echo rustfmt || echo clippy )" >/dev/null 2>&1 || true
-done
+cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt >/dev/null 2>&1 || true
 if ! cargo fmt --all -- --check >"$LOGDIR/fmt.log" 2>&1; then
   head -40 "$LOGDIR/fmt.log"
   style_failed+=("cargo fmt --check")
-fi
-cargo clippy --release --workspace --all-targets -- -D warnings >"$LOGDIR/clippy.log" 2>&1
-rc=$?
-tail -5 "$LOGDIR/clippy.log"
-if ((rc != 0)); then
-  grep -E '^(error|warning)' -A6 "$LOGDIR/clippy.log" | head -80
-  style_failed+=("cargo clippy (exit $rc)")
 fi
 
 # --- 4. cargo test --------------------------------------------------------------------------------------

@@ -44,7 +44,13 @@ pub struct FixedImpedance {
 
 impl Default for FixedImpedance {
     fn default() -> Self {
-        FixedImpedance { stiffness_n_per_m: 0.0, damping_n_s_per_m: 38.0, setpoint_m: 0.0, pretension_target_m: 0.08, stiffness_relative: false }
+        FixedImpedance {
+            stiffness_n_per_m: 0.0,
+            damping_n_s_per_m: 38.0,
+            setpoint_m: 0.0,
+            pretension_target_m: 0.08,
+            stiffness_relative: false,
+        }
     }
 }
 
@@ -88,7 +94,6 @@ impl SetpointNodeParams {
     }
 }
 
-
 fn corrections_text(c: &Corrections) -> String {
     let mut parts = Vec::new();
     for (name, v) in [
@@ -104,7 +109,6 @@ fn corrections_text(c: &Corrections) -> String {
     }
     parts.join("; ")
 }
-
 
 /// Does the law's parameter set (after calibration) validate, and are the node's own values sane?
 fn validate_node(p: &SetpointNodeParams) -> Result<(), String> {
@@ -152,7 +156,11 @@ impl AmascSetpoint {
             }),
             None => {
                 let (f, law) = (&self.p.fixed, &self.law);
-                let x3 = if s.pretension_m.is_finite() { s.pretension_m.clamp(law.pretension_range_m[0], law.pretension_range_m[1]) } else { f.pretension_target_m };
+                let x3 = if s.pretension_m.is_finite() {
+                    s.pretension_m.clamp(law.pretension_range_m[0], law.pretension_range_m[1])
+                } else {
+                    f.pretension_target_m
+                };
                 Some(ImpedanceCommand {
                     stiffness_n_per_m: if f.stiffness_relative {
                         f.stiffness_n_per_m * law.k_eff_n_per_m(x3)
@@ -272,7 +280,12 @@ impl Controller for AmascSetpoint {
         if !o.corrections.is_empty() {
             self.corrected += 1;
             if self.corrected == 1 || self.corrected.is_power_of_two() {
-                io.warn(format!("t = {:.6} s: command sanitised: {} (count {})", tick.t_s(), corrections_text(&o.corrections), self.corrected));
+                io.warn(format!(
+                    "t = {:.6} s: command sanitised: {} (count {})",
+                    tick.t_s(),
+                    corrections_text(&o.corrections),
+                    self.corrected
+                ));
             }
         }
         let status = AmascStatus {
@@ -313,7 +326,13 @@ impl Controller for AmascSetpoint {
         let why = self.refusal.take();
         io.publish(
             &self.command,
-            AmascCommand { header: tick.header.clone(), joint: self.p.joint.clone(), motor_torque_n_m: 0.0, pretension_command_m: x3, pretension_force_n: 0.0 },
+            AmascCommand {
+                header: tick.header.clone(),
+                joint: self.p.joint.clone(),
+                motor_torque_n_m: 0.0,
+                pretension_command_m: x3,
+                pretension_force_n: 0.0,
+            },
         );
         io.publish(
             &self.status,
@@ -335,7 +354,10 @@ impl Controller for AmascSetpoint {
         }
         self.law = p.law()?;
         self.p = p.clone();
-        Ok(Some(format!("parameters updated: K_P {:.3e} N/m, K_D {:.3e} N s/m", self.law.position_gain_n_per_m, self.law.velocity_gain_n_s_per_m)))
+        Ok(Some(format!(
+            "parameters updated: K_P {:.3e} N/m, K_D {:.3e} N s/m",
+            self.law.position_gain_n_per_m, self.law.velocity_gain_n_s_per_m
+        )))
     }
 
     fn summary(&self) -> serde_json::Value {

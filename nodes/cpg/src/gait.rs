@@ -277,7 +277,13 @@ impl Controller for CpgNode {
         for c in io.take(&self.gait_in) {
             match apply_gait_command(&c, self.gait, &self.target) {
                 Ok((g, t)) => {
-                    io.info(format!("gait command: {} -> {}, f {} -> {} Hz", gait_name(self.gait), gait_name(g), self.target.frequency_hz, t.frequency_hz));
+                    io.info(format!(
+                        "gait command: {} -> {}, f {} -> {} Hz",
+                        gait_name(self.gait),
+                        gait_name(g),
+                        self.target.frequency_hz,
+                        t.frequency_hz
+                    ));
                     self.set_targets(g, t);
                 }
                 Err(e) => {
@@ -288,7 +294,13 @@ impl Controller for CpgNode {
         }
         if let Some((at_s, g, t)) = self.switch {
             if tick.elapsed_s >= at_s - 1e-9 {
-                io.info(format!("scheduled switch at t = {:.3} s: {} -> {} f = {} Hz", at_s, gait_name(self.gait), gait_name(g), t.frequency_hz));
+                io.info(format!(
+                    "scheduled switch at t = {:.3} s: {} -> {} f = {} Hz",
+                    at_s,
+                    gait_name(self.gait),
+                    gait_name(g),
+                    t.frequency_hz
+                ));
                 self.set_targets(g, t);
                 self.switch = None;
             }

@@ -180,7 +180,10 @@ fn a_bad_state_does_not_stop_the_oscillator() {
         assert_eq!(joints(&a).position, joints(&c).position);
     }
     let s = e.summary();
-    assert_eq!((s["inputs"]["state"]["non_finite"].as_u64(), s["inputs"]["state"]["held"].as_u64(), s["safe_ticks"].as_u64()), (Some(1), Some(1), Some(0)));
+    assert_eq!(
+        (s["inputs"]["state"]["non_finite"].as_u64(), s["inputs"]["state"]["held"].as_u64(), s["safe_ticks"].as_u64()),
+        (Some(1), Some(1), Some(0))
+    );
 }
 
 /// The safe output (watchdog) holds the present joint angles and does not advance the CPG.

@@ -211,7 +211,11 @@ impl RaibertNode {
     /// Due `hop_command`s, in arrival order (the contract hands over those stamped ≤ t_k).
     fn apply_hop_commands(&mut self, tick: &Tick, io: &mut Io<'_>) {
         for h in io.take(&self.hop_in) {
-            let c = HopCommand { apex_height_m: h.apex_height_m, forward_speed_m_per_s: h.forward_speed_m_per_s, body_pitch_rad: self.cmd.body_pitch_rad };
+            let c = HopCommand {
+                apex_height_m: h.apex_height_m,
+                forward_speed_m_per_s: h.forward_speed_m_per_s,
+                body_pitch_rad: self.cmd.body_pitch_rad,
+            };
             match check_command(&c, &self.p.controller) {
                 Ok(()) => {
                     io.info(format!(
@@ -369,7 +373,10 @@ impl Controller for RaibertNode {
             self.cmd = p.command;
         }
         if (p.knee, p.stiffness_source) != (self.p.knee, self.p.stiffness_source) {
-            said.push(format!("knee / stiffness_source apply at the next start (running with {:?} / {:?})", self.p.knee, self.p.stiffness_source));
+            said.push(format!(
+                "knee / stiffness_source apply at the next start (running with {:?} / {:?})",
+                self.p.knee, self.p.stiffness_source
+            ));
         }
         let (knee, source) = (self.p.knee, self.p.stiffness_source);
         self.p = p.clone();

@@ -44,7 +44,8 @@ fn flight(t_ns: i64) -> HopperState {
 
 fn engine(node: RaibertNodeParams) -> (Engine<RaibertNode>, Recorded) {
     let mut rec = Recorded::default();
-    let e = Engine::<RaibertNode>::new(Served { run: <RaibertNode as tendon_contract::Controller>::run_defaults(), node }, &mut rec).expect("engine");
+    let e = Engine::<RaibertNode>::new(Served { run: <RaibertNode as tendon_contract::Controller>::run_defaults(), node }, &mut rec)
+        .expect("engine");
     (e, rec)
 }
 
@@ -67,7 +68,14 @@ fn impedance(a: &Answer) -> Option<&AmascImpedance> {
 }
 
 fn leg_k(t_ns: i64, k: f64) -> Box<StiffnessCommand> {
-    Box::new(StiffnessCommand { header: header(t_ns), joint: "knee".into(), stiffness_n_per_m: k, damping_n_s_per_m: 38.0, setpoint_m: 0.0, ramp_time_s: 0.0 })
+    Box::new(StiffnessCommand {
+        header: header(t_ns),
+        joint: "knee".into(),
+        stiffness_n_per_m: k,
+        damping_n_s_per_m: 38.0,
+        setpoint_m: 0.0,
+        ramp_time_s: 0.0,
+    })
 }
 
 fn hop(t_ns: i64, speed: f64, apex: f64) -> Box<HopCommandMsg> {
@@ -82,7 +90,10 @@ fn declares_the_inputs_and_outputs_of_its_knee_and_stiffness_source() {
     assert_eq!(outs, vec![("command", OutputKind::Answer, true), ("knee/impedance", OutputKind::Answer, true)]);
 
     let (_, rec) = engine(RaibertNodeParams { knee: Knee::Ideal, ..upstream_params() });
-    assert_eq!(rec.inputs, vec![("hop_command".to_string(), InputKind::CommandAtStamp), ("leg_stiffness".to_string(), InputKind::Upstream)]);
+    assert_eq!(
+        rec.inputs,
+        vec![("hop_command".to_string(), InputKind::CommandAtStamp), ("leg_stiffness".to_string(), InputKind::Upstream)]
+    );
     assert_eq!(rec.outputs.len(), 1, "no knee/impedance for the ideal knee");
 }
 
@@ -115,15 +126,29 @@ fn each_tick_publishes_the_laws_output_for_its_state() {
         let o = law.step_with_knee(&measurement(&s), &knee_spring(&s), &p.command, &p.controller, 1e-3).expect("law");
         let c = command(&a);
         assert_eq!(c.header.stamp, s.header.stamp);
-        assert_eq!((c.hip_torque_n_m, c.knee_stiffness_n_per_m, c.knee_setpoint_m), (o.hip_torque_n_m, o.knee_stiffness_n_per_m, o.knee_setpoint_m));
-        assert_eq!((c.ideal_stiffness_n_per_m, c.ideal_setpoint_m, c.leg_angle_target_rad), (o.knee_stiffness_n_per_m, o.knee_setpoint_m, o.leg_angle_target_rad));
+        assert_eq!(
+            (c.hip_torque_n_m, c.knee_stiffness_n_per_m, c.knee_setpoint_m),
+            (o.hip_torque_n_m, o.knee_stiffness_n_per_m, o.knee_setpoint_m)
+        );
+        assert_eq!(
+            (c.ideal_stiffness_n_per_m, c.ideal_setpoint_m, c.leg_angle_target_rad),
+            (o.knee_stiffness_n_per_m, o.knee_setpoint_m, o.leg_angle_target_rad)
+        );
         assert_eq!((c.phase.as_str(), c.commanded_speed_m_per_s, c.commanded_apex_height_m), ("flight", 0.0, 1.1));
         assert!(c.hip_torque_n_m != 0.0, "the leg is 0.1 rad off its target: a torque");
         let i = impedance(&a).expect("AMASC impedance");
-        assert_eq!((i.stiffness_n_per_m, i.damping_n_s_per_m, i.setpoint_m), (o.knee_stiffness_n_per_m, o.knee_damping_n_s_per_m, o.knee_setpoint_m));
+        assert_eq!(
+            (i.stiffness_n_per_m, i.damping_n_s_per_m, i.setpoint_m),
+            (o.knee_stiffness_n_per_m, o.knee_damping_n_s_per_m, o.knee_setpoint_m)
+        );
         // Before any ground estimate K* = K_s* = 1e4 N/m (the schedule's target).
         assert_eq!(i.requested_stiffness_n_per_m, 1.0e4);
-        assert!((i.scheduled_stiffness_n_per_m - 1.0e4).abs() < 1e-6 * 1.0e4, "K_eff(x3* = {}) = {}", i.pretension_target_m, i.scheduled_stiffness_n_per_m);
+        assert!(
+            (i.scheduled_stiffness_n_per_m - 1.0e4).abs() < 1e-6 * 1.0e4,
+            "K_eff(x3* = {}) = {}",
+            i.pretension_target_m,
+            i.scheduled_stiffness_n_per_m
+        );
         assert!((0.04..=0.12).contains(&i.pretension_target_m));
         assert_eq!(i.achieved_stiffness_n_per_m, s.knee_stiffness_n_per_m);
     }
@@ -163,7 +188,10 @@ fn the_leg_stiffness_stamped_t_k_is_used_at_t_k_and_a_bad_one_is_held() {
 
     let s = e.summary();
     let k = &s["inputs"]["leg_stiffness"];
-    assert_eq!((k["used"].as_u64(), k["non_finite"].as_u64(), k["out_of_range"].as_u64(), k["missing"].as_u64(), k["held"].as_u64()), (Some(2), Some(1), Some(1), Some(1), Some(3)));
+    assert_eq!(
+        (k["used"].as_u64(), k["non_finite"].as_u64(), k["out_of_range"].as_u64(), k["missing"].as_u64(), k["held"].as_u64()),
+        (Some(2), Some(1), Some(1), Some(1), Some(3))
+    );
     assert_eq!(s["upstream_missing"], 1);
     assert_eq!(s["safe_ticks"], 0);
 }
@@ -216,15 +244,24 @@ fn a_bad_state_answers_zero_hip_torque_and_holds_the_knee() {
     assert!(a.safe);
     let c = command(&a);
     assert_eq!(c.hip_torque_n_m, 0.0);
-    assert_eq!((c.knee_stiffness_n_per_m, c.knee_setpoint_m, c.header.stamp.nanosec), (g.knee_stiffness_n_per_m, g.knee_setpoint_m, 1_000_000));
+    assert_eq!(
+        (c.knee_stiffness_n_per_m, c.knee_setpoint_m, c.header.stamp.nanosec),
+        (g.knee_stiffness_n_per_m, g.knee_setpoint_m, 1_000_000)
+    );
     let i = impedance(&a).expect("impedance");
-    assert_eq!((i.stiffness_n_per_m, i.damping_n_s_per_m), (impedance(&good).map_or(0.0, |i| i.stiffness_n_per_m), impedance(&good).map_or(0.0, |i| i.damping_n_s_per_m)));
+    assert_eq!(
+        (i.stiffness_n_per_m, i.damping_n_s_per_m),
+        (impedance(&good).map_or(0.0, |i| i.stiffness_n_per_m), impedance(&good).map_or(0.0, |i| i.damping_n_s_per_m))
+    );
     assert!(i.achieved_stiffness_n_per_m.is_nan(), "no usable state: not measured");
     // The law resumes at the next good state.
     let next = tick(&mut e, flight(2 * MS));
     assert!(!next.safe && command(&next).hip_torque_n_m != 0.0);
     let s = e.summary();
-    assert_eq!((s["safe_ticks"].as_u64(), s["inputs"]["state"]["non_finite"].as_u64(), s["answered"].as_u64()), (Some(1), Some(1), Some(3)));
+    assert_eq!(
+        (s["safe_ticks"].as_u64(), s["inputs"]["state"]["non_finite"].as_u64(), s["answered"].as_u64()),
+        (Some(1), Some(1), Some(3))
+    );
 
     let (mut e, _) = engine(RaibertNodeParams::default());
     let mut bad = flight(0);

@@ -111,13 +111,13 @@ impl SeaNodeParams {
         };
         let (m, clamps) = resolve(&req, &self.limits()).map_err(|e| e.to_string())?;
         if let Some(c) = clamps.first() {
-            let max = if c.field == "stiffness_n_per_m" { self.impedance.max_stiffness_n_per_m } else { self.impedance.max_damping_n_s_per_m };
+            let max =
+                if c.field == "stiffness_n_per_m" { self.impedance.max_stiffness_n_per_m } else { self.impedance.max_damping_n_s_per_m };
             return Err(format!("impedance.{} = {} outside [0, {max}]", c.field, c.requested));
         }
         Ok(m)
     }
 }
-
 
 /// The node: the law's state plus what the messages set.
 #[derive(Debug)]
@@ -142,7 +142,13 @@ impl SeaImpedance {
     fn send(&mut self, tick: &Tick, io: &mut Io<'_>, motor_command_v: f64, force_reference_n: f64, spring_length_reference_m: f64) {
         io.publish(
             &self.command,
-            SeaCommand { header: tick.header.clone(), joint: self.p.joint.clone(), motor_command_v, force_reference_n, spring_length_reference_m },
+            SeaCommand {
+                header: tick.header.clone(),
+                joint: self.p.joint.clone(),
+                motor_command_v,
+                force_reference_n,
+                spring_length_reference_m,
+            },
         );
         self.answered += 1;
     }
@@ -197,13 +203,24 @@ impl Controller for SeaImpedance {
 
     fn describe(&self) -> String {
         let g = &self.p.force_loop;
-        format!("mode {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m", self.ctrl.mode.name(), g.kp_v_per_m, g.ki_v_per_m_s, g.kd_v_s_per_m)
+        format!(
+            "mode {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m",
+            self.ctrl.mode.name(),
+            g.kp_v_per_m,
+            g.ki_v_per_m_s,
+            g.kd_v_s_per_m
+        )
     }
 
     fn update(&mut self, tick: &Tick, s: &SeaState, io: &mut Io<'_>) -> Result<(), String> {
         let t_ns = tick.t_ns;
         for mc in io.take(&self.modes_in) {
-            let req = ModeRequest { mode: &mc.mode, stiffness_n_per_m: mc.stiffness_n_per_m, damping_n_s_per_m: mc.damping_n_s_per_m, rest_position_m: mc.rest_position_m };
+            let req = ModeRequest {
+                mode: &mc.mode,
+                stiffness_n_per_m: mc.stiffness_n_per_m,
+                damping_n_s_per_m: mc.damping_n_s_per_m,
+                rest_position_m: mc.rest_position_m,
+            };
             match resolve(&req, &self.p.limits()) {
                 Ok((m, clamps)) => {
                     for c in clamps {
@@ -240,7 +257,9 @@ impl Controller for SeaImpedance {
                 let f = io.upstream(&self.force).map_or(0.0, |fc| fc.force_n);
                 f.clamp(-self.p.max_force_n, self.p.max_force_n)
             }
-            ActiveMode::Force => exc(ExcitationTarget::ForceReference).or(self.override_n).unwrap_or_else(|| force_reference_n(&self.p.reference, t_rel_s)),
+            ActiveMode::Force => {
+                exc(ExcitationTarget::ForceReference).or(self.override_n).unwrap_or_else(|| force_reference_n(&self.p.reference, t_rel_s))
+            }
         };
         let reading = SeaReading {
             spring_deflection_m: s.spring_deflection_m,
@@ -253,7 +272,12 @@ impl Controller for SeaImpedance {
         if o.force_clamped {
             self.clamped_forces += 1;
             if self.clamped_forces == 1 || self.clamped_forces.is_power_of_two() {
-                io.warn(format!("force reference clamped to ±{} N at t = {:.6} s ({} ticks so far)", self.p.max_force_n, tick.t_s(), self.clamped_forces));
+                io.warn(format!(
+                    "force reference clamped to ±{} N at t = {:.6} s ({} ticks so far)",
+                    self.p.max_force_n,
+                    tick.t_s(),
+                    self.clamped_forces
+                ));
             }
         }
         self.send(tick, io, o.motor_command_v, o.force_reference_n, o.spring_length_reference_m);
@@ -266,7 +290,8 @@ impl Controller for SeaImpedance {
     }
 
     fn params_changed(&mut self, p: &SeaNodeParams, _: &RunParams) -> Result<Option<String>, String> {
-        let old = (self.p.mode.clone(), self.p.impedance.stiffness_n_per_m, self.p.impedance.damping_n_s_per_m, self.p.impedance.rest_position_m);
+        let old =
+            (self.p.mode.clone(), self.p.impedance.stiffness_n_per_m, self.p.impedance.damping_n_s_per_m, self.p.impedance.rest_position_m);
         self.p = p.clone();
         let msg = match p.excitation.build() {
             Ok(e) => {
@@ -281,7 +306,10 @@ impl Controller for SeaImpedance {
             self.pending_modes.push(0, p.param_mode()?);
         }
         let g = &p.force_loop;
-        Ok(Some(format!("parameters updated: mode {}, kp {:.4e}, ki {:.4e}, kd {:.4e}{msg}", p.mode, g.kp_v_per_m, g.ki_v_per_m_s, g.kd_v_s_per_m)))
+        Ok(Some(format!(
+            "parameters updated: mode {}, kp {:.4e}, ki {:.4e}, kd {:.4e}{msg}",
+            p.mode, g.kp_v_per_m, g.ki_v_per_m_s, g.kd_v_s_per_m
+        )))
     }
 
     fn summary(&self) -> serde_json::Value {

@@ -72,7 +72,12 @@ fn an_impedance_command_sent_ahead_switches_the_mode_at_its_stamp() {
         .map(|k| {
             if k == 3 {
                 law.mode = sea_control::modes::resolve(
-                    &sea_control::modes::ModeRequest { mode: "stiffness", stiffness_n_per_m: 5e3, damping_n_s_per_m: 0.0, rest_position_m: 0.0 },
+                    &sea_control::modes::ModeRequest {
+                        mode: "stiffness",
+                        stiffness_n_per_m: 5e3,
+                        damping_n_s_per_m: 0.0,
+                        rest_position_m: 0.0,
+                    },
                     &p.limits(),
                 )
                 .expect("valid")

@@ -156,7 +156,12 @@ impl Controller for DirectScheduler {
             Ok(o) => {
                 let st = status_name(&o.status);
                 if st != self.last_status {
-                    io.info(format!("t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m", tick.t_s(), o.stiffness_n_per_m, o.pretension_goal_m));
+                    io.info(format!(
+                        "t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m",
+                        tick.t_s(),
+                        o.stiffness_n_per_m,
+                        o.pretension_goal_m
+                    ));
                     self.last_status = st;
                 }
                 AmascImpedance {

@@ -111,7 +111,12 @@ impl FrequencyScheduler {
     fn send(&mut self, tick: &Tick, io: &mut Io<'_>) {
         io.publish(
             &self.leg,
-            LegVariantCommand { header: tick.header.clone(), leg_variant: label(self.current).into(), frequency_hz: self.last_f, predicted_speed_m_per_s: self.last_speed },
+            LegVariantCommand {
+                header: tick.header.clone(),
+                leg_variant: label(self.current).into(),
+                frequency_hz: self.last_f,
+                predicted_speed_m_per_s: self.last_speed,
+            },
         );
         self.answered += 1;
     }

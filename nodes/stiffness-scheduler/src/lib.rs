@@ -76,7 +76,6 @@ impl SchedulerNodeParams {
     }
 }
 
-
 /// The node's own checks (the runtime's are in `RunParams`).
 pub fn validate(p: &SchedulerNodeParams, _: &RunParams) -> Result<(), String> {
     if !(p.fiberglass_rate_n_per_m.is_finite() && p.fiberglass_rate_n_per_m > 0.0) {

@@ -1,6 +1,8 @@
 //! `stiffness_scheduler_node`: one binary, one adapter per `profile` (see the library).
-use stiffness_scheduler_node::{amasc::DirectScheduler, frequency::FrequencyScheduler, phase::PhaseScheduler, terrain::TerrainScheduler, NODE_NAME};
 use stiffness_schedule::ProfileKind;
+use stiffness_scheduler_node::{
+    amasc::DirectScheduler, frequency::FrequencyScheduler, phase::PhaseScheduler, terrain::TerrainScheduler, NODE_NAME,
+};
 use tendon_runtime::controller::main as run;
 
 const EXE: &str = "stiffness_scheduler_node";

@@ -28,19 +28,14 @@ pub struct PhaseParams {
 
 impl Default for PhaseParams {
     fn default() -> Self {
-        PhaseParams {
-            leg: "left".into(),
-            profile: PhaseProfileParams::default(),
-        }
+        PhaseParams { leg: "left".into(), profile: PhaseProfileParams::default() }
     }
 }
 
 impl PhaseParams {
     /// The profile's ranges (K > 0, ramp > 0, contact threshold > liftoff threshold ≥ 0).
     pub fn validate(&self) -> Result<(), String> {
-        self.profile
-            .validate()
-            .map_err(|e| format!("phase.profile: {e}"))
+        self.profile.validate().map_err(|e| format!("phase.profile: {e}"))
     }
 }
 
@@ -69,7 +64,14 @@ impl PhaseScheduler {
     fn send(&mut self, tick: &Tick, k: f64, io: &mut Io<'_>) {
         io.publish(
             &self.out,
-            StiffnessCommand { header: tick.header.clone(), joint: self.p.leg.clone(), stiffness_n_per_m: k, damping_n_s_per_m: 0.0, setpoint_m: 0.0, ramp_time_s: 0.0 },
+            StiffnessCommand {
+                header: tick.header.clone(),
+                joint: self.p.leg.clone(),
+                stiffness_n_per_m: k,
+                damping_n_s_per_m: 0.0,
+                setpoint_m: 0.0,
+                ramp_time_s: 0.0,
+            },
         );
         self.answered += 1;
     }

@@ -38,7 +38,14 @@ impl TerrainScheduler {
         let k = self.sched.leg_stiffness_n_per_m(&self.tp);
         io.publish(
             &self.out,
-            StiffnessCommand { header: tick.header.clone(), joint: "knee".into(), stiffness_n_per_m: k, damping_n_s_per_m: 38.0, setpoint_m: 0.0, ramp_time_s: 0.0 },
+            StiffnessCommand {
+                header: tick.header.clone(),
+                joint: "knee".into(),
+                stiffness_n_per_m: k,
+                damping_n_s_per_m: 38.0,
+                setpoint_m: 0.0,
+                ramp_time_s: 0.0,
+            },
         );
         self.answered += 1;
     }

@@ -9,7 +9,9 @@ use stiffness_schedule::{
 };
 use stiffness_scheduler_node::{amasc::DirectScheduler, frequency::FrequencyScheduler, phase::PhaseScheduler, terrain::TerrainScheduler};
 use tendon_contract::{controller::Recorded, ns_to_time, Controller, Engine, Headed, Served};
-use tendon_msgs::msg::{AmascImpedance, AmascState, CpgState, GaitCommand, HopperState, LegVariantCommand, StiffnessCommand, VirtualLegState};
+use tendon_msgs::msg::{
+    AmascImpedance, AmascState, CpgState, GaitCommand, HopperState, LegVariantCommand, StiffnessCommand, VirtualLegState,
+};
 
 const MS: i64 = 1_000_000;
 
@@ -33,7 +35,9 @@ fn outputs<C: Controller>(e: &mut Engine<C>, s: C::State) -> Vec<Box<dyn std::an
 #[test]
 fn direct_a_stiffness_command_sent_ahead_applies_at_its_stamp() {
     // No timed requests: only the live command.
-    let mut e = engine::<DirectScheduler>(json!({"direct": {"time_s": [], "stiffness_n_per_m": [], "damping_n_s_per_m": [], "setpoint_m": [], "ramp_time_s": []}}));
+    let mut e = engine::<DirectScheduler>(
+        json!({"direct": {"time_s": [], "stiffness_n_per_m": [], "damping_n_s_per_m": [], "setpoint_m": [], "ramp_time_s": []}}),
+    );
     let mut c: StiffnessCommand = stamped(5 * MS);
     c.joint = "knee".into();
     c.stiffness_n_per_m = 1200.0;

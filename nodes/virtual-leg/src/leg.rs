@@ -263,8 +263,15 @@ impl Controller for VirtualLegNode {
         if !["schedule", "phase_profile", "upstream"].contains(&s.source.as_str()) {
             return Err(format!("unknown stiffness.source {:?}; expected schedule, phase_profile or upstream", s.source));
         }
-        if !(s.min_stiffness_n_per_m.is_finite() && s.min_stiffness_n_per_m > 0.0 && s.max_stiffness_n_per_m.is_finite() && s.max_stiffness_n_per_m >= s.min_stiffness_n_per_m) {
-            return Err(format!("need 0 < min_stiffness_n_per_m <= max_stiffness_n_per_m, got {} / {}", s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
+        if !(s.min_stiffness_n_per_m.is_finite()
+            && s.min_stiffness_n_per_m > 0.0
+            && s.max_stiffness_n_per_m.is_finite()
+            && s.max_stiffness_n_per_m >= s.min_stiffness_n_per_m)
+        {
+            return Err(format!(
+                "need 0 < min_stiffness_n_per_m <= max_stiffness_n_per_m, got {} / {}",
+                s.min_stiffness_n_per_m, s.max_stiffness_n_per_m
+            ));
         }
         if s.schedule_times_s.is_empty() || s.schedule_times_s.len() != s.schedule_stiffness_n_per_m.len() {
             return Err("stiffness.schedule_times_s and schedule_stiffness_n_per_m need the same, non-zero length".into());
@@ -272,7 +279,11 @@ impl Controller for VirtualLegNode {
         if s.schedule_times_s.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) || s.schedule_times_s.iter().any(|t| !t.is_finite()) {
             return Err("stiffness.schedule_times_s must be finite and increasing".into());
         }
-        if let Some(k) = s.schedule_stiffness_n_per_m.iter().find(|k| !(k.is_finite() && **k >= s.min_stiffness_n_per_m && **k <= s.max_stiffness_n_per_m)) {
+        if let Some(k) = s
+            .schedule_stiffness_n_per_m
+            .iter()
+            .find(|k| !(k.is_finite() && **k >= s.min_stiffness_n_per_m && **k <= s.max_stiffness_n_per_m))
+        {
             return Err(format!("schedule stiffness {k} N/m outside [{}, {}]", s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
         }
         s.phase_profile.validate().map_err(|e| e.to_string())?;
@@ -323,7 +334,10 @@ impl Controller for VirtualLegNode {
         for c in io.take(&self.k_cmd_in) {
             let k = c.stiffness_n_per_m.clamp(s.min_stiffness_n_per_m, s.max_stiffness_n_per_m);
             if k != c.stiffness_n_per_m {
-                io.warn(format!("stiffness command {} N/m outside [{}, {}]: clamped to {k}", c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
+                io.warn(format!(
+                    "stiffness command {} N/m outside [{}, {}]: clamped to {k}",
+                    c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m
+                ));
             }
             let from = self.over.map_or(base, |o| o.at(t));
             self.over = Some(Override { start_s: t, from_k: from, to_k: k, ramp_s: c.ramp_time_s });
@@ -342,7 +356,10 @@ impl Controller for VirtualLegNode {
                 // In flight the knee angle is the free one; a refused law holds the measured x_d.
                 self.law_failures += 1;
                 if self.law_failures == 1 || self.law_failures.is_power_of_two() {
-                    io.warn(format!("{} law refused at t = {t:.4} s ({e}); holding x_d = {:.4} m ({} so far)", self.p.law, m.actuator_m, self.law_failures));
+                    io.warn(format!(
+                        "{} law refused at t = {t:.4} s ({e}); holding x_d = {:.4} m ({} so far)",
+                        self.p.law, m.actuator_m, self.law_failures
+                    ));
                 }
                 m.actuator_m
             }

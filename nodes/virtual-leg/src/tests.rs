@@ -64,7 +64,14 @@ fn command(a: &Answer) -> &VirtualLegCommand {
 }
 
 fn k_msg(t_ns: i64, k: f64, ramp_s: f64) -> Box<StiffnessCommand> {
-    Box::new(StiffnessCommand { header: header(t_ns), joint: "left".into(), stiffness_n_per_m: k, damping_n_s_per_m: 0.0, setpoint_m: 0.0, ramp_time_s: ramp_s })
+    Box::new(StiffnessCommand {
+        header: header(t_ns),
+        joint: "left".into(),
+        stiffness_n_per_m: k,
+        damping_n_s_per_m: 0.0,
+        setpoint_m: 0.0,
+        ramp_time_s: ramp_s,
+    })
 }
 
 fn tba() -> TorqueBalance {
@@ -79,7 +86,10 @@ fn declares_the_stiffness_command_the_upstream_k_and_the_answer() {
     let outs: Vec<_> = rec.outputs.iter().map(|o| (o.topic.as_str(), o.kind, o.wait_for_reader)).collect();
     assert_eq!(outs, vec![("command", OutputKind::Answer, true)]);
     let r = &e.params().run;
-    assert_eq!((r.rate_hz, r.upstream_timeout_s, r.inputs["state"].policy.name(), r.inputs["scheduled_stiffness"].policy.name()), (1000.0, 1.0, "safe", "hold_last"));
+    assert_eq!(
+        (r.rate_hz, r.upstream_timeout_s, r.inputs["state"].policy.name(), r.inputs["scheduled_stiffness"].policy.name()),
+        (1000.0, 1.0, "safe", "hold_last")
+    );
     let (_, rec) = engine(with_source("upstream"));
     assert_eq!(rec.inputs[1], ("scheduled_stiffness".to_string(), InputKind::Upstream));
 }
@@ -88,7 +98,8 @@ fn declares_the_stiffness_command_the_upstream_k_and_the_answer() {
 /// TBA's for 16 kN/m at the measured knee angle (SFA's at the VSEU length with law sfa).
 #[test]
 fn the_schedule_gives_k_at_t_k_and_the_law_gives_x_d_for_it() {
-    let schedule = StiffnessParams { schedule_times_s: vec![0.0, 0.01], schedule_stiffness_n_per_m: vec![20e3, 10e3], ..Default::default() };
+    let schedule =
+        StiffnessParams { schedule_times_s: vec![0.0, 0.01], schedule_stiffness_n_per_m: vec![20e3, 10e3], ..Default::default() };
     let (mut e, _) = engine(LegNodeParams { stiffness: schedule.clone(), ..Default::default() });
     let first = 2_000 * MS; // elapsed time counts from the first state
     let mut a = tick(&mut e, standing(first));
@@ -139,7 +150,10 @@ fn a_stiffness_command_applies_at_its_stamp_and_ramps() {
     assert_eq!(command(&tick(&mut e, standing(17 * MS))).stiffness_n_per_m, 60e3, "clamped to max_stiffness_n_per_m");
     let s = e.summary();
     let c = &s["inputs"]["stiffness_command"];
-    assert_eq!((c["non_finite"].as_u64(), c["out_of_range"].as_u64(), s["refused_stiffness_commands"].as_u64()), (Some(1), Some(1), Some(2)));
+    assert_eq!(
+        (c["non_finite"].as_u64(), c["out_of_range"].as_u64(), s["refused_stiffness_commands"].as_u64()),
+        (Some(1), Some(1), Some(2))
+    );
 }
 
 /// Source `phase_profile`: 10 kN/m in flight; contact (GRF ≥ 30 N) at t = 5 ms starts the 0.2 s ramp
@@ -203,7 +217,13 @@ fn a_bad_state_does_not_move_the_actuator() {
     let a = tick(&mut e, bad);
     assert!(a.safe);
     let c = command(&a);
-    assert_eq!((c.actuator_setpoint_m, c.stiffness_n_per_m, c.header.stamp.nanosec), (good.actuator_setpoint_m, good.stiffness_n_per_m, 1_000_000));
+    assert_eq!(
+        (c.actuator_setpoint_m, c.stiffness_n_per_m, c.header.stamp.nanosec),
+        (good.actuator_setpoint_m, good.stiffness_n_per_m, 1_000_000)
+    );
     let s = e.summary();
-    assert_eq!((s["safe_ticks"].as_u64(), s["inputs"]["state"]["non_finite"].as_u64(), s["commands_sent"].as_u64()), (Some(1), Some(1), Some(2)));
+    assert_eq!(
+        (s["safe_ticks"].as_u64(), s["inputs"]["state"]["non_finite"].as_u64(), s["commands_sent"].as_u64()),
+        (Some(1), Some(1), Some(2))
+    );
 }

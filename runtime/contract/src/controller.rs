@@ -163,7 +163,11 @@ impl<'de, C: Controller> Deserialize<'de> for Served<C> {
         let Json::Object(all) = Json::deserialize(d)? else { return Err(D::Error::custom("parameters must be a map")) };
         let (mut run, mut node) = (Map::new(), Map::new());
         for (k, v) in all {
-            if RUN_KEYS.contains(&k.as_str()) { run.insert(k, v) } else { node.insert(k, v) };
+            if RUN_KEYS.contains(&k.as_str()) {
+                run.insert(k, v)
+            } else {
+                node.insert(k, v)
+            };
         }
         // Keys the caller left out keep the node's defaults (partial maps come from tests and tools).
         let mut base = match serde_json::to_value(C::run_defaults()).map_err(D::Error::custom)? {
@@ -468,7 +472,11 @@ impl<B: Backend> Binder<'_, B> {
         ))?;
         let idx = self.slots.len();
         self.backend.subscribe(idx, &spec, self.run.lockstep)?;
-        let period_ns = if ip.rate_hz > 0.0 { period_ns(ip.rate_hz).ok_or(format!("inputs.{}.rate_hz {} gives no period", spec.name, ip.rate_hz))? } else { 0 };
+        let period_ns = if ip.rate_hz > 0.0 {
+            period_ns(ip.rate_hz).ok_or(format!("inputs.{}.rate_hz {} gives no period", spec.name, ip.rate_hz))?
+        } else {
+            0
+        };
         self.slots.push(Box::new(Slot::<T>::new(spec, ip.policy, period_ns)));
         Ok(In { idx, _t: PhantomData })
     }
@@ -716,7 +724,14 @@ impl<T: Msg> AnySlot for Slot<T> {
                 // Before any good message there is nothing to hold: the node sees `None` and keeps its
                 // own start-up behaviour (e.g. hold the leg where it is).
                 self.current = self.last_good.clone();
-                (true, if self.last_good.is_some() { "holding the last good message" } else { "none yet: the node keeps its start-up behaviour" })
+                (
+                    true,
+                    if self.last_good.is_some() {
+                        "holding the last good message"
+                    } else {
+                        "none yet: the node keeps its start-up behaviour"
+                    },
+                )
             }
             Policy::Zero => {
                 self.counters.zeroed += 1;
@@ -822,7 +837,12 @@ pub struct Answer {
 
 impl fmt::Debug for Answer {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Answer").field("t_ns", &self.t_ns).field("outputs", &self.outputs.len()).field("logs", &self.logs).field("safe", &self.safe).finish()
+        f.debug_struct("Answer")
+            .field("t_ns", &self.t_ns)
+            .field("outputs", &self.outputs.len())
+            .field("logs", &self.logs)
+            .field("safe", &self.safe)
+            .finish()
     }
 }
 
@@ -1084,7 +1104,13 @@ impl<C: Controller> Engine<C> {
             ("off_grid_states".to_string(), self.off_grid.to_string()),
         ];
         let mut add = |name: &str, c: &InputCounters| {
-            for (k, n) in [("received", c.received), ("missing", c.missing), ("late", c.late), ("non_finite", c.non_finite), ("out_of_range", c.out_of_range)] {
+            for (k, n) in [
+                ("received", c.received),
+                ("missing", c.missing),
+                ("late", c.late),
+                ("non_finite", c.non_finite),
+                ("out_of_range", c.out_of_range),
+            ] {
                 v.push((format!("{name}.{k}"), n.to_string()));
             }
         };
@@ -1161,7 +1187,11 @@ mod io_counters_tests {
         SeaState { header: Header { stamp: crate::ns_to_time(t_ns), frame_id: String::new() }, ..Default::default() }
     }
     fn force(t_ns: i64, f: f64) -> Box<ForceCommand> {
-        Box::new(ForceCommand { header: Header { stamp: crate::ns_to_time(t_ns), frame_id: String::new() }, joint: String::new(), force_n: f })
+        Box::new(ForceCommand {
+            header: Header { stamp: crate::ns_to_time(t_ns), frame_id: String::new() },
+            joint: String::new(),
+            force_n: f,
+        })
     }
 
     #[test]
@@ -1179,7 +1209,10 @@ mod io_counters_tests {
         assert!(!e.waiting());
         let a2 = e.complete().expect("t2");
         let seen = &e.controller().seen;
-        assert_eq!(seen.iter().map(|c| (c.used, c.missing, c.non_finite, c.held)).collect::<Vec<_>>(), vec![(1, 0, 0, 0), (1, 1, 0, 1), (1, 1, 1, 2)]);
+        assert_eq!(
+            seen.iter().map(|c| (c.used, c.missing, c.non_finite, c.held)).collect::<Vec<_>>(),
+            vec![(1, 0, 0, 0), (1, 1, 0, 1), (1, 1, 1, 2)]
+        );
         // Held both times: the 5 N of t0.
         let f = |a: &Answer| a.outputs[0].1.downcast_ref::<ForceCommand>().map(|m| m.force_n);
         assert_eq!((f(&a0), f(&a2)), (Some(5.0), Some(5.0)));

@@ -9,8 +9,8 @@ pub mod lockstep;
 pub mod policy;
 
 pub use controller::{
-    Answer, Backend, Binder, Controller, Engine, In, InputKind, InputParams, InputSpec, Io, LogLine, Out,
-    OutputKind, OutputSpec, RealtimeParams, RunParams, Served, Tick,
+    Answer, Backend, Binder, Controller, Engine, In, InputKind, InputParams, InputSpec, Io, LogLine, Out, OutputKind, OutputSpec,
+    RealtimeParams, RunParams, Served, Tick,
 };
 pub use policy::{non_finite_field, Fault, InputCounters, Policy};
 pub use tendon_msgs::{ns_to_time, time_to_ns, Headed, RosMessage, Stamped};

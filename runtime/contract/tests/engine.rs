@@ -81,12 +81,18 @@ impl Controller for Toy {
         }
         let f_ref = io.upstream(&self.force).map_or(0.0, |f| f.force_n);
         let u = self.gain * (f_ref - self.k * s.spring_deflection_m);
-        io.publish(&self.out, SeaCommand { header: tick.header.clone(), motor_command_v: u, force_reference_n: f_ref, ..SeaCommand::default() });
+        io.publish(
+            &self.out,
+            SeaCommand { header: tick.header.clone(), motor_command_v: u, force_reference_n: f_ref, ..SeaCommand::default() },
+        );
         Ok(())
     }
     fn safe_output(&mut self, tick: &Tick, _: Option<&SeaState>, io: &mut Io<'_>) {
         self.safe_sent += 1;
-        io.publish(&self.out, SeaCommand { header: tick.header.clone(), motor_command_v: 0.0, force_reference_n: f64::NAN, ..SeaCommand::default() });
+        io.publish(
+            &self.out,
+            SeaCommand { header: tick.header.clone(), motor_command_v: 0.0, force_reference_n: f64::NAN, ..SeaCommand::default() },
+        );
     }
     fn summary(&self) -> serde_json::Value {
         json!({ "safe_sent": self.safe_sent })
@@ -135,7 +141,10 @@ const STIFF: usize = 1;
 #[test]
 fn declarations_reach_the_backend_with_their_kinds() {
     let (_, b) = engine(json!({"gain": 2.0}));
-    assert_eq!(b.inputs, vec![("force_command".to_string(), InputKind::Upstream), ("stiffness_command".to_string(), InputKind::CommandAtStamp)]);
+    assert_eq!(
+        b.inputs,
+        vec![("force_command".to_string(), InputKind::Upstream), ("stiffness_command".to_string(), InputKind::CommandAtStamp)]
+    );
     assert_eq!(b.outputs, vec![OutputSpec::answer("command")]);
 }
 
@@ -186,7 +195,10 @@ fn missing_upstream_holds_the_last_good_message_counts_it_and_a_late_one_is_drop
     e.push(FORCE, force(2 * MS, 7.0));
     assert_eq!(tick(&mut e, state(2 * MS, 0.0)).map(|c| c.0.force_reference_n), Some(7.0));
     let i = &e.summary()["inputs"]["force_command"];
-    assert_eq!((i["received"].as_u64(), i["used"].as_u64(), i["missing"].as_u64(), i["held"].as_u64(), i["late"].as_u64()), (Some(3), Some(2), Some(1), Some(1), Some(1)));
+    assert_eq!(
+        (i["received"].as_u64(), i["used"].as_u64(), i["missing"].as_u64(), i["held"].as_u64(), i["late"].as_u64()),
+        (Some(3), Some(2), Some(1), Some(1), Some(1))
+    );
 }
 
 #[test]
@@ -280,7 +292,8 @@ fn an_upstream_at_a_lower_rate_is_waited_for_on_its_own_ticks_and_held_between()
 
 #[test]
 fn served_parameters_are_one_flat_set_and_bad_ones_are_refused() {
-    let p: Served<Toy> = serde_json::from_value(json!({"gain": 3.0, "rate_hz": 250.0, "inputs": {"force_command": {"policy": "zero"}}})).expect("params");
+    let p: Served<Toy> =
+        serde_json::from_value(json!({"gain": 3.0, "rate_hz": 250.0, "inputs": {"force_command": {"policy": "zero"}}})).expect("params");
     assert_eq!((p.node.gain, p.run.rate_hz), (3.0, 250.0));
     assert_eq!(p.run.inputs["force_command"].policy, Policy::Zero);
     assert_eq!(p.run.inputs["stiffness_command"].policy, Policy::HoldLast, "unset inputs keep the node's defaults");

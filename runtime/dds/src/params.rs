@@ -110,9 +110,7 @@ pub fn from_json(v: &Json) -> Option<ParameterValue> {
         Json::Array(a) if a.iter().all(Json::is_i64) && !a.is_empty() => {
             ParameterValue::IntegerArray(a.iter().filter_map(Json::as_i64).collect())
         }
-        Json::Array(a) if a.iter().all(Json::is_number) => {
-            ParameterValue::DoubleArray(a.iter().filter_map(Json::as_f64).collect())
-        }
+        Json::Array(a) if a.iter().all(Json::is_number) => ParameterValue::DoubleArray(a.iter().filter_map(Json::as_f64).collect()),
         Json::Array(a) if a.iter().all(Json::is_string) => {
             ParameterValue::StringArray(a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
         }
@@ -130,9 +128,9 @@ fn overlay(flat: &mut BTreeMap<String, Json>, name: &str, value: Json, node: &st
         (Json::Number(o), Json::Number(n)) if o.is_f64() && !n.is_f64() => {
             n.as_f64().and_then(Number::from_f64).map_or(value, Json::Number)
         }
-        (Json::Array(o), Json::Array(n)) if o.iter().any(Json::is_f64) || o.is_empty() => Json::Array(
-            n.iter().map(|x| x.as_f64().and_then(Number::from_f64).map_or(x.clone(), Json::Number)).collect(),
-        ),
+        (Json::Array(o), Json::Array(n)) if o.iter().any(Json::is_f64) || o.is_empty() => {
+            Json::Array(n.iter().map(|x| x.as_f64().and_then(Number::from_f64).map_or(x.clone(), Json::Number)).collect())
+        }
         _ => value,
     };
     if json_kind(old) != json_kind(&value) {
@@ -181,15 +179,11 @@ pub fn yaml_to_json(v: &serde_yaml_ng::Value) -> Result<Json, String> {
                     Json::from(u)
                 } else {
                     let f = n.as_f64().unwrap_or(f64::NAN);
-                    Number::from_f64(f)
-                        .map(Json::Number)
-                        .ok_or_else(|| format!("{}: {f} is not a finite number", at(path)))?
+                    Number::from_f64(f).map(Json::Number).ok_or_else(|| format!("{}: {f} is not a finite number", at(path)))?
                 }
             }
             Y::String(s) => Json::String(s.clone()),
-            Y::Sequence(a) => Json::Array(
-                a.iter().enumerate().map(|(i, x)| rec(x, &format!("{path}[{i}]"))).collect::<Result<_, _>>()?,
-            ),
+            Y::Sequence(a) => Json::Array(a.iter().enumerate().map(|(i, x)| rec(x, &format!("{path}[{i}]"))).collect::<Result<_, _>>()?),
             Y::Mapping(m) => {
                 let mut out = Map::new();
                 for (k, x) in m {
@@ -212,10 +206,10 @@ pub fn yaml_to_json(v: &serde_yaml_ng::Value) -> Result<Json, String> {
 
 /// The parameters of a node file entry that apply to `fqn`: `/**` first, then the exact name, rcl's order.
 pub fn params_file_entries(path: &Path, fqn: &str) -> Result<Vec<(String, Json)>, RuntimeError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
-    let doc: serde_yaml_ng::Value = serde_yaml_ng::from_str(&text)
-        .map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
+    let doc: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(&text).map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
     let json = yaml_to_json(&doc).map_err(|reason| RuntimeError::ParamsFile { path: path.display().to_string(), reason })?;
     let Json::Object(top) = json else {
         return Err(RuntimeError::ParamsFile { path: path.display().to_string(), reason: "top level must be a map of node names".into() });
@@ -254,7 +248,8 @@ impl<P: NodeParams> ParamShared<P> {
         for (name, value) in overrides {
             overlay(&mut flat, &name, value, node)?;
         }
-        let typed = typed_from(&flat).and_then(|p: P| p.validate().map(|_| p))
+        let typed = typed_from(&flat)
+            .and_then(|p: P| p.validate().map(|_| p))
             .map_err(|reason| RuntimeError::InvalidParameters { node: node.to_string(), reason })?;
         Ok(Arc::new(ParamShared { node: node.to_string(), flat: Mutex::new(flat), typed: Mutex::new(typed), version: AtomicU64::new(0) }))
     }
@@ -323,7 +318,11 @@ mod tests {
     }
     impl NodeParams for P {
         fn validate(&self) -> Result<(), String> {
-            if self.gain.is_finite() && self.gain > 0.0 { Ok(()) } else { Err(format!("gain must be finite and > 0, got {}", self.gain)) }
+            if self.gain.is_finite() && self.gain > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("gain must be finite and > 0, got {}", self.gain))
+            }
         }
     }
 
