@@ -253,7 +253,8 @@ fn a_bad_state_answers_zero_hip_torque_and_holds_the_knee() {
         (i.stiffness_n_per_m, i.damping_n_s_per_m),
         (impedance(&good).map_or(0.0, |i| i.stiffness_n_per_m), impedance(&good).map_or(0.0, |i| i.damping_n_s_per_m))
     );
-    assert!(i.achieved_stiffness_n_per_m.is_nan(), "no usable state: not measured");
+    // The safe output sees the state as it came: only v_x was bad, the knee stiffness was measured.
+    assert_eq!(i.achieved_stiffness_n_per_m, flight(MS).knee_stiffness_n_per_m);
     // The law resumes at the next good state.
     let next = tick(&mut e, flight(2 * MS));
     assert!(!next.safe && command(&next).hip_torque_n_m != 0.0);
@@ -269,6 +270,10 @@ fn a_bad_state_answers_zero_hip_torque_and_holds_the_knee() {
     let a = tick(&mut e, bad);
     let p = RaibertNodeParams::default().controller;
     let c = command(&a);
-    assert_eq!((c.hip_torque_n_m, c.knee_stiffness_n_per_m, c.knee_setpoint_m), (0.0, p.schedule.target_series_stiffness_n_per_m, 0.0));
+    // Before any step: the stiffness the first step would latch, the measured set-point (only com_z was bad).
+    assert_eq!(
+        (c.hip_torque_n_m, c.knee_stiffness_n_per_m, c.knee_setpoint_m),
+        (0.0, p.schedule.target_series_stiffness_n_per_m, flight(0).knee_setpoint_m)
+    );
     assert_eq!(impedance(&a).map(|i| i.damping_n_s_per_m), Some(p.knee_damping_n_s_per_m));
 }
