@@ -219,7 +219,9 @@ fn a_bad_state_does_not_move_the_actuator() {
     let c = command(&a);
     assert_eq!(
         (c.actuator_setpoint_m, c.stiffness_n_per_m, c.header.stamp.nanosec),
-        (good.actuator_setpoint_m, good.stiffness_n_per_m, 1_000_000)
+        // The safe output sees the state as it came: only the knee angle was bad, the actuator's
+        // measured position is held.
+        (standing(MS).actuator_m, good.stiffness_n_per_m, 1_000_000)
     );
     let s = e.summary();
     assert_eq!(
