@@ -177,7 +177,12 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
     }
     ensure!(states.iter().skip(1).step_by(2).any(|s| f(s, "motor_command_v") != 0.0), "answered ticks apply the controller's command");
     // The diagnostics topic reports the counter (warning level once timeouts happen).
-    let diag = lines.iter().filter(|l| l["topic"] == "/diagnostics").last().context("no /diagnostics")?;
+    // The plant's (the controller publishes its own `<node>: controller` status on the same topic).
+    let diag = lines
+        .iter()
+        .filter(|l| l["topic"] == "/diagnostics" && l["msg"]["status"][0]["name"].as_str().is_some_and(|n| n.ends_with(": lockstep")))
+        .last()
+        .context("no plant /diagnostics")?;
     let st = &diag["msg"]["status"][0];
     ensure!(st["level"] == 1, "diagnostic level {}", st["level"]);
     let n = st["values"].as_array().and_then(|v| v.iter().find(|kv| kv["key"] == "command_timeouts")).map(|kv| kv["value"].clone());
@@ -256,7 +261,7 @@ fn realtime_mode_tracks_and_survives_bad_force_commands() -> Result<()> {
     l.wait_success(LAUNCH_TIMEOUT)?;
     let err = l.stderr()?;
     ensure!(err.contains("rejected non-finite motor command NaN"), "NaN motor command is refused with a reason");
-    ensure!(err.contains("ignored force command NaN N"), "NaN force command is refused with a reason");
+    ensure!(err.contains("non-finite force_n"), "NaN force command is refused by the input policy, with a reason");
     ensure!(err.contains("clamped to 638 N"), "out-of-range force is clamped with a reason");
     let out = l.stdout()?;
     let speed: f64 =
