@@ -82,6 +82,17 @@ impl Gait {
         }
     }
 
+    /// The name used in parameters, messages and reports ("pronk", "trot", …; serde's too).
+    pub fn name(self) -> &'static str {
+        match self {
+            Gait::Pronk => "pronk",
+            Gait::Trot => "trot",
+            Gait::Bound => "bound",
+            Gait::Pace => "pace",
+            Gait::Walk => "walk",
+        }
+    }
+
     /// ψ of eq. (1), rad: `psi[i][j]` is the desired φ_j − φ_i.
     pub fn psi_matrix_rad(self) -> [[f64; NUM_LEGS]; NUM_LEGS] {
         psi_from_offsets(&self.phase_offsets_rad())

@@ -24,4 +24,6 @@ pub use cpg::{
 };
 pub use diagram::{gait_diagram, ContactInterval, ContactKind, GaitDiagram, GaitDiagramError, GaitSample};
 pub use gait::{psi_from_offsets, Gait, GaitCommand, Leg, NUM_LEGS};
-pub use params::{CpgParams, LegVariant, ParamsError, PerLeg, TableIError, MAX_FREQUENCY_HZ, MAX_PHASE_COUPLING_GAIN_PER_S};
+pub use params::{
+    CouplingPreset, CpgParams, LegVariant, ParamsError, PerLeg, TableIError, MAX_FREQUENCY_HZ, MAX_PHASE_COUPLING_GAIN_PER_S,
+};

@@ -57,6 +57,45 @@ pub enum LegVariant {
     S3,
 }
 
+/// Named choices of α_φ (eq. 1's coupling gain); set one with [`CpgParams::with_coupling`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingPreset {
+    /// The paper's α_φ = 1 (the default): phase errors decay at 4 /s, so a switch takes 1.0–1.7 s
+    /// (within 1.5× its linear prediction) and a random start up to ≈ 3.1 s.
+    Paper,
+    /// α_φ = 2.55: the smallest α_φ (in 0.05 steps) that meets issue 7's targets: every switch
+    /// within 1 s and every random start within 5 cycles at 1–4 Hz (the 4 Hz start binds:
+    /// ≈ 12.6 cycles at α_φ = 1, times scale as 1/α_φ, so ≈ 12.6/5 ≈ 2.52).
+    FastSwitch,
+}
+
+impl CouplingPreset {
+    /// Every preset.
+    pub const ALL: [CouplingPreset; 2] = [CouplingPreset::Paper, CouplingPreset::FastSwitch];
+
+    /// α_φ of the preset, 1/s.
+    pub const fn phase_coupling_gain_per_s(self) -> f64 {
+        match self {
+            CouplingPreset::Paper => CpgParams::PAPER_PHASE_COUPLING_GAIN_PER_S,
+            CouplingPreset::FastSwitch => CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S,
+        }
+    }
+
+    /// "paper" or "fast_switch" (serde's name too).
+    pub const fn name(self) -> &'static str {
+        match self {
+            CouplingPreset::Paper => "paper",
+            CouplingPreset::FastSwitch => "fast_switch",
+        }
+    }
+
+    /// The preset called `name` (see [`CouplingPreset::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
 /// Parameters of the CPG. Every field except the two gains is a target p_d of eq. (6).
 /// Default: Table I trotting at 4 Hz (the paper's fastest trot; o_r = 0 for all leg variants).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -115,6 +154,13 @@ impl CpgParams {
     pub const PAPER_PHASE_COUPLING_GAIN_PER_S: f64 = 1.0;
     /// α_p of the paper, 1/s.
     pub const PAPER_SMOOTHING_RATE_PER_S: f64 = 10.0;
+    /// α_φ of [`CouplingPreset::FastSwitch`], 1/s.
+    pub const FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S: f64 = 2.55;
+
+    /// These parameters with the preset's α_φ (everything else kept).
+    pub fn with_coupling(self, preset: CouplingPreset) -> Self {
+        Self { phase_coupling_gain_per_s: preset.phase_coupling_gain_per_s(), ..self }
+    }
 
     /// Table I, pronking: d = 0.3, o_r = 0, a^h = 0, o^h = ±0.1 (front/rear), a^k = 1.5,
     /// o^k = −0.5. The paper ran f ∈ {1, 2, 3, 4} Hz; any f is accepted here.
@@ -223,6 +269,22 @@ mod tests {
         let mut p = CpgParams::default();
         p.knee_offset_rad.rear_left = f64::NAN;
         assert!(matches!(p.validate(), Err(ParamsError::NonFinite { name: "knee_offset_rad", .. })));
+    }
+
+    #[test]
+    fn coupling_presets_set_only_alpha_phi_and_round_trip_by_name() {
+        let base = CpgParams::table_i_pronk(2.0);
+        let fast = base.with_coupling(CouplingPreset::FastSwitch);
+        assert_eq!(fast.phase_coupling_gain_per_s, 2.55);
+        assert_eq!(fast.validate(), Ok(()));
+        assert_eq!(CpgParams { phase_coupling_gain_per_s: base.phase_coupling_gain_per_s, ..fast }, base);
+        assert_eq!(fast.with_coupling(CouplingPreset::Paper), base);
+        for p in CouplingPreset::ALL {
+            assert_eq!(CouplingPreset::from_name(p.name()), Some(p));
+            let json = serde_json::to_string(&p).unwrap_or_default();
+            assert_eq!(json, format!("\"{}\"", p.name()));
+        }
+        assert_eq!(CouplingPreset::from_name("fast"), None);
     }
 
     #[test]

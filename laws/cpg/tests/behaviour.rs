@@ -18,58 +18,122 @@ fn new_cpg(p: &CpgParams, gait: Gait) -> Cpg {
     }
 }
 
+/// Issue 14: from random phases every gait locks within 4 s at any f and within 5 cycles at
+/// 1 Hz. f cancels in the phase differences (2πf is common to all legs, and RK4's stages add it
+/// to every leg alike), so the settling time in s must not depend on f: checked against 1 Hz
+/// at every f up to `MAX_FREQUENCY_HZ`, to one step.
 #[test]
-fn phase_differences_converge_to_psi_from_random_phases_for_every_gait() {
-    let mut rng = ChaCha8Rng::seed_from_u64(2);
+fn random_start_settles_within_4_s_at_any_frequency_and_5_cycles_at_1_hz() {
     let seeds = 100;
+    let freqs = [1.0, 0.25, 2.0, 3.0, 4.0, MAX_FREQUENCY_HZ];
     for gait in Gait::ALL {
-        for f in [1.0, 2.0, 3.0, 4.0] {
+        // Same starts at every f (ChaCha8, seed 2 per gait).
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let starts: Vec<[f64; 4]> = (0..seeds).map(|_| [0; 4].map(|_| rng.gen_range(0.0..TAU))).collect();
+        let mut at_1hz = Vec::new();
+        for f in freqs {
             let p = CpgParams { frequency_hz: f, ..CpgParams::default() };
             let mut times = Vec::with_capacity(seeds);
-            for _ in 0..seeds {
-                let phases = [0; 4].map(|_| rng.gen_range(0.0..TAU));
-                let Ok(mut c) = Cpg::with_phases(&p, &GaitCommand { gait }, phases) else { panic!("valid start refused") };
+            for phases in &starts {
+                let Ok(mut c) = Cpg::with_phases(&p, &GaitCommand { gait }, *phases) else { panic!("valid start refused") };
                 times.push(settle_time_s(&mut c, &p, gait, TOL_RAD, 10.0).unwrap_or(f64::INFINITY));
             }
-            times.sort_by(f64::total_cmp);
-            let (median, worst) = (times[seeds / 2], times[seeds - 1]);
+            if f == 1.0 {
+                at_1hz = times.clone();
+            }
+            let most_apart = times.iter().zip(&at_1hz).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let mut sorted = times.clone();
+            sorted.sort_by(f64::total_cmp);
+            let (median, worst) = (sorted[seeds / 2], sorted[seeds - 1]);
             println!(
-                "{gait:?} f = {f} Hz: settle to {TOL_RAD} rad median {median:.2} s, worst {worst:.2} s = {:.2} cycles ({seeds} seeds)",
+                "{gait:?} f = {f} Hz: settle to {TOL_RAD} rad median {median:.2} s, worst {worst:.2} s = {:.2} cycles; max |t − t(1 Hz)| {most_apart:.3} s",
                 worst * f
             );
-            // Phase differences do not depend on f (2πf is common to all legs), so the time
-            // is set by α_φ alone; 5 cycles holds at the paper's 1 Hz only.
-            assert!(worst <= 4.0, "{gait:?} at {f} Hz took {worst} s");
+            assert!(most_apart <= PAPER_DT_S + 1e-9, "{gait:?} at {f} Hz differs from 1 Hz by {most_apart} s");
+            assert!(worst <= convergence::RANDOM_START_LIMIT_S, "{gait:?} at {f} Hz took {worst} s");
             if f == 1.0 {
-                assert!(worst * f <= 5.0, "{gait:?} at 1 Hz took {} cycles", worst * f);
+                assert!(worst * f <= convergence::RANDOM_START_CYCLES_AT_1HZ, "{gait:?} at 1 Hz took {} cycles", worst * f);
             }
         }
     }
 }
 
+/// Issue 14: every switch settles within 1.5× the prediction of the two linear first-order stages
+/// (ψ at α_p, phase differences at 4 α_φ) for its step Δψ, and not faster than it: |sin x| ≤ |x|
+/// makes the coupling weaker than its linearisation (one 10 ms step of slack for the sampling).
+/// Checked at the paper's α_φ = 1 and above. Below, the bound is not claimed: with 4 α_φ ≪ α_p the
+/// phases lag ψ by large angles where sin saturates (α_φ = 0.5: pronk → walk 1.64×).
 #[test]
-fn gait_switch_settles_and_reports_time_per_pair() {
-    let mut worst_paper: f64 = 0.0;
-    let mut worst_fast: f64 = 0.0;
-    for from in Gait::ALL {
-        for to in Gait::ALL {
-            if from == to {
-                continue;
+fn gait_switch_settles_within_1_5x_its_linear_prediction() {
+    for alpha in [1.0, 1.5, CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S, 5.0, MAX_PHASE_COUPLING_GAIN_PER_S] {
+        let p = CpgParams { phase_coupling_gain_per_s: alpha, ..CpgParams::default() };
+        let mut worst_ratio: f64 = 0.0;
+        for from in Gait::ALL {
+            for to in Gait::ALL {
+                if from == to {
+                    continue;
+                }
+                let t = settle_time_s(&mut new_cpg(&p, from), &p, to, TOL_RAD, 10.0).unwrap_or(f64::INFINITY);
+                let Some(pred) = convergence::predicted_switch_settle_s(&p, from, to, TOL_RAD) else {
+                    panic!("no prediction at α_φ = {alpha}")
+                };
+                if alpha == 1.0 {
+                    println!(
+                        "α_φ = 1: switch {from:?} -> {to:?} (Δψ = {:.2}π): predicted {pred:.3} s, measured {t:.2} s ({:.2}×)",
+                        convergence::switch_step_rad(from, to) / std::f64::consts::PI,
+                        t / pred
+                    );
+                }
+                assert!(
+                    t >= pred - PAPER_DT_S && t <= convergence::SWITCH_PREDICTION_FACTOR * pred,
+                    "α_φ = {alpha}: {from:?} -> {to:?} took {t} s, predicted {pred} s"
+                );
+                worst_ratio = worst_ratio.max(t / pred);
             }
-            let p = CpgParams::default();
-            let t = settle_time_s(&mut new_cpg(&p, from), &p, to, TOL_RAD, 10.0).unwrap_or(f64::INFINITY);
-            let fast = CpgParams { phase_coupling_gain_per_s: 3.0, ..p };
-            let t3 = settle_time_s(&mut new_cpg(&fast, from), &fast, to, TOL_RAD, 10.0).unwrap_or(f64::INFINITY);
-            println!("switch {from:?} -> {to:?}: settled in {t:.2} s with α_φ = 1, {t3:.2} s with α_φ = 3");
-            worst_paper = worst_paper.max(t);
-            worst_fast = worst_fast.max(t3);
         }
+        println!("α_φ = {alpha}: worst measured / predicted {worst_ratio:.3}");
     }
-    println!("worst switch: {worst_paper:.2} s (α_φ = 1), {worst_fast:.2} s (α_φ = 3)");
-    // α_φ = 1: phase-difference modes relax at 4 α_φ = 4 /s, so even a linear π → 0.05 rad
-    // decay needs ln(π/0.05)/4 = 1.03 s; the 1 s target is out of reach, measured ≤ 1.75 s.
-    assert!(worst_paper > 1.0 && worst_paper <= 1.75, "{worst_paper}");
-    assert!(worst_fast <= 1.0, "{worst_fast}");
+}
+
+/// Issue 14: the shipped `fast_switch` preset (α_φ = 2.55) meets issue 7's targets (every switch
+/// within 1 s; every random start within 5 cycles at 1–4 Hz), 0.05 less does not, and the paper's
+/// α_φ = 1 meets the prediction-based targets but not issue 7's. Random-start times scale as
+/// 1/α_φ (α_φ factors out of the phase-difference dynamics), so the smallest α_φ is
+/// cycles(α_φ = 1, 4 Hz) / 5 rounded up to the 0.05 grid.
+#[test]
+fn fast_switch_preset_meets_issue_7_targets_and_the_paper_gain_the_predicted_ones() {
+    let base = CpgParams::default();
+    let freqs = [1.0, 2.0, 3.0, 4.0];
+    let (starts, seed) = (100, 2);
+    let eval = |a: f64| convergence::evaluate(&base, a, &freqs, starts, seed, TOL_RAD, 10.0);
+    let paper = eval(CouplingPreset::Paper.phase_coupling_gain_per_s());
+    println!(
+        "α_φ = 1 (paper): worst switch {:.2} s ({}), worst / predicted {:.3}, random start worst {:?} s = {:?} cycles",
+        paper.worst_switch_s,
+        paper.worst_switch_pair,
+        paper.worst_switch_ratio,
+        paper.worst_random_start_s,
+        paper.worst_random_start_cycles
+    );
+    assert!(paper.meets_prediction_targets());
+    assert!(!paper.meets(convergence::FAST_SWITCH_LIMIT_S, convergence::FAST_SWITCH_CYCLES_LIMIT));
+    let fast = eval(base.with_coupling(CouplingPreset::FastSwitch).phase_coupling_gain_per_s);
+    println!(
+        "fast_switch α_φ = {}: worst switch {:.2} s ({}), random start worst {:?} cycles",
+        fast.phase_coupling_gain_per_s, fast.worst_switch_s, fast.worst_switch_pair, fast.worst_random_start_cycles
+    );
+    assert!(fast.meets(convergence::FAST_SWITCH_LIMIT_S, convergence::FAST_SWITCH_CYCLES_LIMIT));
+    assert!(fast.meets_prediction_targets());
+    let below = eval(CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S - 0.05);
+    println!("α_φ = {}: worst {:?} cycles", below.phase_coupling_gain_per_s, below.worst_random_start_cycles);
+    assert!(!below.meets(convergence::FAST_SWITCH_LIMIT_S, convergence::FAST_SWITCH_CYCLES_LIMIT));
+    let predicted = paper.random_start_cycles_at(4.0) / convergence::FAST_SWITCH_CYCLES_LIMIT;
+    // The preset is that value rounded up to the 0.05 grid (+0.01 for the 10 ms sampling of t).
+    assert!(
+        (-0.01..=0.06).contains(&(CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S - predicted)),
+        "preset {} vs 1/α_φ scaling {predicted}",
+        CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S
+    );
 }
 
 #[test]
@@ -241,31 +305,4 @@ fn gait_diagram_of_steady_trot_has_duty_factor_and_diagonal_pairs() {
     let fr_first = fr.iter().copied().find(|&t| t > 0.1).unwrap_or(f64::NAN);
     println!("FL touchdown at {fl_second:.2} s, FR at {fr_first:.2} s");
     assert!(((fl_second - fr_first).abs() - 0.5).abs() <= 0.011);
-}
-
-#[test]
-fn smallest_alpha_phi_meeting_issue_7_targets() {
-    // Issue 7: a gait switch settles within 1 s; from random phases within 5 cycles at every
-    // f ∈ {1, 2, 3, 4} Hz and gait. The paper's α_φ = 1 meets neither at 4 Hz; report both.
-    let base = CpgParams::default();
-    let freqs = [1.0, 2.0, 3.0, 4.0];
-    let (starts, seed) = (100, 2);
-    let paper = convergence::evaluate(&base, 1.0, &freqs, starts, seed, TOL_RAD, 10.0);
-    println!("α_φ = 1 (paper): {paper:?}");
-    assert!(paper.pronk_to_trot_switch_s > 1.0 && paper.pronk_to_trot_switch_s <= 1.45);
-    assert!(paper.worst_switch_s > 1.0 && paper.worst_switch_s <= 1.75);
-    assert!(!paper.meets(1.0, 5.0));
-    assert!(paper.worst_random_start_cycles[0].1 <= 5.0, "1 Hz: {:?}", paper.worst_random_start_cycles);
-    assert!(paper.worst_random_start_cycles[3].1 > 5.0, "4 Hz: {:?}", paper.worst_random_start_cycles);
-    let Some(min) = convergence::smallest_alpha(&base, &freqs, starts, seed, TOL_RAD, 1.0, 5.0, 1.0, 0.05) else {
-        panic!("no α_φ ≤ 10 meets the targets")
-    };
-    println!("smallest α_φ meeting both (to 0.05): {min:?}");
-    assert!(min.meets(1.0, 5.0));
-    let below = convergence::evaluate(&base, min.phase_coupling_gain_per_s - 0.05, &freqs, starts, seed, TOL_RAD, 10.0);
-    println!("α_φ − 0.05 = {}: meets {}", below.phase_coupling_gain_per_s, below.meets(1.0, 5.0));
-    assert!(!below.meets(1.0, 5.0));
-    // Random-start times scale as 1/α_φ: the 4 Hz worst sets the bound, α ≈ cycles(α=1) / 5.
-    let predicted = paper.worst_random_start_cycles[3].1 / 5.0;
-    assert!((min.phase_coupling_gain_per_s - predicted).abs() <= 0.15, "{} vs {predicted}", min.phase_coupling_gain_per_s);
 }

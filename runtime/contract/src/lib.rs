@@ -1,11 +1,13 @@
-//! The controller contract, pure: the lockstep rules ([`lockstep`]), the per-input policy for missing,
-//! late, non-finite and out-of-range input ([`policy`]), and the [`Controller`] trait with the
-//! [`Engine`] that runs one tick of it. No DDS, no clock: the DDS driver (`tendon-runtime`'s
-//! `controller` module) only moves messages between topics and the engine, so everything a node does
+//! The node contracts, pure: the lockstep rules ([`lockstep`]), the per-input policy for missing,
+//! late, non-finite and out-of-range input ([`policy`]), the [`Controller`] trait with the
+//! [`Engine`] that runs one tick of it, and the [`plant::Plant`] trait with the
+//! [`plant::PlantEngine`] that runs a plant's loop. No DDS, no clock: the DDS driver (`tendon-runtime`'s
+//! `controller` and `plant` modules) only moves messages between topics and the engine, so everything a node does
 //! with its input is unit-tested here and in each node's library.
 
 pub mod controller;
 pub mod lockstep;
+pub mod plant;
 pub mod policy;
 
 pub use controller::{

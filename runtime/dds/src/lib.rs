@@ -5,6 +5,7 @@ pub mod clock;
 pub mod controller;
 pub mod discovery;
 pub mod graph;
+pub mod plant;
 /// The lockstep contract lives in the pure `tendon-contract` crate; re-exported for the nodes.
 pub use tendon_contract::lockstep;
 pub mod names;

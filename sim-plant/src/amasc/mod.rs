@@ -1,7 +1,7 @@
 //! # AMASC — Actuator with Mechanically Adjustable Series Compliance (seeds 001 and 000)
 //!
 //! Pure physics of the AMASC knee of Hurst, Chestnutt & Rizzi (CMU-RI-TR-04-24): no DDS, no clock,
-//! no I/O. Time is the `dt_s` argument of [`AmascPlant::step`] (fixed-step RK4, private to this module).
+//! no I/O. Time is the `dt_s` argument of [`AmascPlant::step`] (fixed-step RK4, [`crate::integrate`]).
 //!
 //! ## What is modelled
 //! * [`pulley`] — one cable spring: fiberglass plate `F_y(y) = a1 y (+ c3 y³)` seen through the

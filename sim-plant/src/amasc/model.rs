@@ -29,6 +29,7 @@ use thiserror::Error;
 
 use super::fit::ThreeTermFit;
 use super::pulley::{CableSpring, SpringLaw, RUNNING_FIBERGLASS_RATE_N_PER_M};
+use crate::integrate::rk4_step;
 
 /// Which inputs drive the plant and which spring law closes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -626,14 +627,7 @@ impl AmascPlant {
         let y0 = [th1, w1, th2, w2, s.pretension_m];
         self.check_cables(y0[4], y0[2] * self.params.leg_radius_m - y0[0] * self.params.motor_radius_m)?;
 
-        let k1 = self.deriv(&y0, &drive);
-        let k2 = self.deriv(&axpy(&y0, 0.5 * dt_s, &k1), &drive);
-        let k3 = self.deriv(&axpy(&y0, 0.5 * dt_s, &k2), &drive);
-        let k4 = self.deriv(&axpy(&y0, dt_s, &k3), &drive);
-        let mut y = y0;
-        for i in 0..5 {
-            y[i] += dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        let mut y = rk4_step(|_, y| self.deriv(y, &drive), 0.0, &y0, dt_s);
         // The pretension trajectory is exact; keep it free of rounding so it stays in range.
         y[4] = s.pretension_m + move_m;
 
@@ -654,11 +648,6 @@ impl AmascPlant {
         };
         Ok(())
     }
-}
-
-#[inline]
-fn axpy(y: &Vec5, h: f64, k: &Vec5) -> Vec5 {
-    [y[0] + h * k[0], y[1] + h * k[1], y[2] + h * k[2], y[3] + h * k[3], y[4] + h * k[4]]
 }
 
 #[cfg(test)]

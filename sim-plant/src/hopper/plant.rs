@@ -5,6 +5,7 @@ use thiserror::Error;
 
 use super::terrain::{Terrain, TerrainError, TerrainSegment};
 use crate::amasc::{AmascParams, AmascParamsError, CableSpring};
+use crate::integrate::rk4_step;
 
 /// Which knee spring the leg has (seed 001 §4.3: ideal actuator first, then the AMASC).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -526,15 +527,7 @@ impl HopperPlant {
     }
 
     fn rk4(&self, y0: &Y, d: &Drive, h: f64) -> Y {
-        let k1 = self.deriv(y0, d);
-        let k2 = self.deriv(&axpy(y0, 0.5 * h, &k1), d);
-        let k3 = self.deriv(&axpy(y0, 0.5 * h, &k2), d);
-        let k4 = self.deriv(&axpy(y0, h, &k3), d);
-        let mut y = *y0;
-        for i in 0..N {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        y
+        rk4_step(|_, y| self.deriv(y, d), 0.0, y0, h)
     }
 
     /// Event function: ≥ 0 while the current mode holds.
@@ -766,15 +759,6 @@ fn leg_length(y: &Y) -> f64 {
     let dx = y[XF] - y[XB];
     let dz = y[ZF] - y[ZB];
     (dx * dx + dz * dz).sqrt()
-}
-
-#[inline]
-fn axpy(y: &Y, h: f64, k: &Y) -> Y {
-    let mut out = *y;
-    for i in 0..N {
-        out[i] += h * k[i];
-    }
-    out
 }
 
 fn pack(s: &HopperState) -> Y {

@@ -4,7 +4,7 @@
 //! Exit codes: 0 done (whether or not an effect was found); 2 bad input (model, record, paths),
 //! named on stderr; 1 the workflow failed after reading its inputs.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use tendon_gap::{GapError, Options};
@@ -12,7 +12,8 @@ use tendon_gap::{GapError, Options};
 /// `tendon gap`.
 #[derive(Debug, clap::Args)]
 pub struct GapArgs {
-    /// Model file (e.g. sim-plant/models/sea_bench.yaml).
+    /// Model file (e.g. sim-plant/models/sea_bench.yaml; a relative path that does not exist here is
+    /// looked up in the share folder, so `sea_bench.yaml` works from an install too).
     #[arg(long)]
     pub model: PathBuf,
     /// Measured record: a CSV (header, `time` first, SI units) or a Tendon bag (folder or .mcap).
@@ -29,10 +30,22 @@ pub struct GapArgs {
     pub threads: usize,
 }
 
+/// `--model` as given when it exists, else the same path in the share folder (a source-tree path such
+/// as `sim-plant/models/x.yaml`, or a file name under the models folder).
+fn model_path(p: &Path) -> PathBuf {
+    if p.is_absolute() || p.exists() {
+        return p.to_path_buf();
+    }
+    let Ok(share) = tendon_share::Share::locate() else {
+        return p.to_path_buf();
+    };
+    [share.resolve(p), share.dir(tendon_share::Data::Models).join(p)].into_iter().find(|c| c.is_file()).unwrap_or_else(|| p.to_path_buf())
+}
+
 /// Run `tendon gap`.
 pub fn run(args: &GapArgs) -> ExitCode {
     let opts = Options { max_effects: args.max_effects, threads: args.threads, ..Options::default() };
-    match tendon_gap::run(&args.model, &args.measured, &args.out, &opts) {
+    match tendon_gap::run(&model_path(&args.model), &args.measured, &args.out, &opts) {
         Ok(rep) => {
             println!("model: {}", rep.model);
             println!("measured: {} ({} samples, {:.1} s)", rep.measured, rep.samples, rep.duration_s);

@@ -1,9 +1,8 @@
 //! The `tendon` command-line tool. `main.rs` only calls [`cli::main`]; each subcommand's logic is
-//! a library module so tests and other subcommands (a later `tendon experiment`) can call it.
+//! a library module (or its own crate: `tendon launch` is `tendon-launch`, `tendon experiment` is
+//! `tendon-experiments`) so tests and other subcommands can call it.
 
 pub mod bag;
 pub mod cli;
-pub mod experiment;
 pub mod gap;
-pub mod launch;
 pub mod ros;

@@ -91,7 +91,7 @@ fn duplicate_fully_qualified_names_are_rejected() {
         "cfg.yaml",
         "launch:\n  - node: {exec: ./ok.sh, name: plant, namespace: /a}\n  - node: {exec: ./ok.sh, name: plant, namespace: /b}\n",
     );
-    let cfg = tendon_cli::launch::load(&cfg, &[]).unwrap();
+    let cfg = tendon_launch::load(&cfg, &[]).unwrap();
     let labels: Vec<_> = cfg.nodes.iter().map(|n| n.label.as_str()).collect();
     assert_eq!(labels, ["/a/plant", "/b/plant"]);
 }

@@ -6,7 +6,7 @@ mod common;
 use std::time::Duration;
 
 use common::*;
-use tendon_cli::launch::{self, ExitKind, LaunchOptions, StopReason};
+use tendon_launch::{self as launch, ExitKind, LaunchOptions, StopReason};
 
 const T: Duration = Duration::from_secs(20);
 

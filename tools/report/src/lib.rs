@@ -1,8 +1,9 @@
 //! Experiment results (`results.json`) and PNG charts.
 //!
-//! `results.json` is `{"experiment": name, "figures": [{"name", "value", "unit", "target", "holds"}], ...}`:
+//! `results.json` is `{"experiment": name, "figures": [{"name", "value", "unit", "target", "holds", "source"}], ...}`:
 //! one entry per figure a paper (or an issue) states, with the target written out so a reader need not
-//! look it up, and whether this run met it. Extra keys (`notes`, `data`) carry context; readers ignore them.
+//! look it up, whether this run met it, and where the target comes from (`source`; and `paper`, the
+//! paper's own value, where it states one). Extra keys (`notes`, `data`) carry context; readers ignore them.
 
 pub mod plot;
 
@@ -92,6 +93,12 @@ pub struct Figure {
     pub unit: String,
     pub target: String,
     pub holds: bool,
+    /// Where the target comes from: a paper's table, figure or equation, or "ours: <reason>".
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub source: String,
+    /// The paper's own value of this figure, where it states one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper: Option<f64>,
 }
 
 /// The results of one experiment run.
@@ -124,6 +131,8 @@ impl Results {
             unit: unit.to_string(),
             target: target.describe(unit),
             holds,
+            source: String::new(),
+            paper: None,
         });
         holds
     }
@@ -136,6 +145,8 @@ impl Results {
             unit: unit.to_string(),
             target: target.to_string(),
             holds: holds && value.is_finite(),
+            source: String::new(),
+            paper: None,
         });
     }
 

@@ -25,7 +25,9 @@ use tendon_msgs::{
     time_to_ns,
 };
 
-use super::{Chart, Ctx, Experiment, Results, Series, StackRun, Target};
+use crate::args;
+use crate::targets::{flag, Record};
+use crate::{Chart, Ctx, Experiment, Results, Series, StackRun};
 
 pub const EXPERIMENTS: &[Experiment] = &[
     Experiment {
@@ -33,24 +35,55 @@ pub const EXPERIMENTS: &[Experiment] = &[
         issue: 7,
         about: "seed 002 Figs. 9-11: pronk/trot 1-4 Hz x S1/S2/S3 (Table I): speed, peak height, COT, speed-vs-f fit",
         run: sweep,
+        figures: &[
+            "trot_speed_fit_r2",
+            "trot_speed_fit_slope",
+            "max_trot_speed",
+            "best_trot_cot",
+            "stiffness_effect_4hz",
+            "max_stiffness_effect",
+            "pronk_s1_3hz_height_gain",
+            "pronk_s1_4hz_height_gain",
+            "fastest_variant_changes",
+        ],
     },
     Experiment {
         name: "quadruped_de_fit",
         issue: 7,
         about: "seed 002 §V-D: differential evolution recovers a hidden leg damping from measured runs (within 10 %)",
         run: de_fit,
+        figures: &["replay_vs_stack", "fitted_damping", "fitted_damping_error", "fit_cost"],
     },
     Experiment {
         name: "cpg_gait_switch",
         issue: 7,
         about: "seed 002 §III: CPG pronk -> trot switch while running (scheduled and from rclpy); α_φ settling, gait diagram",
         run: gait_switch,
+        figures: &[
+            "eq6_settle",
+            "switch_settle_alpha1",
+            "switch_settle_alpha1_vs_theory",
+            "worst_switch_alpha1",
+            "random_start_1hz_alpha1",
+            "random_start_4hz_alpha1",
+            "smallest_alpha",
+            "worst_switch_alpha_min",
+            "random_start_4hz_alpha_min",
+            "switch_settle_alpha_min",
+            "phases_in_range",
+            "max_phase_increment",
+            "rclpy_received_at",
+            "rclpy_pronk_error_before",
+            "rclpy_trot_error_after",
+            "rclpy_switch_settle_alpha1",
+        ],
     },
     Experiment {
         name: "quadruped_stiffness_schedule",
         issue: 7,
         about: "seed 002 §VI-C: leg variant scheduled by gait frequency (sweep table) vs the three fixed variants, 4 -> 3 Hz trot",
         run: stiffness_schedule,
+        figures: &["speed_after_vs_best_fixed", "final_variant_is_best", "speed_before_vs_best_fixed", "gain_over_s3", "leg_change_delay"],
     },
 ];
 
@@ -168,8 +201,8 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
     for v in LegVariant::ALL {
         let pts: Vec<(f64, f64)> = FREQS.iter().filter_map(|&f| get(v.label(), "trot", f).map(|x| (f, x.average_speed_m_per_s))).collect();
         if let Some(fit) = linear_fit(&pts) {
-            r.check(&format!("trot_speed_fit_r2_{}", v.label()), fit.r_squared, "", Target::AtLeast(0.8));
-            r.check(&format!("trot_speed_fit_slope_{}", v.label()), fit.slope, "m/s per Hz", Target::AtLeast(0.0));
+            r.record_with("trot_speed_fit_r2", fit.r_squared, args![variant = v.label()])?;
+            r.record_with("trot_speed_fit_slope", fit.slope, args![variant = v.label()])?;
             r.data(
                 &format!("trot_speed_fit_{}", v.label()),
                 serde_json::json!({"slope_m_per_s_per_hz": fit.slope, "intercept_m_per_s": fit.intercept, "r_squared": fit.r_squared}),
@@ -188,10 +221,10 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
             }
         }
     }
-    r.check("max_trot_speed_m_per_s", max_speed.0, "m/s", Target::WithinRel { center: 0.52, rel: 0.25 });
+    r.record("max_trot_speed", max_speed.0)?;
     r.note(format!("fastest trot {} ({:.3} m/s); the paper's robot: 0.52 m/s (4.4 body lengths/s)", max_speed.1, max_speed.0));
     // Mechanical positive power (simulation metric) is below the electrical power the robot's 3.2 uses.
-    r.check("best_trot_cot_mechanical", best_cot.0, "", Target::AtMost(3.2));
+    r.record("best_trot_cot", best_cot.0)?;
     r.note(format!(
         "lowest trot COT {} = {:.2} (mechanical, positive servo power); the paper's 3.2 is the robot's electrical COT (5 V x current), \
          which includes motor and driver losses, so the simulated COT must lie below it (the paper's Fig. 11 uses different scales too)",
@@ -219,24 +252,23 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
             best_effect = (e, f);
         }
         if f == 4.0 {
-            r.check("stiffness_effect_trot_4hz_speed_pct", s, "%", Target::AtLeast(10.0));
+            r.record("stiffness_effect_4hz", s)?;
             r.note(format!(
                 "at 4 Hz the paper's robot: best leg 37.1 % faster and 62.0 % lower COT than the worst; here speed {s:.1} %, COT {c:.1} %"
             ));
         }
     }
     r.data("stiffness_effect_by_frequency", serde_json::Value::Object(effects));
-    r.check("max_stiffness_effect_pct", best_effect.0, "%", Target::AtLeast(10.0));
+    r.record("max_stiffness_effect", best_effect.0)?;
 
     // Pronking: S1 resonates at 3 Hz (paper, Fig. 9); at 4 Hz the knee servo cannot keep up.
     if let (Some(p3), Some(p4)) = (get("S1", "pronk", 3.0), get("S1", "pronk", 4.0)) {
-        r.check("pronk_s1_3hz_height_gain_m", p3.mean_peak_height_m - p3.standing_height_m, "m", Target::AtLeast(0.002));
-        r.check(
-            "pronk_s1_4hz_height_gain_m",
+        r.record("pronk_s1_3hz_height_gain", p3.mean_peak_height_m - p3.standing_height_m)?;
+        r.record_with(
+            "pronk_s1_4hz_height_gain",
             p4.mean_peak_height_m - p4.standing_height_m,
-            "m",
-            Target::AtMost(p3.mean_peak_height_m - p3.standing_height_m),
-        );
+            args![gain_3hz = p3.mean_peak_height_m - p3.standing_height_m],
+        )?;
     }
     // Best variant per trot frequency (the paper: it changes with frequency) — the stiffness schedule's input.
     let mut best_by_f = Vec::new();
@@ -249,7 +281,7 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
     }
     let distinct: std::collections::BTreeSet<String> =
         best_by_f.iter().filter_map(|b| b["fastest_variant"].as_str().map(String::from)).collect();
-    r.figure("fastest_variant_changes_with_frequency", distinct.len() as f64, "variants", "> 1 (paper §VI-C)", distinct.len() > 1);
+    r.record("fastest_variant_changes", distinct.len() as f64)?;
     r.data("fastest_trot_variant_by_frequency", serde_json::Value::Array(best_by_f));
     r.data("table", serde_json::to_value(&rows)?);
     std::fs::write(ctx.out.join("sweep_table.json"), serde_json::to_string_pretty(&rows)?).context("sweep_table.json")?;
@@ -388,7 +420,7 @@ fn de_fit(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let (_, end_x) = replay(with_damping(hidden), init, &m.commands, m.f_hz).context("replay failed")?;
         replay_err = replay_err.max((end_x - m.end_x_m).abs());
     }
-    r.check("replay_vs_stack_end_position_error_m", replay_err, "m", Target::AtMost(1e-9));
+    r.record("replay_vs_stack", replay_err)?;
 
     // Cost: the paper's percentage errors of average velocity (trot) and peak height (pronk).
     let cost = |x: &[f64]| -> f64 {
@@ -411,9 +443,9 @@ fn de_fit(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let fit_wall = t0.elapsed().as_secs_f64();
     let fitted = res.best[0];
     let rel = 100.0 * (fitted - hidden).abs() / hidden;
-    r.check("fitted_damping_nm_s_per_rad", fitted, "N m s/rad", Target::WithinRel { center: hidden, rel: 0.10 });
-    r.check("fitted_damping_error_pct", rel, "%", Target::AtMost(10.0));
-    r.check("fit_cost_pct", res.best_cost, "%", Target::AtMost(1.0));
+    r.record_with("fitted_damping", fitted, args![hidden = hidden])?;
+    r.record("fitted_damping_error", rel)?;
+    r.record("fit_cost", res.best_cost)?;
     r.note(format!(
         "hidden damping {hidden} N m s/rad on S1's series and parallel springs; DE/rand/1/bin, population {}, {} generations, {} evaluations \
          (each: 3 runs x 3 s in-process) in {fit_wall:.1} s; bounds [{}, {}]",
@@ -525,12 +557,12 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
             break;
         }
     }
-    r.check("eq6_duty_factor_99pct_settle_s", d99, "s", Target::AtMost(1.0));
+    r.record("eq6_settle", d99)?;
     r.note("seed 002 §III says α_p = 10 keeps eq. (6)'s settling within a second: that holds (analytic ln(100)/10 = 0.46 s)");
     // Issue 7 asks a gait switch (the phases) to settle within 1 s; with the paper's α_φ = 1 the phase
     // differences relax at 4 α_φ = 4 /s (all-to-all coupling of 4 oscillators), so ≥ ln(π/0.05)/4 = 1.03 s.
-    r.check("gait_switch_phase_settle_s_alpha1", settle, "s", Target::AtMost(1.0));
-    r.check("gait_switch_phase_settle_s_alpha1_vs_theory", settle, "s", Target::Between(1.03, 1.75));
+    r.record("switch_settle_alpha1", settle)?;
+    r.record("switch_settle_alpha1_vs_theory", settle)?;
     r.note(format!(
         "phase settling (max pair error ≤ {tol} rad) after a pronk -> trot switch: {settle:.2} s with the paper's α_φ = 1. \
          Eq. (1) as printed: φ in rad (2πf, wrapped into [0, 2π)), α_φ = 1 rad/s, c_ij = 1 − δ_ij, summed over j: the phase \
@@ -548,16 +580,16 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let cycles_at = |rep: &cpg::convergence::ConvergenceReport, f: f64| {
         rep.worst_random_start_cycles.iter().find(|x| x.0 == f).map_or(f64::NAN, |x| x.1)
     };
-    r.check("worst_switch_any_gait_pair_s_alpha1", paper.worst_switch_s, "s", Target::AtMost(1.0));
-    r.check("random_start_worst_cycles_1hz_alpha1", cycles_at(&paper, 1.0), "cycles", Target::AtMost(5.0));
-    r.check("random_start_worst_cycles_4hz_alpha1", cycles_at(&paper, 4.0), "cycles", Target::AtMost(5.0));
+    r.record("worst_switch_alpha1", paper.worst_switch_s)?;
+    r.record("random_start_1hz_alpha1", cycles_at(&paper, 1.0))?;
+    r.record("random_start_4hz_alpha1", cycles_at(&paper, 4.0))?;
     let switch_only = cpg::convergence::smallest_alpha(&base, &[], 0, seed, tol, 1.0, f64::INFINITY, 1.0, 0.05);
     let min = cpg::convergence::smallest_alpha(&base, &FREQS, starts, seed, tol, 1.0, 5.0, 1.0, 0.05)
         .context("no α_φ ≤ 10 meets a 1 s switch and 5-cycle convergence")?;
     let a_min = (min.phase_coupling_gain_per_s * 100.0).round() / 100.0;
-    r.figure("smallest_alpha_phi_meeting_both_targets", a_min, "rad/s", "exists in [1, 10] (reported)", true);
-    r.check("worst_switch_any_gait_pair_s_alpha_min", min.worst_switch_s, "s", Target::AtMost(1.0));
-    r.check("random_start_worst_cycles_4hz_alpha_min", cycles_at(&min, 4.0), "cycles", Target::AtMost(5.0));
+    r.record("smallest_alpha", a_min)?;
+    r.record("worst_switch_alpha_min", min.worst_switch_s)?;
+    r.record("random_start_4hz_alpha_min", cycles_at(&min, 4.0))?;
     r.data("convergence_alpha1", serde_json::to_value(&paper)?);
     r.data("convergence_alpha_min", serde_json::to_value(&min)?);
     if let Some(s) = &switch_only {
@@ -582,7 +614,7 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let (am, pm) = args(&format!("{a_min}"));
     let run_m = ctx.launch("switch_alpha_min", "quadruped_pronk.yaml", &am, &pm)?;
     let cpg_m: Vec<CpgState> = run_m.messages("/quadruped/cpg_state")?;
-    r.check("gait_switch_phase_settle_s_alpha_min", settle_after(&cpg_m, t_switch, tol), "s", Target::AtMost(1.0));
+    r.record("switch_settle_alpha_min", settle_after(&cpg_m, t_switch, tol))?;
 
     // Phases stay in [0, 2π) and never jump (|Δφ| per 10 ms tick ≤ (2π f + 3 α_φ) dt).
     let mut worst_jump: f64 = 0.0;
@@ -594,8 +626,8 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
             worst_jump = worst_jump.max(((b - a + PI).rem_euclid(TAU) - PI).abs());
         }
     }
-    r.figure("phases_in_0_2pi", if in_range { 1.0 } else { 0.0 }, "", "all samples in [0, 2π)", in_range);
-    r.check("max_phase_increment_rad", worst_jump, "rad", Target::AtMost((TAU * 2.0 + 3.0) * 0.01 + 1e-9));
+    r.record("phases_in_range", flag(in_range))?;
+    r.record_with("max_phase_increment", worst_jump, args![bound = (TAU * 2.0 + 3.0) * 0.01 + 1e-9])?;
 
     // The switch sent live from rclpy (examples/rclpy/cpg_switch_gait.py), when a Python with rclpy exists.
     let mut rclpy_err: Vec<(f64, f64)> = Vec::new();
@@ -640,10 +672,10 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
             }
             let (before, nb) = max_error_between(&st, &PRONK_THETA, t0, t_sw);
             let (later, na) = max_error_between(&st, &TROT_THETA, t_sw + after, t_end + 1.0);
-            r.check("rclpy_switch_received_at_s", t_sw - t0, "s", Target::AtLeast(send_at));
-            r.check("rclpy_pronk_phase_error_before_switch_rad", before, "rad", Target::AtMost(tol));
-            r.check("rclpy_trot_phase_error_from_2s_after_switch_rad", later, "rad", Target::AtMost(tol));
-            r.check("rclpy_switch_phase_settle_s_alpha1", settle_after(&st, t_sw, tol), "s", Target::Between(1.03, 1.75));
+            r.record_with("rclpy_received_at", t_sw - t0, args![send_at = send_at])?;
+            r.record_with("rclpy_pronk_error_before", before, args![tol = tol])?;
+            r.record_with("rclpy_trot_error_after", later, args![tol = tol])?;
+            r.record("rclpy_switch_settle_alpha1", settle_after(&st, t_sw, tol))?;
             r.note(format!(
                 "rclpy: GaitCommand sent at simulated {send_at} s, seen by cpg_node at {:.2} s; before it the phases held ψ_pronk within \
                  {before:.2e} rad ({nb} samples), from {after} s after it ψ_trot within {later:.4} rad ({na} samples)",
@@ -735,18 +767,12 @@ fn stiffness_schedule(ctx: &mut Ctx) -> anyhow::Result<Results> {
     if let Some(c) = run.summary("plant").and_then(|s| s.get("leg_changes")) {
         r.data("plant_leg_changes", c.clone());
     }
-    r.check("scheduled_speed_after_vs_best_fixed_rel_error", (sa - best_after.2).abs() / best_after.2, "", Target::AtMost(0.10));
-    r.figure(
-        "scheduled_final_variant_is_best_fixed_at_3hz",
-        if final_variant == best_after.0 { 1.0 } else { 0.0 },
-        "",
-        &format!("= {} (fastest fixed variant at {f1} Hz)", best_after.0),
-        final_variant == best_after.0,
-    );
-    r.check("scheduled_speed_before_vs_best_fixed_rel_error", (sb - best_before.1).abs() / best_before.1, "", Target::AtMost(0.10));
-    r.check("scheduled_gain_over_keeping_s3_pct", 100.0 * (sa / s3.2 - 1.0), "%", Target::AtLeast(10.0));
+    r.record("speed_after_vs_best_fixed", (sa - best_after.2).abs() / best_after.2)?;
+    r.record_with("final_variant_is_best", flag(final_variant == best_after.0), args![best = best_after.0, f1 = f1])?;
+    r.record("speed_before_vs_best_fixed", (sb - best_before.1).abs() / best_before.1)?;
+    r.record("gain_over_s3", 100.0 * (sa / s3.2 - 1.0))?;
     let delay = chosen_at.as_ref().map_or(f64::INFINITY, |c| c.0 - t_sw);
-    r.check("leg_change_after_frequency_change_s", delay, "s", Target::AtMost(1.0));
+    r.record("leg_change_delay", delay)?;
     r.note(format!(
         "trot {f0} Hz on S3, {f1} Hz from {t_sw} s; speed over [{}, {}) s and [{}, {dur}] s. Fixed: {}. Scheduled: {sb:.3} -> {sa:.3} m/s, \
          changed to {} at {:.2} s (f steady for 0.3 s after eq. (6)'s ramp); best fixed after: {} {:.3} m/s.",

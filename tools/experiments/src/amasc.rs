@@ -20,7 +20,9 @@ use std::f64::consts::TAU;
 use anyhow::{bail, Context as _};
 use tendon_msgs::msg::{AmascImpedance, AmascState, AmascStatus};
 
-use super::{Chart, Ctx, Experiment, Results, Series, StackRun, Target};
+use crate::args;
+use crate::targets::{flag, Record};
+use crate::{Chart, Ctx, Experiment, Results, Series, StackRun};
 
 pub const EXPERIMENTS: &[Experiment] = &[
     Experiment {
@@ -28,36 +30,42 @@ pub const EXPERIMENTS: &[Experiment] = &[
         issue: 4,
         about: "§4.1 / Fig. 12: simulated load cell, 3-term, 14-term and eq. (11) fits; a1 recovery (pure, no stack)",
         run: static_fit,
+        figures: &["error_three_term", "error_14_term", "seeds_ordered", "a1_recovered"],
     },
     Experiment {
         name: "amasc_step",
         issue: 4,
         about: "Fig. 13(a): set-point step with K* = K_eff; motor command tracks x2* (x1* = x2*)",
         run: step,
+        figures: &["motor_target_equals_setpoint", "tuned_every_tick", "motor_final_error", "motor_rise_time", "leg_final_error"],
     },
     Experiment {
         name: "amasc_bode",
         issue: 4,
         about: "Fig. 13(b): leg/motor position FRF (motor imposed) at three pretensions; resonance vs sqrt(K_eff/M2)",
         run: bode,
+        figures: &["natural_frequency"],
     },
     Experiment {
         name: "amasc_impedance_ratio",
         issue: 4,
         about: "Fig. 14 / seed 000 Fig. 10: actual/desired impedance, leg imposed 0.5-50 Hz, K* = K_eff, 2 K_eff, 0.5 K_eff",
         run: impedance_ratio,
+        figures: &["tuned_magnitude_error", "tuned_phase_error", "frequency_points", "mistuned_low_frequency", "mistuned_high_frequency"],
     },
     Experiment {
         name: "amasc_stiffness_tracking",
         issue: 4,
         about: "K* stepped across and beyond the range: achieved K_eff vs K*, emulated low-frequency impedance",
         run: stiffness_tracking,
+        figures: &["inversion_error", "rclpy_inversion_error", "emulated_impedance", "emulating"],
     },
     Experiment {
         name: "amasc_motor_work",
         issue: 4,
         about: "seed 000 III-B: motor work per cycle at 3 Hz, tuned vs mistuned",
         run: motor_work,
+        figures: &["work_tuned_over_stiff", "work_tuned_over_soft", "work_tuned_over_spring_energy"],
     },
 ];
 
@@ -243,20 +251,15 @@ fn impedance_ratio(ctx: &mut Ctx) -> anyhow::Result<Results> {
         if run.factor == 1.0 {
             let worst_mag = run.rows.iter().map(|x| (x.1 - 1.0).abs()).fold(0.0, f64::max);
             let worst_ph = run.rows.iter().map(|x| x.2.abs()).fold(0.0, f64::max);
-            r.check("tuned: worst |Z/Z*| - 1 over 0.5-50 Hz", worst_mag, "", Target::AtMost(0.03));
-            r.check("tuned: worst |phase| over 0.5-50 Hz", worst_ph, "deg", Target::AtMost(3.0));
-            r.check("frequency points (log-spaced 0.5-50 Hz)", run.rows.len() as f64, "", Target::AtLeast(12.0));
+            r.record("tuned_magnitude_error", worst_mag)?;
+            r.record("tuned_phase_error", worst_ph)?;
+            r.record("frequency_points", run.rows.len() as f64)?;
         } else {
             let lo = run.rows.first().map_or(f64::NAN, |x| x.1);
             let hi = run.rows.last().map_or(f64::NAN, |x| x.1);
             let hf = run.k_phys / run.k_star;
-            r.check(&format!("K* = {} K_eff: |Z/Z*| at 0.5 Hz", run.factor), lo, "", Target::Within { center: 1.0, tol: 0.05 });
-            r.check(
-                &format!("K* = {} K_eff: |Z/Z*| at 50 Hz (tends to K_eff/K*)", run.factor),
-                hi,
-                "",
-                Target::WithinRel { center: hf, rel: 0.10 },
-            );
+            r.record_with("mistuned_low_frequency", lo, args![factor = run.factor])?;
+            r.record_with("mistuned_high_frequency", hi, args![factor = run.factor, k_eff_over_k_star = hf])?;
         }
     }
     r.note(format!(
@@ -315,8 +318,8 @@ fn bode(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let f_pred = (k_small / LEG_MASS_KG).sqrt() / TAU;
         let f_pred_fit = (k_fit / LEG_MASS_KG).sqrt() / TAU;
         let (f_peak, _) = rows.iter().map(|(f, h)| (*f, mag_deg(*h).0)).fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-        r.check(&format!("x3 = {x3} m: natural frequency vs sqrt(K_eff/M2)"), f_n, "Hz", Target::WithinRel { center: f_pred, rel: 0.05 });
-        r.data(&format!("{label}"), serde_json::json!({
+        r.record_with("natural_frequency", f_n, args![x3 = x3, f_pred = f_pred])?;
+        r.data(&label, serde_json::json!({
             "k_eff_small_signal_n_per_m": k_small,
             "k_eff_three_term_law_n_per_m": k_fit,
             "natural_frequency_fit_hz": f_n,
@@ -360,7 +363,9 @@ fn step(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let run = launch(ctx, "step", CONFIG, &[("sim_duration_s", s(dur)), ("initial_pretension_m", s(X3_M))], &params)?;
     let st = states(&run)?;
     let status: Vec<AmascStatus> = run.messages("/amasc/status")?;
-    let imp: Vec<AmascImpedance> = run.messages("/amasc/impedance")?;
+    let mut imp: Vec<AmascImpedance> = run.messages("/amasc/impedance")?;
+    // By stamp, not by the recorder's arrival order.
+    imp.sort_by_key(|i| tendon_msgs::time_to_ns(&i.header.stamp));
     let n = status.len().min(imp.len());
     if n < 100 {
         bail!("only {n} status/impedance messages");
@@ -375,11 +380,11 @@ fn step(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let last = st.last().context("no state")?;
     let rise = st.iter().find(|s| t_s(s) > STEP_AT_S && s.motor_position_m >= 0.9 * STEP_M).map(|s| t_s(s) - STEP_AT_S);
     let overshoot = st.iter().map(|s| s.leg_position_m).fold(f64::MIN, f64::max) / STEP_M - 1.0;
-    r.check("max |x1* - x2*| over the run (K* = K_eff)", worst, "m", Target::AtMost(1e-9));
-    r.figure("law status tuned at every tick", if tuned { 1.0 } else { 0.0 }, "", "true", tuned);
-    r.check("motor position error at the end |x1 - x2*|", (last.motor_position_m - STEP_M).abs(), "m", Target::AtMost(1e-4));
-    r.check("motor 90% rise time", rise.unwrap_or(f64::NAN), "s", Target::AtMost(0.15));
-    r.check("leg position error at the end |x2 - x2*|", (last.leg_position_m - STEP_M).abs(), "m", Target::AtMost(0.1 * STEP_M));
+    r.record("motor_target_equals_setpoint", worst)?;
+    r.record("tuned_every_tick", flag(tuned))?;
+    r.record("motor_final_error", (last.motor_position_m - STEP_M).abs())?;
+    r.record("motor_rise_time", rise.unwrap_or(f64::NAN))?;
+    r.record_with("leg_final_error", (last.leg_position_m - STEP_M).abs(), args![tenth_of_step = 0.1 * STEP_M])?;
     r.data("leg_overshoot_fraction", overshoot);
     r.data("k_eff_law_n_per_m", status.last().map(|s| s.k_eff_n_per_m));
     r.note(format!(
@@ -451,9 +456,9 @@ fn motor_work(ctx: &mut Ctx) -> anyhow::Result<Results> {
     }
     let spring = 0.5 * k_eff * LEG_AMPLITUDE_M * LEG_AMPLITUDE_M;
     r.data("peak_spring_energy_j", spring);
-    r.check("tuned gross motor work / K* = 2 K_eff gross work", gross[0] / gross[1], "", Target::AtMost(0.02));
-    r.check("tuned gross motor work / K* = 0.5 K_eff gross work", gross[0] / gross[2], "", Target::AtMost(0.02));
-    r.check("tuned gross motor work per cycle / peak spring energy 1/2 K_eff A^2", gross[0] / spring, "", Target::AtMost(0.01));
+    r.record("work_tuned_over_stiff", gross[0] / gross[1])?;
+    r.record("work_tuned_over_soft", gross[0] / gross[2])?;
+    r.record("work_tuned_over_spring_energy", gross[0] / spring)?;
     r.note(format!(
         "Leg imposed, {f} Hz, {LEG_AMPLITUDE_M} m, x3 = {X3_M} m, {cycles} cycles after {settle} s. The tuned motor only fights the 1 ms hold of the \
          spring cancellation; mistuned, it moves x1 = (1 - K*/K_eff) x2 against its own friction B1."
@@ -517,7 +522,7 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             worst = worst.max(e.abs());
             rows.push(serde_json::json!({"k_star_n_per_m": k, "achieved_n_per_m": sample.small_signal_stiffness_n_per_m, "x3_m": sample.pretension_m, "error": e}));
         }
-        r.check(&format!("{label} inversion: worst |K_eff/K* - 1| after settling"), worst, "", Target::AtMost(0.05));
+        r.record_with("inversion_error", worst, args![inversion = label])?;
         r.data(&format!("{label}_rows"), rows);
         results.push((label, st));
     }
@@ -572,7 +577,7 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
                 worst = worst.max(e.abs());
                 rows.push(serde_json::json!({"k_star_n_per_m": k, "received_at_s": changes[pos].0, "achieved_n_per_m": sample.small_signal_stiffness_n_per_m, "error": e}));
             }
-            r.check("rclpy steps, closed-form inversion: worst |K_eff/K* - 1| after settling", worst, "", Target::AtMost(0.05));
+            r.record("rclpy_inversion_error", worst)?;
             r.data("rclpy_rows", rows);
         }
         None => {
@@ -624,8 +629,8 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let fe: Vec<f64> = st.iter().map(|s| s.spring_force_n).collect();
         let z = cdiv(harmonic(&t, &fe, f, 1.0, 3.0), harmonic(&t, &x2, f, 1.0, 3.0));
         let (m, ph) = mag_deg((z.0 / k, z.1 / k));
-        r.check(&format!("K* = {k} N/m (out of range): |Z/K*| at {f} Hz"), m, "", Target::Within { center: 1.0, tol: 0.05 });
-        r.figure(&format!("K* = {k} N/m: set-point law reports emulating"), if emulating { 1.0 } else { 0.0 }, "", "true", emulating);
+        r.record_with("emulated_impedance", m, args![k = k, f = f])?;
+        r.record_with("emulating", flag(emulating), args![k = k])?;
         r.data(&format!("{label}_phase_deg"), ph);
         r.data(&format!("{label}_pretension_m"), st.last().map(|s| s.pretension_m));
     }
@@ -661,15 +666,15 @@ fn static_fit(ctx: &mut Ctx) -> anyhow::Result<Results> {
         }
         last = Some((data, f));
     }
-    r.check("mean |error| 3-term fit (hysteresis, noise 0.5 N)", m3, "N", Target::AtLeast(m14));
-    r.check("mean |error| 14-term fit", m14, "N", Target::AtLeast(mp));
+    r.record_with("error_three_term", m3, args![error_14_term = m14])?;
+    r.record_with("error_14_term", m14, args![error_pulley = mp])?;
     r.data("mean_abs_error_pulley_n", mp);
-    r.check("seeds with Fig. 12(d) ordering pulley < 14-term < 3-term", ordered as f64, "", Target::AtLeast(seeds as f64));
+    r.record_with("seeds_ordered", f64::from(ordered), args![seeds = seeds as f64])?;
     // a1 from data without hysteresis.
     let data = LoadCellExperiment { hysteresis: false, noise_std_n: 0.5, seed: 7, ..LoadCellExperiment::default() }.run(&spring)?;
     let fit = PulleyFit::fit(&data, PulleyGeometry::TABLE_2, 1)?;
     let a1 = fit.coefficients.get(1).copied().unwrap_or(f64::NAN);
-    r.check("a1 recovered by the eq. (11) fit (no hysteresis)", a1, "N/m", Target::WithinRel { center: 3000.0, rel: 0.02 });
+    r.record("a1_recovered", a1)?;
     r.data("three_term_fit", last.as_ref().map(|(_, f)| f.three_term));
     r.note(format!(
         "Simulated load cell: x3 0-0.12 m (13 settings), deflection cycle ±0.06 m in 5 mm steps, noise 0.5 N, pretension friction 75 N/m x3 \

@@ -15,6 +15,7 @@
 //! exited early (except an `on_exit: shutdown` node with 0), and none needed SIGKILL. A node with
 //! `required: false` may exit early with any status: that is reported but does not fail the launch.
 
+pub mod command;
 mod config;
 mod error;
 mod params;

@@ -24,7 +24,9 @@ use tendon_msgs::{
     time_to_ns,
 };
 
-use super::{Chart, Ctx, Experiment, Results, Series, StackRun, Target};
+use crate::args;
+use crate::targets::{flag, Record};
+use crate::{Chart, Ctx, Experiment, Results, Series, StackRun};
 
 pub const EXPERIMENTS: &[Experiment] = &[
     Experiment {
@@ -32,24 +34,63 @@ pub const EXPERIMENTS: &[Experiment] = &[
         issue: 6,
         about: "seed 001 §4.3: AMASC hopper hopping in place 60 s: apex within 5 % of the command, pitch within ±5°, COT",
         run: in_place,
+        figures: &[
+            "simulated_time",
+            "hops",
+            "apex_error",
+            "apex_mean",
+            "pitch_max",
+            "stance_mean",
+            "drift",
+            "work_per_s",
+            "lockstep_speed",
+            "cot",
+            "cot_net",
+        ],
     },
     Experiment {
         name: "hopper_running",
         issue: 6,
         about: "seed 001 §4.3: running 1.0 -> 0.5 -> 1.5 m/s commanded from rclpy: within 0.05 m/s within 5 hops, no fall",
         run: running,
+        figures: &["no_fall", "speed_error", "hops_to_settle", "stride_speed", "body_speed_error", "pitch_max", "cot", "cot_net"],
     },
     Experiment {
         name: "hopper_fig16",
         issue: 6,
         about: "seed 001 Fig. 16: same Raibert controller, AMASC vs ideal knee spring at 1 m/s: hop height, stride",
         run: fig16,
+        figures: &[
+            "stable",
+            "apex",
+            "stride",
+            "speed",
+            "apex_amasc_minus_ideal_paper_law",
+            "stride_amasc_minus_ideal_paper_law",
+            "apex_amasc_minus_ideal_loss_estimate",
+            "stride_amasc_minus_ideal_loss_estimate",
+            "cot",
+            "cot_net",
+        ],
     },
     Experiment {
         name: "hopper_terrain",
         issue: 6,
         about: "seed 001 §2: rigid (1e6) -> soft (3e4 N/m) ground without / with terrain adaptation: stance, hop height",
         run: terrain,
+        figures: &[
+            "no_fall",
+            "rigid_stance",
+            "rigid_apex",
+            "soft_stance_change",
+            "soft_apex_change",
+            "adapted_stance_change",
+            "adapted_apex_change",
+            "unadapted_change",
+            "cot",
+            "cot_net",
+            "lockstep_speed",
+        ],
     },
 ];
 
@@ -173,12 +214,12 @@ fn fell(v: &serde_json::Value) -> Option<String> {
 }
 
 /// COT and the run's energy figures into `r`.
-fn report_energy(r: &mut Results, label: &str, run: &StackRun) {
+fn report_energy(r: &mut Results, label: &str, run: &StackRun) -> anyhow::Result<()> {
     let sum = plant_summary(run);
     let cot = num(&sum, "cost_of_transport");
     if cot.is_finite() {
-        r.figure(&format!("{label}: mechanical cost of transport W+/(M g d)"), cot, "", "reported", true);
-        r.figure(&format!("{label}: net cost of transport W/(M g d)"), num(&sum, "cost_of_transport_net"), "", "reported", true);
+        r.record_with("cot", cot, args![label = label])?;
+        r.record_with("cot_net", num(&sum, "cost_of_transport_net"), args![label = label])?;
     } else {
         r.note(format!(
             "{label}: cost of transport undefined (distance {} m); positive actuator work {} J",
@@ -188,6 +229,7 @@ fn report_energy(r: &mut Results, label: &str, run: &StackRun) {
     }
     r.data(&format!("{label}_plant_summary"), sum);
     r.data(&format!("{label}_raibert_summary"), run.summary("raibert").cloned().unwrap_or(serde_json::Value::Null));
+    Ok(())
 }
 
 fn every<T: Clone>(v: &[T], n: usize) -> Vec<T> {
@@ -227,23 +269,17 @@ fn in_place(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let worst = settled.iter().map(|h| ((h.apex_m - APEX_M) / APEX_M).abs()).fold(0.0, f64::max);
     let pitch = st.iter().map(|m| m.body_pitch_rad.abs()).fold(0.0, f64::max).to_degrees();
     let t_end = st.last().map_or(0.0, t_s);
-    r.check("simulated time without a fall", t_end, "s", Target::AtLeast(dur - 1e-3));
-    r.check("hops in 60 s", all.len() as f64, "", Target::AtLeast(100.0));
-    r.check("apex height: worst |error| / command after 5 s", worst, "", Target::AtMost(0.05));
-    r.figure("apex height: mean after 5 s", mean(settled.iter().map(|h| h.apex_m)), "m", &format!("command {APEX_M} m"), true);
-    r.check("body pitch: max |pitch| over the run", pitch, "deg", Target::AtMost(5.0));
-    r.figure("stance duration: mean after 5 s", mean(settled.iter().map(|h| h.stance_s)), "s", "reported", true);
-    r.figure("drift: final body x", num(&sum, "distance_m"), "m", "reported", true);
+    r.record_with("simulated_time", t_end, args![end_s = dur - 1e-3])?;
+    r.record("hops", all.len() as f64)?;
+    r.record("apex_error", worst)?;
+    r.record_with("apex_mean", mean(settled.iter().map(|h| h.apex_m)), args![apex_m = APEX_M])?;
+    r.record("pitch_max", pitch)?;
+    r.record("stance_mean", mean(settled.iter().map(|h| h.stance_s)))?;
+    r.record("drift", num(&sum, "distance_m"))?;
     let work_per_s = num(&sum, "actuator_positive_work_j") / dur;
-    r.figure("positive actuator work per second (in place: COT is undefined, d ≈ 0)", work_per_s, "W", "reported", true);
-    r.figure(
-        "lockstep speed (plant + raibert + set-point law, 3 processes, recorded)",
-        num(&sum, "lockstep_speed_x_realtime"),
-        "x real time",
-        "> 1 at 1 kHz",
-        num(&sum, "lockstep_speed_x_realtime") > 1.0,
-    );
-    report_energy(&mut r, "amasc", &run);
+    r.record("work_per_s", work_per_s)?;
+    r.record("lockstep_speed", num(&sum, "lockstep_speed_x_realtime"))?;
+    report_energy(&mut r, "amasc", &run)?;
     r.data("hops", &settled);
     r.note("AMASC knee (running springs), Raibert law defaults (γ = 0.5 loss estimate), rigid ground, 1 kHz control, 10 kHz plant.");
 
@@ -323,13 +359,7 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let all = hops(&st);
     let sum = plant_summary(&run);
     let t_end = st.last().map_or(0.0, t_s);
-    r.figure(
-        "no fall",
-        if fell(&sum).is_none() && t_end >= dur - 1e-3 { 1.0 } else { 0.0 },
-        "",
-        "true",
-        fell(&sum).is_none() && t_end >= dur - 1e-3,
-    );
+    r.record("no_fall", flag(fell(&sum).is_none() && t_end >= dur - 1e-3))?;
     let mut rows = Vec::new();
     for v in speeds {
         let Some(pos) = changes.iter().position(|c| c.1 == v) else {
@@ -347,30 +377,19 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
             mean(seg.windows(2).skip(5).map(|w| (w[1].touchdown_x_m - w[0].touchdown_x_m) / (w[1].touchdown_s - w[0].touchdown_s)));
         // The start (pos 0) is judged like the changes: dropped at 1 m/s from standing height, the
         // first hops are its landing transient.
-        r.check(
-            &format!("{v} m/s: worst |v_flight - v*| from the 6th hop on"),
-            if errs.len() > 5 { worst_after5 } else { f64::NAN },
-            "m/s",
-            Target::AtMost(0.05),
-        );
-        r.figure(
-            &format!("{v} m/s: hops until within 0.05 m/s for good"),
-            settle.map_or(f64::NAN, |i| i as f64),
-            "hops",
-            "<= 5",
-            settle.is_some_and(|i| i <= 5),
-        );
-        r.figure(&format!("{v} m/s: mean stride-average speed from the 6th hop on"), stride_speed, "m/s", "reported", true);
+        r.record_with("speed_error", if errs.len() > 5 { worst_after5 } else { f64::NAN }, args![v = v])?;
+        r.record_with("hops_to_settle", settle.map_or(f64::NAN, |i| i as f64), args![v = v])?;
+        r.record_with("stride_speed", stride_speed, args![v = v])?;
         let body_worst = seg.iter().skip(5).map(|h| (h.apex_body_speed_m_per_s - v).abs()).fold(0.0, f64::max);
-        r.figure(&format!("{v} m/s: worst |body v_x at apex - v*| from the 6th hop on"), body_worst, "m/s", "reported", true);
+        r.record_with("body_speed_error", body_worst, args![v = v])?;
         rows.push(serde_json::json!({"command_m_per_s": v, "from_s": t0, "to_s": t1, "hops": seg.len(), "first_within": first_in, "settled_at_hop": settle,
             "flight_speeds": seg.iter().map(|h| h.flight_speed_m_per_s).collect::<Vec<_>>(), "apex_m": seg.iter().map(|h| h.apex_m).collect::<Vec<_>>()}));
     }
     r.data("segments", rows);
     // Running pitches the body: each flight's leg swing turns it by −(m_f l²/I_b) Δφ.
     let pitch_deg = st.iter().filter(|m| t_s(m) > 5.0).map(|m| m.body_pitch_rad.abs().to_degrees()).fold(0.0, f64::max);
-    r.figure("body pitch: largest |θ| after 5 s", pitch_deg, "deg", "reported", true);
-    report_energy(&mut r, "amasc", &run);
+    r.record("pitch_max", pitch_deg)?;
+    report_energy(&mut r, "amasc", &run)?;
     r.note("Speed commands sent live by examples/rclpy/hopper_speed_height.py on /hopper/hop_command, stamped t = 0, 10, 20 s and sent 1 s (simulated, from /clock) \
             ahead; raibert_node applies each at the first tick at or after its stamp, so the run is deterministic. \
             Flight speed = centre-of-mass v_x of the flight before each touchdown. AMASC knee, Raibert defaults, rigid ground.");
@@ -416,11 +435,11 @@ fn fig16(ctx: &mut Ctx) -> anyhow::Result<Results> {
             let stride = mean(hs.windows(2).map(|w| w[1].touchdown_x_m - w[0].touchdown_x_m));
             let speed = mean(hs.iter().map(|h| h.flight_speed_m_per_s));
             let stable = fell(&sum).is_none() && st.last().map_or(0.0, t_s) >= dur - 1e-3;
-            r.figure(&format!("γ = {gamma}, {knee} knee: stable for {dur} s"), if stable { 1.0 } else { 0.0 }, "", "true", stable);
-            r.figure(&format!("γ = {gamma}, {knee} knee: hop (apex) height"), apex, "m", "reported", true);
-            r.figure(&format!("γ = {gamma}, {knee} knee: stride length"), stride, "m", "reported", true);
-            r.figure(&format!("γ = {gamma}, {knee} knee: flight speed"), speed, "m/s", "reported", true);
-            report_energy(&mut r, &label, &run);
+            r.record_with("stable", flag(stable), args![gamma = gamma, knee = knee, dur = dur])?;
+            r.record_with("apex", apex, args![gamma = gamma, knee = knee])?;
+            r.record_with("stride", stride, args![gamma = gamma, knee = knee])?;
+            r.record_with("speed", speed, args![gamma = gamma, knee = knee])?;
+            report_energy(&mut r, &label, &run)?;
             if gamma == 0.0 {
                 charts.push(motion_chart(&format!("{knee} knee, γ = 0: motion 10-13 s"), &st, 10.0, 13.0));
             }
@@ -429,12 +448,12 @@ fn fig16(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let (da, ds) = (res[1].0 - res[0].0, res[1].1 - res[0].1);
         if gamma == 0.0 {
             // The paper's controller: the AMASC set-point lags, less energy goes in (Fig. 16).
-            r.figure(&format!("γ = {gamma}: AMASC − ideal hop height (paper: slightly lower)"), da, "m", "< 0", da < 0.0);
-            r.figure(&format!("γ = {gamma}: AMASC − ideal stride length (paper: slightly lower)"), ds, "m", "< 0", ds < 0.0);
+            r.record_with("apex_amasc_minus_ideal_paper_law", da, args![gamma = gamma])?;
+            r.record_with("stride_amasc_minus_ideal_paper_law", ds, args![gamma = gamma])?;
         } else {
             // Ours: the apex-energy loss estimate learns the shortfall and closes the gap by design.
-            r.figure(&format!("γ = {gamma}: AMASC − ideal hop height (loss estimate closes the gap)"), da, "m", "reported", true);
-            r.figure(&format!("γ = {gamma}: AMASC − ideal stride length (loss estimate closes the gap)"), ds, "m", "reported", true);
+            r.record_with("apex_amasc_minus_ideal_loss_estimate", da, args![gamma = gamma])?;
+            r.record_with("stride_amasc_minus_ideal_loss_estimate", ds, args![gamma = gamma])?;
         }
     }
     r.note(
@@ -478,26 +497,20 @@ fn terrain(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let worst_t = soft.iter().skip(3).map(|h| rel(h.stance_s, t_r).abs()).fold(0.0, f64::max);
         let worst_a = soft.iter().skip(3).map(|h| rel(h.apex_m, a_r).abs()).fold(0.0, f64::max);
         let stable = fell(&sum).is_none();
-        r.figure(&format!("{label}: no fall"), if stable { 1.0 } else { 0.0 }, "", "true", stable);
-        r.figure(&format!("{label}: rigid-ground stance duration"), t_r, "s", "reported", true);
-        r.figure(&format!("{label}: rigid-ground apex height"), a_r, "m", "reported", true);
-        r.figure(&format!("{label}: soft-ground stance change (last 5 hops)"), rel(t_s_late, t_r), "", "reported", true);
-        r.figure(&format!("{label}: soft-ground apex change (last 5 hops)"), rel(a_s_late, a_r), "", "reported", true);
+        r.record_with("no_fall", flag(stable), args![label = label])?;
+        r.record_with("rigid_stance", t_r, args![label = label])?;
+        r.record_with("rigid_apex", a_r, args![label = label])?;
+        r.record_with("soft_stance_change", rel(t_s_late, t_r), args![label = label])?;
+        r.record_with("soft_apex_change", rel(a_s_late, a_r), args![label = label])?;
         if adapt {
-            r.check(&format!("{label}: worst |stance change| from the 4th soft hop on"), worst_t, "", Target::AtMost(0.05));
-            r.check(&format!("{label}: worst |apex change| from the 4th soft hop on"), worst_a, "", Target::AtMost(0.05));
+            r.record_with("adapted_stance_change", worst_t, args![label = label])?;
+            r.record_with("adapted_apex_change", worst_a, args![label = label])?;
         } else {
             let marked = rel(t_s_late, t_r).abs().max(rel(a_s_late, a_r).abs());
-            r.check(&format!("{label}: largest |change| of stance or apex on soft ground (markedly)"), marked, "", Target::AtLeast(0.05));
+            r.record_with("unadapted_change", marked, args![label = label])?;
         }
-        report_energy(&mut r, label, &run);
-        r.figure(
-            &format!("{label}: lockstep speed (plant + scheduler + raibert + set-point law, 4 processes, recorded)"),
-            num(&sum, "lockstep_speed_x_realtime"),
-            "x real time",
-            "reported",
-            true,
-        );
+        report_energy(&mut r, label, &run)?;
+        r.record_with("lockstep_speed", num(&sum, "lockstep_speed_x_realtime"), args![label = label])?;
         if let Some(k) = run.summary("stiffness_scheduler") {
             r.data(&format!("{label}_scheduler_summary"), k.clone());
         }

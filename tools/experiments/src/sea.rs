@@ -20,7 +20,9 @@ use sim_plant::sea::{DISK_RADIUS_M, PEAK_TORQUE_N_M};
 use sim_plant::{SeaEffects, SeaParams, SpringSet, SpringStiffness};
 use tendon_msgs::msg::{SeaCommand, SeaState, StiffnessCommand, VirtualLegCommand, VirtualLegState};
 
-use super::{Chart, Ctx, Experiment, Results, Series, Style, Target};
+use crate::args;
+use crate::targets::{flag, Record};
+use crate::{Chart, Ctx, Experiment, Results, Series, Style};
 
 pub const EXPERIMENTS: &[Experiment] = &[
     Experiment {
@@ -28,42 +30,105 @@ pub const EXPERIMENTS: &[Experiment] = &[
         issue: 5,
         about: "seed 003 §4.1/§5.1, Tables 2-3, Fig. 10: multisine FRF, 2nd-order fit, VAF, per spring and with stick",
         run: identification,
+        figures: &[
+            "omega_e_fit",
+            "vaf_fit",
+            "coherence",
+            "zeta_fit",
+            "gain_fit",
+            "omega_e_rises_with_stiffness",
+            "zeta_stick",
+            "omega_e_stick",
+            "vaf_stick",
+            "zeta_ratio_stick",
+            "timeouts",
+        ],
     },
     Experiment {
         name: "sea_force_bandwidth",
         issue: 5,
         about: "seed 003 §5.2.2, Figs. 14-15: closed-loop force bandwidth, small/large force, 90° vs 180° cable",
         run: force_bandwidth,
+        figures: &[
+            "bandwidth_small_90",
+            "bandwidth_small_180",
+            "peak_ratio_180",
+            "bandwidth_ratio_180_90",
+            "bandwidth_large",
+            "bandwidth_large_over_f_e",
+            "saturated_fraction_large",
+            "bandwidth_large_over_small",
+            "timeouts",
+        ],
     },
     Experiment {
         name: "sea_output_impedance",
         issue: 5,
         about: "seed 003 §5.2.3, Figs. 16-17: zero-force vs uncontrolled output impedance, stick peaks at 4 Hz",
         run: output_impedance,
+        figures: &[
+            "impedance_reduction_min",
+            "impedance_reduction_max",
+            "impedance_1hz",
+            "impedance_4hz",
+            "reduction_4hz_vs_library",
+            "impedance_reduction_stick_min",
+            "impedance_reduction_stick_max",
+            "impedance_coherence",
+            "stick_peak_percent",
+            "stick_peak_torque",
+            "stick_peak_torque_uncontrolled",
+            "timeouts",
+        ],
     },
     Experiment {
         name: "sea_fidelity",
         issue: 5,
         about: "seed 003 §5.2.4, eq. 6, Fig. 20: force fidelity vs frequency, open and closed loop, stick on",
         run: fidelity,
+        figures: &["fidelity_closed_2hz", "fidelity_closed", "fidelity_uncontrolled", "controller_improves_fidelity", "timeouts"],
     },
     Experiment {
         name: "sea_spring_tradeoff",
         issue: 5,
         about: "seed 003 §7: three springs, gain margins (stiff = lowest stable gain), saturation (soft = first)",
         run: spring_tradeoff,
+        figures: &[
+            "ultimate_gain",
+            "gain_margin",
+            "stiffest_lowest_gain",
+            "p_loop_medium_settles",
+            "p_loop_low_oscillates",
+            "saturation_onset",
+            "softest_saturates_first",
+            "timeouts",
+        ],
     },
     Experiment {
         name: "virtual_leg_tracking",
         issue: 5,
         about: "seed 004 §4.1, Figs. 11-12: K_virtual 20 -> 5 -> 20 kN/m, TBA vs SFA, 70 kg body standing",
         run: virtual_leg_tracking,
+        figures: &["max_error_low_k", "mean_error_high_k", "max_error_high_k", "tba_over_sfa_error", "timeouts"],
     },
     Experiment {
         name: "virtual_leg_landing",
         issue: 5,
         about: "seed 004 §4.2, Figs. 13-14: drop onto the legs, phase profile 10 -> 20 kN/m vs position control",
         run: virtual_leg_landing,
+        figures: &[
+            "peak_grf",
+            "max_grf_rate",
+            "ticks_without_scheduler",
+            "k_command_vs_scheduler",
+            "ramp_start_after_touchdown",
+            "k_at_touchdown",
+            "k_stance",
+            "peak_grf_ratio",
+            "grf_rate_ratio",
+            "grf_chain_vs_in_node",
+            "timeouts",
+        ],
     },
 ];
 
@@ -246,8 +311,8 @@ fn bode_series(label: &str, frf: &[sim_plant::ident::FrfPoint], scale: f64, styl
     Series { label: label.into(), points: pts, style }
 }
 
-fn timeouts_figure(r: &mut Results, total: f64) {
-    r.check("lockstep command timeouts over all stack runs", total, "", Target::AtMost(0.0));
+fn timeouts_figure(r: &mut Results, total: f64) -> anyhow::Result<()> {
+    r.record("timeouts", total).map(|_| ())
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -282,16 +347,11 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let we_model = p.eigenfrequency_rad_per_s();
         let we = fit.model.eigenfrequency_rad_per_s;
         let name = spring_name(s);
-        r.check(
-            &format!("ω_e fitted, {name}-compliance spring vs sqrt(c_tot/M) = {we_model:.1} rad/s"),
-            we,
-            "rad/s",
-            Target::WithinRel { center: we_model, rel: 0.10 },
-        );
-        r.check(&format!("VAF of the 2nd-order fit (eq. 5), {name}-compliance spring"), vaf, "%", Target::AtLeast(70.0));
-        r.check(&format!("min coherence over 0.1-20 Hz, {name}-compliance spring"), coh, "", Target::AtLeast(0.9));
-        r.figure(&format!("ζ fitted, {name}-compliance spring (Table 2: 0.67/0.47/0.40)"), fit.model.damping_ratio, "", "reported", true);
-        r.figure(&format!("K_H fitted, {name}-compliance spring"), fit.model.gain, "N/V", "reported", true);
+        r.record_with("omega_e_fit", we, args![spring = name, omega_model = we_model])?;
+        r.record_with("vaf_fit", vaf, args![spring = name])?;
+        r.record_with("coherence", coh, args![spring = name])?;
+        r.record_with("zeta_fit", fit.model.damping_ratio, args![spring = name])?;
+        r.record_with("gain_fit", fit.model.gain, args![spring = name])?;
         we_fit.push(we);
         table.push(serde_json::json!({"spring": name, "K_H_n_per_v": fit.model.gain, "omega_e_rad_per_s": we, "zeta": fit.model.damping_ratio, "vaf_percent": vaf, "model_omega_e_rad_per_s": we_model, "table2_model_omega_e": s.table2_model_eigenfrequency_rad_per_s()}));
         bode = bode.with(bode_series(&format!("{name} measured"), &frf, fit.model.gain, Style::Points));
@@ -302,13 +362,7 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
         bode = bode.with(Series::line(&format!("{name} fit ω_e {we:.1} rad/s, ζ {:.2}", fit.model.damping_ratio), model_pts));
     }
     let rising = we_fit.windows(2).all(|w| w[1] > w[0]);
-    r.figure(
-        "ω_e rises with spring stiffness (high < medium < low compliance, Table 2 trend)",
-        if rising { 1.0 } else { 0.0 },
-        "",
-        "true",
-        rising,
-    );
+    r.record("omega_e_rises_with_stiffness", flag(rising))?;
 
     // Stick friction on (90° course): ζ at small vs large command amplitude (Table 3), 0.1–30 Hz band.
     let mut zetas = Vec::new();
@@ -334,31 +388,14 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let yh = simulate_second_order(&fit.model, &run.u_v, CONTROL_DT_S);
         let skip = (settle * FS_HZ) as usize;
         let vaf = vaf_percent(&run.force_n[skip..], &yh[skip..]).map_err(|e| anyhow::anyhow!("{e}"))?;
-        r.figure(
-            &format!("ζ fitted with stick friction, medium spring, RMS u {rms} V, 0.1-30 Hz (Table 3: 0.49 at 1.0, 0.36 at 2.0)"),
-            fit.model.damping_ratio,
-            "",
-            "reported",
-            true,
-        );
-        r.figure(
-            &format!("ω_e fitted with stick friction, medium spring, RMS u {rms} V"),
-            fit.model.eigenfrequency_rad_per_s,
-            "rad/s",
-            "reported",
-            true,
-        );
-        r.figure(&format!("VAF with stick friction, RMS u {rms} V"), vaf, "%", "reported", true);
+        r.record_with("zeta_stick", fit.model.damping_ratio, args![rms = rms])?;
+        r.record_with("omega_e_stick", fit.model.eigenfrequency_rad_per_s, args![rms = rms])?;
+        r.record_with("vaf_stick", vaf, args![rms = rms])?;
         zetas.push(fit.model.damping_ratio);
         amp_chart = amp_chart.with(bode_series(&format!("RMS u {rms} V"), &frf, 60.0, Style::Points));
     }
-    r.check(
-        "ζ(RMS u 1.0 V) / ζ(RMS u 2.0 V) with stick friction (> 1: damping rises at small amplitude)",
-        zetas[0] / zetas[1],
-        "",
-        Target::AtLeast(1.05),
-    );
-    timeouts_figure(&mut r, timeouts);
+    r.record("zeta_ratio_stick", zetas[0] / zetas[1])?;
+    timeouts_figure(&mut r, timeouts)?;
     r.data("fits", table);
     r.note("Open loop through the stack: sea_impedance_node mode open_loop sends the crest-optimised multisine u (10 s period, 1 kHz) to plant_simulator; F_a is sampled at the state stamps; H1 FRF over one period after 1 s settling; LM fit of eq. (1) with the known half-sample ZOH delay.");
     ctx.plot(&mut r, "identification_bode.png", &[bode, amp_chart])?;
@@ -414,31 +451,17 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let (bw, crossed) = minus_3db_hz(&pts);
         let peak_ref = run.f_ref_n.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let peak_f = run.force_n.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let crossing = if crossed { "" } else { " (no crossing up to 30 Hz)" };
         if bend < 2.0 {
-            r.check(
-                &format!(
-                    "−3 dB bandwidth, small force (RMS {small_rms} N ≈ {:.2} N m), 90° course{}",
-                    small_rms * DISK_RADIUS_M,
-                    if crossed { "" } else { " (no crossing up to 30 Hz)" }
-                ),
-                bw,
-                "Hz",
-                Target::AtLeast(20.0),
-            );
+            r.record_with("bandwidth_small_90", bw, args![rms = small_rms, torque = small_rms * DISK_RADIUS_M, crossing = crossing])?;
         } else {
-            r.figure(
-                &format!("−3 dB bandwidth, small force, 180° course{}", if crossed { "" } else { " (no crossing up to 30 Hz)" }),
-                bw,
-                "Hz",
-                "reported (must be below the 90° one)",
-                true,
-            );
-            r.check("180° course: peak |F_a| / peak |F_ref| (stable: bounded)", peak_f / peak_ref, "", Target::AtMost(2.0));
+            r.record_with("bandwidth_small_180", bw, args![crossing = crossing])?;
+            r.record("peak_ratio_180", peak_f / peak_ref)?;
         }
         bws.push(bw);
         chart = chart.with(bode_series(&format!("RMS {small_rms} N, {label}"), &frf, 1.0, Style::Points));
     }
-    r.check("bandwidth 180° / bandwidth 90° (< 1: excessive bending lowers the bandwidth)", bws[1] / bws[0], "", Target::AtMost(0.95));
+    r.record("bandwidth_ratio_180_90", bws[1] / bws[0])?;
 
     // Large force: 500 N stepped sines (the command limit is 600 N of motor force).
     let freqs = vec![1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0];
@@ -461,23 +484,13 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
     // command limit at ω = ω_e sqrt(1 + F_m,max/|F_a|): √2 ω_e at full force, the paper's "≈ sqrt(c/M)".
     let f_m_max = sea_control::DEFAULT_COMMAND_LIMIT_V * SeaParams::default().motor_gain_n_per_v;
     let f_sat = f_e_hz * (1.0 + f_m_max / 500.0).sqrt();
-    r.check(
-        &format!("large-force (500 N ≈ 23.5 N m) −3 dB bandwidth vs saturation limit f_e·sqrt(1 + F_m,max/F) = {f_sat:.2} Hz"),
-        bw_large,
-        "Hz",
-        Target::WithinRel { center: f_sat, rel: 0.15 },
-    );
-    r.check(
-        &format!("large-force bandwidth / (sqrt(c_tot/M)/2π = {f_e_hz:.2} Hz) (paper: 11 Hz / 8.75 Hz = 1.26)"),
-        bw_large / f_e_hz,
-        "",
-        Target::Between(1.0, 2.0),
-    );
-    r.check("large force: fraction of ticks with the command saturated (saturation is what limits it)", sat, "", Target::AtLeast(0.05));
-    r.check("large-force bandwidth below the small-force one", bw_large / bws[0], "", Target::AtMost(0.9));
+    r.record_with("bandwidth_large", bw_large, args![f_sat = f_sat])?;
+    r.record_with("bandwidth_large_over_f_e", bw_large / f_e_hz, args![f_e = f_e_hz])?;
+    r.record("saturated_fraction_large", sat)?;
+    r.record("bandwidth_large_over_small", bw_large / bws[0])?;
     chart = chart.with(Series::line("500 N stepped sines, 90°", gains.iter().map(|&(f, g)| (f, 20.0 * g.log10())).collect()));
     chart = chart.with(Series::reference("−3 dB", vec![(0.1, -3.0103), (30.0, -3.0103)]));
-    timeouts_figure(&mut r, timeouts);
+    timeouts_figure(&mut r, timeouts)?;
     r.data("large_force_gains", gains);
     r.note("Small force: crest-optimised multisine F_ref 0.1-30 Hz (RMS 20 N), H1 FRF F_ref -> F_a over one 10 s period. Large force: 500 N sines 1-20 Hz, 0.5 s each, gain from a least-squares sine over the last 0.3 s. Friction: capstan + Stribeck Bowden model of sim_plant, PID gains: default_gains_medium_spring (ZN ultimate cycle).");
     ctx.plot(&mut r, "force_bandwidth.png", &[chart])?;
@@ -537,23 +550,14 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
         zs[0].iter().zip(&zs[1]).map(|(u, c)| (u.frequency_hz, 20.0 * (u.h.norm() / c.h.norm()).log10())).collect();
     let worst = reduction.iter().fold((f64::NAN, f64::INFINITY), |w, p| if p.1 < w.1 { *p } else { w });
     let best = reduction.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-    r.check(
-        &format!(
-            "stack: min impedance reduction zero-force vs uncontrolled over 0.7-4 Hz ({} multisine lines; at {:.1} Hz)",
-            reduction.len(),
-            worst.0
-        ),
-        worst.1,
-        "dB",
-        Target::AtLeast(10.0),
-    );
-    r.figure("stack: max impedance reduction over 0.7-4 Hz (paper: 10-13 dB)", best, "dB", "reported", true);
+    r.record_with("impedance_reduction_min", worst.1, args![lines = reduction.len() as f64, at_hz = worst.0])?;
+    r.record("impedance_reduction_max", best)?;
     for (i, name) in [(0, "uncontrolled"), (1, "zero-force")] {
         let at = |f: f64| {
             zs[i].iter().min_by(|a, b| (a.frequency_hz - f).abs().total_cmp(&(b.frequency_hz - f).abs())).map_or(f64::NAN, |p| p.h.norm())
         };
-        r.figure(&format!("stack: |Z| {name} at 1 Hz"), at(1.0), "N/m", "reported", true);
-        r.figure(&format!("stack: |Z| {name} at 4 Hz"), at(4.0), "N/m", "reported", true);
+        r.record_with("impedance_1hz", at(1.0), args![mode = name])?;
+        r.record_with("impedance_4hz", at(4.0), args![mode = name])?;
     }
     // Cross-check against the pure harness (same law and plant, no DDS): the 4 Hz line.
     let g = default_gains_medium_spring();
@@ -564,12 +568,7 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let lib_c = impedance_sine_test(&SeaParams::default(), ctl, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
     let lib_db = 20.0 * (lib_u.magnitude_n_per_m / lib_c.magnitude_n_per_m).log10();
     let stack_4 = reduction.iter().min_by(|a, b| (a.0 - 4.0).abs().total_cmp(&(b.0 - 4.0).abs())).map_or(f64::NAN, |p| p.1);
-    r.check(
-        &format!("stack 4 Hz reduction − library harness (sea_control::impedance, 4 Hz sine: {lib_db:.2} dB)"),
-        stack_4 - lib_db,
-        "dB",
-        Target::Between(-1.0, 1.0),
-    );
+    r.record_with("reduction_4hz_vs_library", stack_4 - lib_db, args![library_db = lib_db])?;
     let coh = zs.iter().flatten().map(|p| p.coherence).fold(1.0, f64::min);
     // With the Bowden stick friction on (90° course), as the paper's hardware: reported (nonlinear, so
     // the "impedance" is the describing function at this 5 mm multisine).
@@ -591,27 +590,15 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
         );
     }
     let red_f: Vec<f64> = zf[0].iter().zip(&zf[1]).map(|(u, c)| 20.0 * (u.h.norm() / c.h.norm()).log10()).collect();
-    r.figure(
-        "stack, stick friction on (90°): min impedance reduction over 0.7-4 Hz",
-        red_f.iter().copied().fold(f64::INFINITY, f64::min),
-        "dB",
-        "reported",
-        true,
-    );
-    r.figure(
-        "stack, stick friction on (90°): max impedance reduction over 0.7-4 Hz",
-        red_f.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        "dB",
-        "reported",
-        true,
-    );
+    r.record("impedance_reduction_stick_min", red_f.iter().copied().fold(f64::INFINITY, f64::min))?;
+    r.record("impedance_reduction_stick_max", red_f.iter().copied().fold(f64::NEG_INFINITY, f64::max))?;
     chart = chart.with(bode_series("uncontrolled, stick on (90°)", &zf[0], 1.0, Style::Points)).with(bode_series(
         "zero-force, stick on (90°)",
         &zf[1],
         1.0,
         Style::Points,
     ));
-    r.check("stack: min coherence x3 -> F_a over the band, both runs", coh, "", Target::AtLeast(0.9));
+    r.record("impedance_coherence", coh)?;
 
     // Stick friction on (90° course): torque under a 4 Hz, 5 mm imposed sine (Fig. 17).
     let periods_settle = 3.0;
@@ -645,15 +632,10 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
             ));
         }
     }
-    r.check(
-        "stack: peak |torque| under 4 Hz imposed motion, zero-force, stick on (90°), % of 30 N m",
-        100.0 * peaks[0] / f_max,
-        "%",
-        Target::AtMost(2.5),
-    );
-    r.figure("stack: that peak torque (paper: ≈ 0.7 N m)", peaks[0] * DISK_RADIUS_M, "N m", "reported", true);
-    r.figure("stack: peak torque uncontrolled under the same motion", peaks[1] * DISK_RADIUS_M, "N m", "reported", true);
-    timeouts_figure(&mut r, timeouts);
+    r.record("stick_peak_percent", 100.0 * peaks[0] / f_max)?;
+    r.record("stick_peak_torque", peaks[0] * DISK_RADIUS_M)?;
+    r.record("stick_peak_torque_uncontrolled", peaks[1] * DISK_RADIUS_M)?;
+    timeouts_figure(&mut r, timeouts)?;
     r.data("reduction_db", reduction.iter().map(|p| serde_json::json!({"f_hz": p.0, "reduction_db": p.1})).collect::<Vec<_>>());
     r.note("Through the stack: plant_simulator with sea.load.kind imposed and imposed_output (a crest-optimised multisine x3, 0.7-4 Hz lines at 0.1 Hz, 5 mm peak, tabulated at the 5 kHz plant rate; or a 4 Hz sine), sea_impedance_node in zero_force (F_ref = 0, D term on x1' - x3') or open_loop with no excitation (u = 0, the back-driven actuator). Impedance = H1 FRF x3 -> F_a from the bag's states over one 10 s period after 1 s. Friction off for the checked FRF (linear); repeated with the 90° stick friction on (reported, a describing function at 5 mm); the torque peaks run with the capstan/Stribeck Bowden friction of the 90° course, peak |F_a - mean| over the last 4 periods of 7.");
     ctx.plot(&mut r, "output_impedance.png", &[chart, td])?;
@@ -698,22 +680,16 @@ fn fidelity(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let closed = &curves[0].1;
     let open = &curves[1].1;
     let at2 = closed.iter().find(|p| p.0 == 2.0).map_or(f64::NAN, |p| p.1);
-    r.check("fidelity (eq. 6) closed loop at 2 Hz, 2 N m, low-compliance spring, stick on (90°)", at2, "%", Target::AtLeast(95.0));
+    r.record("fidelity_closed_2hz", at2)?;
     for p in closed {
-        r.figure(&format!("fidelity closed loop at {} Hz", p.0), p.1, "%", "reported", true);
+        r.record_with("fidelity_closed", p.1, args![f_hz = p.0])?;
     }
     for p in open {
-        r.figure(&format!("fidelity uncontrolled at {} Hz (output {:.2} N m peak)", p.0, p.2), p.1, "%", "reported", true);
+        r.record_with("fidelity_uncontrolled", p.1, args![f_hz = p.0, torque = p.2])?;
     }
     let better = closed.iter().zip(open).filter(|(c, _)| c.0 < 15.0).all(|(c, o)| c.1 >= o.1);
-    r.figure(
-        "controller improves fidelity below 15 Hz (closed >= uncontrolled at 1, 2, 5, 10 Hz)",
-        if better { 1.0 } else { 0.0 },
-        "",
-        "true",
-        better,
-    );
-    timeouts_figure(&mut r, timeouts);
+    r.record("controller_improves_fidelity", flag(better))?;
+    timeouts_figure(&mut r, timeouts)?;
     let chart = Chart::new("Force fidelity vs frequency, low-compliance spring, stick on (Fig. 20)", "frequency [Hz]", "fidelity [%]")
         .log_x()
         .with(Series::line("closed loop, 2 N m reference", closed.iter().map(|p| (p.0, p.1)).collect()))
@@ -747,29 +723,12 @@ fn spring_tradeoff(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let uc = ultimate_cycle(&p, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
         let ku = uc.ku_v_per_m / p.c_s();
         let gm_db = 20.0 * (ku / kp_force).log10();
-        r.figure(
-            &format!("library (ultimate cycle, 1 kHz ZOH P loop): max stable force gain K_u, {}-compliance spring", spring_name(s)),
-            ku,
-            "V/N",
-            "reported",
-            true,
-        );
-        r.check(
-            &format!("library: gain margin of K_p = {kp_force:.3} V/N on the {}-compliance spring", spring_name(s)),
-            gm_db,
-            "dB",
-            Target::AtLeast(0.0),
-        );
+        r.record_with("ultimate_gain", ku, args![spring = spring_name(s)])?;
+        r.record_with("gain_margin", gm_db, args![kp = kp_force, spring = spring_name(s)])?;
         ku_force.push(ku);
     }
     let lowest = ku_force[2] < ku_force[1] && ku_force[1] < ku_force[0];
-    r.figure(
-        "stiffest spring allows the lowest stable gain (K_u low < medium < high compliance)",
-        if lowest { 1.0 } else { 0.0 },
-        "",
-        "true",
-        lowest,
-    );
+    r.record("stiffest_lowest_gain", flag(lowest))?;
 
     // Through the stack: a P gain between K_u(low) and K_u(medium) is stable on medium, not on low.
     let kp_test = 0.5 * (ku_force[1] + ku_force[2]);
@@ -790,13 +749,8 @@ fn spring_tradeoff(ctx: &mut Ctx) -> anyhow::Result<Results> {
             run.t_s.iter().copied().zip(run.force_n.iter().copied()).collect(),
         ));
     }
-    r.check(&format!("stack: P gain {kp_test:.3} V/N, medium spring settles (RMS oscillation 1.5-2 s)"), osc[0], "N", Target::AtMost(1.0));
-    r.check(
-        &format!("stack: P gain {kp_test:.3} V/N, low-compliance (stiffest) spring oscillates (RMS oscillation 1.5-2 s)"),
-        osc[1],
-        "N",
-        Target::AtLeast(10.0),
-    );
+    r.record_with("p_loop_medium_settles", osc[0], args![kp = kp_test])?;
+    r.record_with("p_loop_low_oscillates", osc[1], args![kp = kp_test])?;
 
     // Saturation: 400 N stepped sines, same force-domain PID on each spring.
     let freqs = vec![2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0];
@@ -825,25 +779,13 @@ fn spring_tradeoff(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let first = pts.iter().find(|p| p.1 > 0.01).map(|p| p.0);
         let shown = first.unwrap_or(2.0 * freqs[freqs.len() - 1]);
         let note = if first.is_some() { "" } else { " (none up to 20 Hz; shown as 40)" };
-        r.figure(
-            &format!("stack: lowest frequency with > 1 % saturated ticks at 400 N, {}-compliance spring{note}", spring_name(s)),
-            shown,
-            "Hz",
-            "reported",
-            true,
-        );
+        r.record_with("saturation_onset", shown, args![spring = spring_name(s), note = note])?;
         onset.push(shown);
         chart_s = chart_s.with(Series::line(&format!("{}-compliance", spring_name(s)), pts));
     }
     let soft_first = onset[0] < onset[1] && onset[0] <= onset[2];
-    r.figure(
-        "softest spring saturates first (lowest saturation frequency: high-compliance)",
-        if soft_first { 1.0 } else { 0.0 },
-        "",
-        "true",
-        soft_first,
-    );
-    timeouts_figure(&mut r, timeouts);
+    r.record("softest_saturates_first", flag(soft_first))?;
+    timeouts_figure(&mut r, timeouts)?;
     r.note("Gain margins: ultimate P gain of the 1 kHz sample-and-hold loop on each spring (sea_control::ultimate_cycle, motor limit lifted), in V per N of force error so the springs compare at equal force-loop gain; the margin is of the default K_p (ZN, medium spring) carried over in V/N. The stack P-loop runs check the ordering at one gain between the low and medium K_u.");
     ctx.plot(&mut r, "spring_tradeoff.png", &[chart_p, chart_s])?;
     Ok(r)
@@ -926,9 +868,9 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let mean_high = high.iter().sum::<f64>() / high.len().max(1) as f64;
         let max_high = high.iter().copied().fold(0.0, f64::max);
         let up = law.to_uppercase();
-        r.check(&format!("{up}: max |K_meas − K_des|/K_des for K_des ≤ 10 kN/m"), 100.0 * max_low, "%", Target::AtMost(10.0));
-        r.figure(&format!("{up}: mean |error| for K_des in 15-20 kN/m"), 100.0 * mean_high, "%", "reported", true);
-        r.figure(&format!("{up}: max |error| for K_des in 15-20 kN/m"), 100.0 * max_high, "%", "reported", true);
+        r.record_with("max_error_low_k", 100.0 * max_low, args![law = &up])?;
+        r.record_with("mean_error_high_k", 100.0 * mean_high, args![law = &up])?;
+        r.record_with("max_error_high_k", 100.0 * max_high, args![law = &up])?;
         band_err.push(mean_high);
         err_chart = err_chart.with(Series::points(&up, pts.iter().step_by(20).map(|p| (p.0 / 1e3, 100.0 * p.1)).collect()));
         if law == "tba" {
@@ -940,13 +882,8 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             run.t_s.iter().copied().zip(run.k_meas.iter().map(|k| k / 1e3)).filter(|p| p.0 >= 0.2).collect(),
         ));
     }
-    r.check(
-        "mean |error| 15-20 kN/m: TBA / SFA (< 1: TBA more accurate, as the paper found)",
-        band_err[0] / band_err[1],
-        "",
-        Target::AtMost(1.0),
-    );
-    timeouts_figure(&mut r, timeouts);
+    r.record("tba_over_sfa_error", band_err[0] / band_err[1])?;
+    timeouts_figure(&mut r, timeouts)?;
     r.note("K_meas is eq. (2): the foot force over l_0 − l with l from Appendix 2, as the plant's load cell and kinematics report it. Two legs carry the 70 kg body (§4.1 the robot stands); both laws fitted offline at node start.");
     ctx.plot(&mut r, "virtual_leg_tracking.png", &[time_chart, err_chart])?;
     Ok(r)
@@ -977,42 +914,32 @@ fn virtual_leg_landing(ctx: &mut Ctx) -> anyhow::Result<Results> {
         timeouts += run.timeouts;
         let peak = run.grf_n.iter().copied().fold(0.0, f64::max);
         let rate = run.grf_n.windows(2).map(|w| (w[1] - w[0]) / CONTROL_DT_S).fold(0.0, f64::max);
-        r.figure(&format!("peak GRF, {label}"), peak, "N", "reported", true);
-        r.figure(&format!("max dGRF/dt, {label}"), rate, "N/s", "reported", true);
+        r.record_with("peak_grf", peak, args![label = label])?;
+        r.record_with("max_grf_rate", rate, args![label = label])?;
         peaks.push(peak);
         rates.push(rate);
         chart = chart.with(Series::line(label, run.t_s.iter().copied().zip(run.grf_n.iter().copied()).collect()));
         if law == "tba" {
             // The chain: every tick's K in the leg command is the scheduler's K for that t_k.
             let missing = run.k_sched.iter().filter(|k| k.is_nan()).count();
-            r.check("ticks without a scheduler answer (/leg/scheduled_stiffness stamped t_k)", missing as f64, "", Target::AtMost(0.0));
+            r.record("ticks_without_scheduler", missing as f64)?;
             let dk = run.k_des.iter().zip(&run.k_sched).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            r.check(
-                "max |K in /leg/command − scheduler's K| over all ticks (leg controller uses the scheduler's value)",
-                dk,
-                "N/m",
-                Target::AtMost(1e-9),
-            );
+            r.record("k_command_vs_scheduler", dk)?;
             kchart = kchart
                 .with(Series::line("K from the scheduler", run.t_s.iter().copied().zip(run.k_sched.iter().map(|k| k / 1e3)).collect()));
             // The ramp must start at contact: first tick with GRF > threshold vs first tick with K > 10 kN/m.
             let td = run.t_s.iter().zip(&run.grf_n).find(|(_, f)| **f >= 30.0).map_or(f64::NAN, |(t, _)| *t);
             let ramp = run.t_s.iter().zip(&run.k_des).find(|(_, k)| **k > 10e3 + 1.0).map_or(f64::NAN, |(t, _)| *t);
-            r.check(
-                "ramp start − touchdown (first GRF ≥ 30 N), s (contact-triggered: within 2 ticks)",
-                ramp - td,
-                "s",
-                Target::Between(0.0, 0.0021),
-            );
+            r.record("ramp_start_after_touchdown", ramp - td)?;
             let k_td = run.t_s.iter().zip(&run.k_des).find(|(t, _)| (**t - td).abs() < 1e-9).map_or(f64::NAN, |(_, k)| *k);
-            r.check("K at touchdown", k_td, "N/m", Target::WithinRel { center: 10e3, rel: 1e-6 });
+            r.record("k_at_touchdown", k_td)?;
             let end_k = run.k_des.last().copied().unwrap_or(f64::NAN);
-            r.check("stance stiffness reached after the ramp", end_k, "N/m", Target::WithinRel { center: 20e3, rel: 1e-6 });
+            r.record("k_stance", end_k)?;
             grf_chain = run.grf_n.clone();
         }
     }
-    r.check("peak GRF: variable stiffness / position control (< 1)", peaks[0] / peaks[1], "", Target::AtMost(0.95));
-    r.check("max dGRF/dt: variable stiffness / position control (< 1)", rates[0] / rates[1], "", Target::AtMost(0.95));
+    r.record("peak_grf_ratio", peaks[0] / peaks[1])?;
+    r.record("grf_rate_ratio", rates[0] / rates[1])?;
 
     // Cross-check: the same landing with the profile inside virtual_leg_node (virtual_leg.yaml, no
     // scheduler) gives the same ground force tick for tick: the chain adds no delay.
@@ -1027,8 +954,8 @@ fn virtual_leg_landing(ctx: &mut Ctx) -> anyhow::Result<Results> {
     timeouts += inner.timeouts;
     ensure!(inner.grf_n.len() == grf_chain.len(), "in-node run has {} ticks, chained run {}", inner.grf_n.len(), grf_chain.len());
     let dgrf = inner.grf_n.iter().zip(&grf_chain).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    r.check("max |GRF(scheduler chain) − GRF(profile inside virtual_leg_node)| over all ticks", dgrf, "N", Target::AtMost(1e-6));
-    timeouts_figure(&mut r, timeouts);
+    r.record("grf_chain_vs_in_node", dgrf)?;
+    timeouts_figure(&mut r, timeouts)?;
     r.note("The 70 kg body falls from rest with the feet 3 cm above the ground onto both legs (virtual_leg_landing.yaml). Variable stiffness: stiffness_scheduler_node, profile phase (stiffness_schedule::phase: 10 kN/m in flight and at touchdown, linear ramp to 20 kN/m over 0.2 s started by the ground-force contact event), publishes K for each t_k on /leg/scheduled_stiffness; virtual_leg_node (TBA, stiffness.source upstream) waits for it, then answers the plant. Baseline: the same graph with law position, the actuator held at x_d = 0.04 m, where the passive leg is stiff (≈ 90 kN/m per leg in stance). Cross-check: the profile run inside virtual_leg_node (virtual_leg.yaml) gives the same GRF.");
     ctx.plot(&mut r, "virtual_leg_landing.png", &[chart, kchart])?;
     Ok(r)

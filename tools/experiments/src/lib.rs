@@ -1,11 +1,15 @@
 //! `tendon experiment list` / `tendon experiment <name> --out DIR`: the papers' figures, reproduced by
-//! running the multi-process stack (launch configs from `launch-configs/`, lockstep, recorded to a bag)
-//! and analysing the bag. Each experiment writes its PNG plots and `results.json` (every figure it states,
-//! its target, whether it holds; `tendon_report::Results`) into DIR.
+//! running the multi-process stack (launch configs from the share folder's `launch-configs/`, lockstep,
+//! recorded to a bag) and analysing the bag. Each experiment writes its PNG plots and `results.json`
+//! (every figure it states, its target, whether it holds, the target's source; `tendon_report::Results`)
+//! into DIR. The `tendon` binary only dispatches here.
 //!
 //! One module per system (`amasc`, `sea`, `quadruped`, `hopper`), each a `pub const EXPERIMENTS`.
+//! Every target lives in `targets.yaml` ([`targets`]): the code records a figure by its row's key.
 //! DDS runs only inside a private network namespace: `tendon experiment` re-executes itself under
 //! `unshare -n` with loopback only unless it already runs in one (`TENDON_ONLY_LOOPBACK=1`).
+
+pub mod targets;
 
 pub mod amasc;
 pub mod hopper;
@@ -23,7 +27,7 @@ pub use tendon_report::{
     Results, Target,
 };
 
-use crate::launch;
+use tendon_launch as launch;
 
 /// One reproducible experiment.
 #[derive(Debug)]
@@ -35,6 +39,9 @@ pub struct Experiment {
     /// One line: which paper figure, what is run.
     pub about: &'static str,
     pub run: fn(&mut Ctx) -> anyhow::Result<Results>,
+    /// The keys of every figure `run` may record: exactly this experiment's rows of `targets.yaml`
+    /// (checked by this crate's tests).
+    pub figures: &'static [&'static str],
 }
 
 /// Every experiment, in issue order.
@@ -74,12 +81,13 @@ pub struct StackRun {
     pub log_dir: PathBuf,
 }
 
-/// The folder holding the repository's launch configs: `TENDON_LAUNCH_DIR`, else the source tree's.
-pub fn default_launch_dir() -> PathBuf {
+/// The folder holding the launch configs: `TENDON_LAUNCH_DIR`, else the share folder's
+/// (`tendon_share`: `TENDON_SHARE`, an install prefix, or the source tree).
+pub fn default_launch_dir() -> Result<PathBuf, tendon_share::ShareError> {
     if let Some(d) = std::env::var_os("TENDON_LAUNCH_DIR") {
-        return PathBuf::from(d);
+        return Ok(PathBuf::from(d));
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch-configs")
+    tendon_share::dir(tendon_share::Data::LaunchConfigs)
 }
 
 impl Ctx {
@@ -213,12 +221,12 @@ pub fn ensure_private_netns() -> Option<ExitCode> {
 /// `tendon experiment` arguments.
 #[derive(Debug, clap::Args)]
 pub struct ExperimentArgs {
-    /// Experiment name, or `list`.
+    /// Experiment name, `list`, or `targets` (print every experiment's targets table).
     pub name: String,
     /// Output folder (plots, results.json, bags, logs).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Folder of launch configs (default: the repository's launch-configs/).
+    /// Folder of launch configs (default: `TENDON_LAUNCH_DIR`, else the share folder's launch-configs/).
     #[arg(long, value_name = "DIR")]
     pub launch_dir: Option<PathBuf>,
     /// Forward node output and launcher progress.
@@ -235,6 +243,18 @@ pub fn run(a: &ExperimentArgs) -> ExitCode {
         }
         return ExitCode::SUCCESS;
     }
+    if a.name == "targets" {
+        return match targets_markdown() {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(err) => {
+                eprintln!("tendon experiment targets: {err:#}");
+                ExitCode::from(1)
+            }
+        };
+    }
     let Some(e) = find(&a.name) else {
         let names: Vec<&str> = all().iter().map(|e| e.name).collect();
         eprintln!("tendon experiment: no experiment '{}'; known: {}", a.name, names.join(", "));
@@ -244,10 +264,17 @@ pub fn run(a: &ExperimentArgs) -> ExitCode {
         eprintln!("tendon experiment: --out DIR is required");
         return ExitCode::from(2);
     };
+    let launch_dir = match a.launch_dir.clone().map_or_else(default_launch_dir, Ok) {
+        Ok(d) => d,
+        Err(err) => {
+            eprintln!("tendon experiment: {err}");
+            return ExitCode::from(2);
+        }
+    };
     if let Some(code) = ensure_private_netns() {
         return code;
     }
-    let mut ctx = match Ctx::new(out.clone(), a.launch_dir.clone().unwrap_or_else(default_launch_dir), a.verbose) {
+    let mut ctx = match Ctx::new(out.clone(), launch_dir, a.verbose) {
         Ok(c) => c,
         Err(err) => {
             eprintln!("tendon experiment: {err:#}");
@@ -275,5 +302,106 @@ pub fn run(a: &ExperimentArgs) -> ExitCode {
             eprintln!("tendon experiment {}: failed: {err:#}", e.name);
             ExitCode::from(1)
         }
+    }
+}
+
+/// Every experiment's rows of `targets.yaml` as Markdown tables (`tendon experiment targets`).
+pub fn targets_markdown() -> anyhow::Result<String> {
+    use std::fmt::Write as _;
+    let table = targets::table()?;
+    let mut s = String::new();
+    for e in all() {
+        writeln!(s, "## {} (issue {})\n\n{}\n", e.name, e.issue, e.about)?;
+        writeln!(s, "| figure | unit | target | source | paper |\n|---|---|---|---|---|")?;
+        for row in table.rows(e.name) {
+            let paper = match (&row.paper, &row.paper_by) {
+                (Some(targets::Paper::One(v)), _) => format!("{v}"),
+                (Some(targets::Paper::By(m)), Some(by)) => m.iter().map(|(k, v)| format!("{by} {k}: {v}")).collect::<Vec<_>>().join(", "),
+                _ => String::new(),
+            };
+            let cell = |t: &str| t.replace('|', "\\|");
+            writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                cell(&row.figure),
+                cell(&row.unit),
+                cell(&row.target_text()),
+                cell(row.source.trim()),
+                paper
+            )?;
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use std::collections::BTreeSet;
+
+    use super::*;
+
+    /// The experiment modules' sources, to check what the code records (no DDS, no run).
+    const SOURCES: [(&str, &str, &[Experiment]); 4] = [
+        ("amasc", include_str!("amasc.rs"), amasc::EXPERIMENTS),
+        ("sea", include_str!("sea.rs"), sea::EXPERIMENTS),
+        ("quadruped", include_str!("quadruped.rs"), quadruped::EXPERIMENTS),
+        ("hopper", include_str!("hopper.rs"), hopper::EXPERIMENTS),
+    ];
+
+    /// The string literals that follow `pattern` in `src` (`.record("key"` → `key`).
+    fn literals_after<'a>(src: &'a str, pattern: &str) -> Vec<&'a str> {
+        src.match_indices(pattern).filter_map(|(i, _)| src[i + pattern.len()..].split('"').next()).collect()
+    }
+
+    #[test]
+    fn each_experiment_lists_exactly_its_rows_of_the_table() {
+        let table = targets::table().unwrap();
+        let names: BTreeSet<&str> = all().iter().map(|e| e.name).collect();
+        assert_eq!(names.len(), 21, "21 experiments");
+        for name in table.experiments.keys() {
+            assert!(names.contains(name.as_str()), "targets.yaml has rows for {name}, which is no experiment");
+        }
+        for e in all() {
+            let listed: BTreeSet<&str> = e.figures.iter().copied().collect();
+            assert_eq!(listed.len(), e.figures.len(), "{}: a key listed twice", e.name);
+            let rows: BTreeSet<&str> = table.rows(e.name).iter().map(|r| r.key.as_str()).collect();
+            assert_eq!(listed, rows, "{}: the figures it records vs its rows of targets.yaml", e.name);
+        }
+    }
+
+    #[test]
+    fn the_code_records_every_listed_key_and_no_other() {
+        for (module, src, experiments) in SOURCES {
+            let listed: BTreeSet<&str> = experiments.iter().flat_map(|e| e.figures.iter().copied()).collect();
+            let mut used: BTreeSet<&str> = literals_after(src, ".record(\"").into_iter().collect();
+            used.extend(literals_after(src, ".record_with(\""));
+            assert_eq!(used, listed, "{module}.rs: keys recorded in the code vs the experiments' figure lists");
+            let results: BTreeSet<&str> = literals_after(src, "Results::new(\"").into_iter().collect();
+            let names: BTreeSet<&str> = experiments.iter().map(|e| e.name).collect();
+            assert_eq!(results, names, "{module}.rs: Results::new names vs its experiments (rows are looked up by it)");
+            assert!(
+                !src.contains(concat!("r.check", "(")) && !src.contains(concat!("r.figure", "(")),
+                "{module}.rs writes a figure around the table"
+            );
+        }
+    }
+
+    #[test]
+    fn every_row_has_a_real_source_and_the_papers_numbers_where_given() {
+        let table = targets::table().unwrap();
+        let rows: Vec<&targets::Row> = table.experiments.values().flatten().collect();
+        assert!(rows.len() >= 150, "{} rows", rows.len());
+        // The issue-15 list of paper values must be in the table, not only in figure names.
+        let paper = |exp: &str, key: &str| table.row(exp, key).ok().and_then(|r| r.paper.clone());
+        assert_eq!(paper("sea_output_impedance", "stick_peak_torque"), Some(targets::Paper::One(0.7)));
+        assert_eq!(paper("sea_output_impedance", "impedance_reduction_min"), Some(targets::Paper::One(10.0)));
+        assert!(
+            matches!(paper("sea_identification", "zeta_fit"), Some(targets::Paper::By(m)) if m["high"] == 0.67 && m["medium"] == 0.47 && m["low"] == 0.40)
+        );
+        assert!(matches!(paper("sea_identification", "zeta_stick"), Some(targets::Paper::By(m)) if m["1"] == 0.49 && m["2"] == 0.36));
+        let md = targets_markdown().unwrap();
+        assert!(md.contains("## sea_identification") && md.contains("seed 003 Table 2"), "{md}");
     }
 }

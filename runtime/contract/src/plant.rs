@@ -1,0 +1,933 @@
+//! The one way to write a plant node.
+//!
+//! A plant node implements [`Plant`]: it declares its outputs and command inputs in [`Plant::new`]
+//! (through a [`Binder`]), says what a valid command does and what the safe command is, publishes its
+//! state for a tick ([`Plant::publish`]) and integrates one plant step ([`Plant::step`]). The
+//! [`PlantEngine`] owns the rest and is the same for every plant:
+//!
+//! * lockstep (default): publish the outputs for t_k, wait until every command input has delivered a
+//!   message stamped t_k at its ticks (`command_rate_hz`), apply them, or after `lockstep.timeout_s`
+//!   (wall) the input's safe command (`lockstep.safe_command`: `hold_last` keeps the last command,
+//!   `zero` is the plant's own zero); integrate to t_{k+1} in `plant_rate_hz` sub-steps;
+//! * real time: apply every command that arrived, in order, and step on the wall clock;
+//! * a refused command (the adapter's `apply` says why) changes nothing, is counted and logged, and
+//!   the safe command applies;
+//! * the counters, `/diagnostics` content and the run summary.
+//!
+//! Pure: no DDS, no clock. The DDS driver (`tendon_runtime::plant`) moves messages and wall time
+//! between topics and the engine, so an engine test here is a test of every plant's timing.
+
+use std::{any::Any, fmt, marker::PhantomData};
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+use serde_json::{json, Map, Value as Json};
+use tendon_msgs::{
+    diagnostic_msgs::msg::{DiagnosticArray, DiagnosticStatus, KeyValue},
+    std_msgs::msg::Header,
+};
+
+use crate::{
+    controller::LogLine,
+    lockstep::{period_ns, Inbox},
+    ns_to_time, Msg,
+};
+
+// ---------------------------------------------------------------------------------------------
+// Parameters every plant node has
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    Lockstep,
+    Realtime,
+}
+
+/// What the plant applies when a command is missing (timeout) or unusable (NaN, out of range).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SafeCommand {
+    HoldLast,
+    Zero,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LockstepParams {
+    /// Give up waiting for a command after this long (wall), s.
+    pub timeout_s: f64,
+    pub safe_command: SafeCommand,
+    /// Before t = 0: wait this long (wall) for the controllers and the `startup_min_ready` nodes.
+    pub startup_timeout_s: f64,
+    /// Nodes that must announce readiness on `/tendon/ready` before t = 0: the controllers, plus any
+    /// recorder or probe that must not miss the first messages.
+    pub startup_min_ready: usize,
+}
+
+impl Default for LockstepParams {
+    fn default() -> Self {
+        LockstepParams { timeout_s: 1.0, safe_command: SafeCommand::HoldLast, startup_timeout_s: 30.0, startup_min_ready: 1 }
+    }
+}
+
+/// The timing parameters every plant node has (flat fields of each node's params struct, so
+/// `ros2 param` shows the same names on each; [`loop_params!`](crate::loop_params) copies them).
+#[derive(Debug, Clone)]
+pub struct LoopParams {
+    pub mode: Mode,
+    /// Integration rate, Hz (fixed step 1/plant_rate_hz).
+    pub plant_rate_hz: f64,
+    /// Output and `/clock` publication rate, Hz; a divisor of plant_rate_hz.
+    pub publish_rate_hz: f64,
+    /// Rate of the command inputs, Hz; a divisor of publish_rate_hz.
+    pub command_rate_hz: f64,
+    /// `/clock` rate, Hz; a divisor of publish_rate_hz. Lockstep controllers use the state's stamp, so
+    /// `/clock` only serves `use_sim_time` observers; at 1 kHz it halved the lockstep speed (every
+    /// ros2-client node's spinner wakes for each `/clock` sample).
+    pub clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s; 0 = run until stopped.
+    pub sim_duration_s: f64,
+    pub lockstep: LockstepParams,
+}
+
+/// `loop_params!(self)`: the [`LoopParams`] of a plant node's params struct, copied from its flat
+/// timing fields (`mode`, `plant_rate_hz`, `publish_rate_hz`, `command_rate_hz`, `clock_rate_hz`,
+/// `sim_duration_s`, `lockstep`), so no plant writes the copy by hand.
+#[macro_export]
+macro_rules! loop_params {
+    ($p:expr) => {
+        $crate::plant::LoopParams {
+            mode: $p.mode,
+            plant_rate_hz: $p.plant_rate_hz,
+            publish_rate_hz: $p.publish_rate_hz,
+            command_rate_hz: $p.command_rate_hz,
+            clock_rate_hz: $p.clock_rate_hz,
+            sim_duration_s: $p.sim_duration_s,
+            lockstep: $p.lockstep.clone(),
+        }
+    };
+}
+
+/// Periods in integer ns, checked to divide each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Periods {
+    pub plant_ns: i64,
+    pub publish_ns: i64,
+    pub command_ns: i64,
+    pub clock_ns: i64,
+}
+
+impl LoopParams {
+    /// The periods, or what is wrong with the rates (no fallback: a bad rate is an error).
+    pub fn periods(&self) -> Result<Periods, String> {
+        let p = |r: f64, n: &str| period_ns(r).ok_or(format!("{n} must be finite and > 0, got {r}"));
+        let plant_ns = p(self.plant_rate_hz, "plant_rate_hz")?;
+        let publish_ns = p(self.publish_rate_hz, "publish_rate_hz")?;
+        let command_ns = p(self.command_rate_hz, "command_rate_hz")?;
+        let clock_ns = p(self.clock_rate_hz, "clock_rate_hz")?;
+        if publish_ns % plant_ns != 0 {
+            return Err(format!("publish_rate_hz {} must divide plant_rate_hz {}", self.publish_rate_hz, self.plant_rate_hz));
+        }
+        if command_ns % publish_ns != 0 {
+            return Err(format!("command_rate_hz {} must divide publish_rate_hz {}", self.command_rate_hz, self.publish_rate_hz));
+        }
+        if clock_ns % publish_ns != 0 {
+            return Err(format!("clock_rate_hz {} must divide publish_rate_hz {}", self.clock_rate_hz, self.publish_rate_hz));
+        }
+        Ok(Periods { plant_ns, publish_ns, command_ns, clock_ns })
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        self.periods()?;
+        if !(self.sim_duration_s.is_finite() && self.sim_duration_s >= 0.0) {
+            return Err(format!("sim_duration_s must be finite and >= 0, got {}", self.sim_duration_s));
+        }
+        let l = &self.lockstep;
+        if !(l.timeout_s > 0.0 && l.timeout_s.is_finite() && l.startup_timeout_s > 0.0 && l.startup_timeout_s.is_finite()) {
+            return Err(format!("lockstep timeouts must be finite and > 0, got {} and {}", l.timeout_s, l.startup_timeout_s));
+        }
+        Ok(())
+    }
+}
+
+/// What a plant node's parameter struct provides (its fields are the node's parameters, flat).
+pub trait PlantParams: Serialize + DeserializeOwned + Default + Clone + Send + Sync + fmt::Debug + 'static {
+    /// The timing fields: `fn loop_params(&self) -> LoopParams { tendon_contract::loop_params!(self) }`.
+    fn loop_params(&self) -> LoopParams;
+    /// The node's own checks, with the value and the allowed range (the loop's are checked first).
+    fn validate(&self) -> Result<(), String>;
+}
+
+/// Every check of a plant's parameters: the loop's, then the node's.
+pub fn validate<P: PlantParams>(p: &P) -> Result<(), String> {
+    p.loop_params().validate()?;
+    p.validate()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The trait
+// ---------------------------------------------------------------------------------------------
+
+/// The tick whose outputs are being published.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlantTick {
+    /// Simulated time t_k, ns.
+    pub t_ns: i64,
+    /// The outputs' stamp: t_k in lockstep, wall epoch + t_k in real time.
+    pub stamp_ns: i64,
+}
+
+impl PlantTick {
+    /// A header stamped with [`Self::stamp_ns`].
+    pub fn header(&self, frame_id: &str) -> Header {
+        Header { stamp: ns_to_time(self.stamp_ns), frame_id: frame_id.to_string() }
+    }
+    pub fn t_s(&self) -> f64 {
+        self.t_ns as f64 * 1e-9
+    }
+}
+
+/// A plant node: a message ↔ physics adapter. Timing, start-up, timeouts, diagnostics and the summary
+/// are the runtime's.
+pub trait Plant: Sized + 'static {
+    /// Default node name (a launch config may rename it).
+    const NAME: &'static str = "plant";
+    type Params: PlantParams;
+
+    /// Declares outputs and command inputs and builds the physics from validated parameters.
+    fn new<B: Backend>(p: &Self::Params, b: &mut Binder<'_, Self, B>) -> Result<Self, String>;
+    /// Publishes the outputs for `tick` (through `out`). An error is counted as a publish failure.
+    fn publish(&mut self, tick: &PlantTick, out: &mut Outbox) -> Result<(), String>;
+    /// Integrates one plant step of `dt_s` with the commands applied so far.
+    fn step(&mut self, dt_s: f64) -> Result<(), String>;
+    /// `Some(reason)` ends the run early (exit 0), e.g. a robot that fell.
+    fn finished(&self) -> Option<String> {
+        None
+    }
+    /// What the node says at start-up (physics, parameters that matter).
+    fn describe(&self) -> String {
+        String::new()
+    }
+    /// Plant-specific figures merged into the node's `TENDON_SUMMARY`.
+    fn summary(&self) -> Json {
+        json!({})
+    }
+    /// What the plant has to say since the last call (read after commands are applied).
+    fn drain_logs(&mut self) -> Vec<LogLine> {
+        Vec::new()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Declarations
+// ---------------------------------------------------------------------------------------------
+
+/// A typed handle to a declared output.
+pub struct Out<T> {
+    idx: usize,
+    _t: PhantomData<fn() -> T>,
+}
+impl<T> Clone for Out<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Out<T> {}
+impl<T> fmt::Debug for Out<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Out({})", self.idx)
+    }
+}
+
+/// Where declarations go: the DDS driver creates the subscription or publisher (QoS by mode), a test
+/// backend records them.
+pub trait Backend {
+    fn subscribe<T: Msg>(&mut self, idx: usize, topic: &str, mode: Mode) -> Result<(), String>;
+    fn advertise<T: Msg>(&mut self, idx: usize, topic: &str, mode: Mode) -> Result<(), String>;
+}
+
+/// A backend that only records the topics: for tests of a plant adapter without DDS.
+#[derive(Debug, Default)]
+pub struct Recorded {
+    pub inputs: Vec<String>,
+    pub outputs: Vec<String>,
+}
+impl Backend for Recorded {
+    fn subscribe<T: Msg>(&mut self, _: usize, topic: &str, _: Mode) -> Result<(), String> {
+        self.inputs.push(topic.to_string());
+        Ok(())
+    }
+    fn advertise<T: Msg>(&mut self, _: usize, topic: &str, _: Mode) -> Result<(), String> {
+        self.outputs.push(topic.to_string());
+        Ok(())
+    }
+}
+
+/// What a valid command does to the plant; `Err(reason)` refuses it, and must then change nothing.
+pub type ApplyFn<P, C> = fn(&mut P, &C) -> Result<(), String>;
+/// The safe command (after a refused or, in lockstep, a missing command). `hold_last` usually does
+/// nothing (the last command stays applied).
+pub type SafeFn<P> = fn(&mut P, SafeCommand);
+
+/// Declares a plant's outputs and command inputs (passed to [`Plant::new`]).
+pub struct Binder<'a, P, B: Backend> {
+    backend: &'a mut B,
+    mode: Mode,
+    inputs: Vec<Box<dyn AnyCommand<P>>>,
+    outputs: Vec<String>,
+}
+
+impl<P, B: Backend> fmt::Debug for Binder<'_, P, B> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Binder").field("inputs", &self.inputs.len()).field("outputs", &self.outputs).finish()
+    }
+}
+
+impl<P: 'static, B: Backend> Binder<'_, P, B> {
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// An output topic (QoS: lockstep or sensor data, by mode).
+    pub fn output<T: Msg>(&mut self, topic: &str) -> Result<Out<T>, String> {
+        let idx = self.outputs.len();
+        self.backend.advertise::<T>(idx, topic, self.mode)?;
+        self.outputs.push(topic.to_string());
+        Ok(Out { idx, _t: PhantomData })
+    }
+
+    /// A command input (QoS: lockstep or command, by mode). In lockstep every input is waited for at
+    /// each command tick.
+    pub fn command<C: Msg>(&mut self, topic: &str, apply: ApplyFn<P, C>, safe: SafeFn<P>) -> Result<(), String> {
+        let idx = self.inputs.len();
+        self.backend.subscribe::<C>(idx, topic, self.mode)?;
+        let lockstep = self.mode == Mode::Lockstep;
+        self.inputs.push(Box::new(Command { topic: topic.to_string(), lockstep, inbox: Inbox::default(), fresh: Vec::new(), apply, safe }));
+        Ok(())
+    }
+}
+
+/// A tick's outputs as (output index, message), in publication order.
+pub type Messages = Vec<(usize, Box<dyn Any + Send>)>;
+
+/// The outputs of one tick, in publication order.
+#[derive(Default)]
+pub struct Outbox {
+    msgs: Messages,
+}
+
+impl fmt::Debug for Outbox {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Outbox").field("messages", &self.msgs.len()).finish()
+    }
+}
+
+impl Outbox {
+    pub fn publish<T: Msg>(&mut self, h: &Out<T>, m: T) {
+        self.msgs.push((h.idx, Box::new(m)));
+    }
+    /// (output index, message) in publication order.
+    pub fn into_messages(self) -> Messages {
+        self.msgs
+    }
+    /// The messages published on `h` (tests).
+    pub fn messages<T: Msg>(&self, h: &Out<T>) -> Vec<&T> {
+        self.msgs.iter().filter(|(i, _)| *i == h.idx).filter_map(|(_, m)| m.downcast_ref::<T>()).collect()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Command inputs
+// ---------------------------------------------------------------------------------------------
+
+/// Result of one lockstep tick of one input.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Applied {
+    Ok,
+    Missing,
+    Refused(String),
+}
+
+trait AnyCommand<P> {
+    fn topic(&self) -> &str;
+    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<(), String>;
+    fn has(&self, t_ns: i64) -> bool;
+    /// Lockstep: applies the command stamped `t_ns`, or the safe command if it is missing or refused.
+    fn apply_tick(&mut self, plant: &mut P, t_ns: i64, safe: SafeCommand) -> Applied;
+    /// Real time: applies every arrival in order; returns the refusals.
+    fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> Vec<String>;
+}
+
+struct Command<P, C: Msg> {
+    topic: String,
+    lockstep: bool,
+    /// Lockstep arrivals, matched by stamp.
+    inbox: Inbox<C>,
+    /// Real-time arrivals, in order.
+    fresh: Vec<C>,
+    apply: ApplyFn<P, C>,
+    safe: SafeFn<P>,
+}
+
+impl<P, C: Msg> AnyCommand<P> for Command<P, C> {
+    fn topic(&self) -> &str {
+        &self.topic
+    }
+    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<(), String> {
+        let m = *m.downcast::<C>().map_err(|_| format!("input {}: message of the wrong type", self.topic))?;
+        // Lockstep matches stamps; real time applies in arrival order.
+        if self.lockstep {
+            self.inbox.push(m);
+        } else {
+            self.fresh.push(m);
+        }
+        Ok(())
+    }
+    fn has(&self, t_ns: i64) -> bool {
+        self.inbox.queue_has(t_ns)
+    }
+    fn apply_tick(&mut self, plant: &mut P, t_ns: i64, safe: SafeCommand) -> Applied {
+        match self.inbox.take_for(t_ns) {
+            Some(c) => match (self.apply)(plant, &c) {
+                Ok(()) => Applied::Ok,
+                Err(why) => {
+                    (self.safe)(plant, safe);
+                    Applied::Refused(why)
+                }
+            },
+            None => {
+                (self.safe)(plant, safe);
+                Applied::Missing
+            }
+        }
+    }
+    fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> Vec<String> {
+        let mut refused = Vec::new();
+        for c in std::mem::take(&mut self.fresh) {
+            if let Err(why) = (self.apply)(plant, &c) {
+                (self.safe)(plant, safe);
+                refused.push(why);
+            }
+        }
+        refused
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The engine
+// ---------------------------------------------------------------------------------------------
+
+/// The loop's counters (on `/diagnostics` and in the summary).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PlantCounters {
+    /// Publish ticks integrated.
+    pub ticks: u64,
+    /// Lockstep command ticks that ran out of `lockstep.timeout_s`.
+    pub timeouts: u64,
+    /// Commands refused by the adapter.
+    pub rejected: u64,
+    /// Output (or `/clock`, `/diagnostics`) publications that failed.
+    pub publish_failures: u64,
+}
+
+/// Why the run ends.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum End {
+    /// `sim_duration_s` reached.
+    Duration,
+    /// [`Plant::finished`] said so.
+    Finished(String),
+}
+
+/// Runs a [`Plant`] tick by tick; pure (the driver brings messages and wall time).
+pub struct PlantEngine<P: Plant> {
+    plant: P,
+    lp: LoopParams,
+    per: Periods,
+    inputs: Vec<Box<dyn AnyCommand<P>>>,
+    outputs: Vec<String>,
+    counters: PlantCounters,
+    /// Index of the current publish tick: t_k = k · publish period.
+    k: i64,
+    finished: Option<String>,
+}
+
+impl<P: Plant> fmt::Debug for PlantEngine<P> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("PlantEngine").field("k", &self.k).field("counters", &self.counters).finish()
+    }
+}
+
+impl<P: Plant> PlantEngine<P> {
+    /// Validates the parameters (loop, then the node's), lets the plant declare its ports on
+    /// `backend`, builds it.
+    pub fn new<B: Backend>(params: &P::Params, backend: &mut B) -> Result<Self, String> {
+        validate(params)?;
+        let lp = params.loop_params();
+        let per = lp.periods()?;
+        let mut b = Binder { backend, mode: lp.mode, inputs: Vec::new(), outputs: Vec::new() };
+        let plant = P::new(params, &mut b)?;
+        let (inputs, outputs) = (b.inputs, b.outputs);
+        Ok(PlantEngine { plant, lp, per, inputs, outputs, counters: PlantCounters::default(), k: 0, finished: None })
+    }
+
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+    pub fn plant_mut(&mut self) -> &mut P {
+        &mut self.plant
+    }
+    pub fn loop_params(&self) -> &LoopParams {
+        &self.lp
+    }
+    pub fn periods(&self) -> Periods {
+        self.per
+    }
+    pub fn counters(&self) -> &PlantCounters {
+        &self.counters
+    }
+    pub fn input_topics(&self) -> Vec<String> {
+        self.inputs.iter().map(|i| i.topic().to_string()).collect()
+    }
+    pub fn output_topics(&self) -> &[String] {
+        &self.outputs
+    }
+    pub fn describe(&self) -> String {
+        self.plant.describe()
+    }
+
+    /// t_k of the current tick, ns.
+    pub fn t_ns(&self) -> i64 {
+        self.k * self.per.publish_ns
+    }
+
+    /// The outputs for the current tick. An `Err` is counted as a publish failure (the driver logs it).
+    pub fn outputs(&mut self, stamp_ns: i64) -> Result<Messages, String> {
+        let tick = PlantTick { t_ns: self.t_ns(), stamp_ns };
+        let mut out = Outbox::default();
+        match self.plant.publish(&tick, &mut out) {
+            Ok(()) => Ok(out.into_messages()),
+            Err(e) => {
+                self.counters.publish_failures += 1;
+                Err(e)
+            }
+        }
+    }
+
+    /// A publication by the driver failed (a reliable reader that cannot keep up): count it, go on.
+    pub fn publish_failed(&mut self) {
+        self.counters.publish_failures += 1;
+    }
+
+    /// Is `/clock` published at this tick?
+    pub fn clock_due(&self) -> bool {
+        self.t_ns() % self.per.clock_ns == 0
+    }
+
+    /// Does the run end at this tick (after its outputs are published)?
+    pub fn end(&mut self) -> Option<End> {
+        let end_ns = (self.lp.sim_duration_s * 1e9).round() as i64;
+        if end_ns > 0 && self.t_ns() >= end_ns {
+            return Some(End::Duration);
+        }
+        let why = self.plant.finished()?;
+        self.finished = Some(why.clone());
+        Some(End::Finished(why))
+    }
+
+    /// Lockstep: does this tick wait for commands stamped t_k?
+    pub fn waits(&self) -> bool {
+        self.lp.mode == Mode::Lockstep && self.t_ns() % self.per.command_ns == 0
+    }
+
+    /// An arrival on input `idx` (the driver's message, boxed).
+    pub fn push(&mut self, idx: usize, m: Box<dyn Any + Send>) -> Result<(), String> {
+        match self.inputs.get_mut(idx) {
+            Some(i) => i.push(m),
+            None => Err(format!("no command input {idx}")),
+        }
+    }
+
+    /// Lockstep: has every input a command stamped `stamp_ns` queued?
+    pub fn ready(&self, stamp_ns: i64) -> bool {
+        self.inputs.iter().all(|i| i.has(stamp_ns))
+    }
+
+    /// Lockstep: the wait for this tick's commands ran out of `lockstep.timeout_s`.
+    pub fn timed_out(&mut self) {
+        self.counters.timeouts += 1;
+    }
+
+    /// Lockstep: applies each input's command stamped `stamp_ns` (the safe command for a missing or
+    /// refused one); returns what to log.
+    pub fn apply_tick(&mut self, stamp_ns: i64) -> Vec<LogLine> {
+        let safe = self.lp.lockstep.safe_command;
+        let t_s = self.t_ns() as f64 * 1e-9;
+        let mut logs = Vec::new();
+        for i in self.inputs.iter_mut() {
+            match i.apply_tick(&mut self.plant, stamp_ns, safe) {
+                Applied::Ok => {}
+                Applied::Missing => logs.push(LogLine::Warn(format!(
+                    "no command stamped t = {t_s:.6} s on {} within {} s; applying {safe:?} (timeouts so far: {})",
+                    i.topic(),
+                    self.lp.lockstep.timeout_s,
+                    self.counters.timeouts
+                ))),
+                Applied::Refused(why) => {
+                    self.counters.rejected += 1;
+                    logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
+                }
+            }
+        }
+        logs.extend(self.plant.drain_logs());
+        logs
+    }
+
+    /// Real time: applies every command that arrived, in order; returns what to log.
+    pub fn apply_arrivals(&mut self) -> Vec<LogLine> {
+        let safe = self.lp.lockstep.safe_command;
+        let t_s = self.t_ns() as f64 * 1e-9;
+        let mut logs = Vec::new();
+        for i in self.inputs.iter_mut() {
+            for why in i.apply_all(&mut self.plant, safe) {
+                self.counters.rejected += 1;
+                logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
+            }
+        }
+        logs.extend(self.plant.drain_logs());
+        logs
+    }
+
+    /// Integrates to t_{k+1}: publish period / plant period steps of the plant period.
+    pub fn advance(&mut self) -> Result<(), String> {
+        let substeps = self.per.publish_ns / self.per.plant_ns;
+        let dt_s = self.per.plant_ns as f64 * 1e-9;
+        for _ in 0..substeps {
+            self.plant.step(dt_s).map_err(|e| format!("plant step at t = {:.6} s failed: {e}", self.t_ns() as f64 * 1e-9))?;
+        }
+        self.counters.ticks += 1;
+        self.k += 1;
+        Ok(())
+    }
+
+    /// The `/diagnostics` message: the loop's counters, stamped `stamp_ns`.
+    pub fn diagnostics(&self, stamp_ns: i64, node: &str, sim_per_wall: f64) -> DiagnosticArray {
+        let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
+        let c = &self.counters;
+        let level = if c.timeouts > 0 || c.rejected > 0 || c.publish_failures > 0 { 1 } else { 0 };
+        DiagnosticArray {
+            header: Header { stamp: ns_to_time(stamp_ns), frame_id: String::new() },
+            status: vec![DiagnosticStatus {
+                level,
+                name: format!("{node}: lockstep"),
+                message: if level == 0 { "ok".into() } else { "controller answers missing or rejected".into() },
+                hardware_id: node.to_string(),
+                values: vec![
+                    kv("ticks", c.ticks.to_string()),
+                    kv("command_timeouts", c.timeouts.to_string()),
+                    kv("rejected_commands", c.rejected.to_string()),
+                    kv("publish_failures", c.publish_failures.to_string()),
+                    kv("sim_seconds_per_wall_second", format!("{sim_per_wall:.3}")),
+                ],
+            }],
+        }
+    }
+
+    /// Simulated time so far, s.
+    pub fn simulated_s(&self) -> f64 {
+        self.t_ns() as f64 * 1e-9
+    }
+
+    /// The run summary: `wall` (the driver's wall-clock figures), the loop's counts, then the plant's
+    /// own figures (a plant key replaces a loop key of the same name).
+    pub fn summary(&self, wall: Map<String, Json>) -> Json {
+        let mut m = wall;
+        m.insert("simulated_s".into(), json!(self.simulated_s()));
+        m.insert("command_timeouts".into(), json!(self.counters.timeouts));
+        m.insert("rejected_commands".into(), json!(self.counters.rejected));
+        m.insert("publish_failures".into(), json!(self.counters.publish_failures));
+        m.insert("finished".into(), json!(self.finished));
+        if let Json::Object(extra) = self.plant.summary() {
+            m.extend(extra);
+        }
+        Json::Object(m)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)] // a test fails by panicking
+mod tests {
+    use super::*;
+    use tendon_msgs::msg::{SeaCommand, SeaState};
+
+    /// x' = u: a command applied for a tick moves x by u · (publish period).
+    #[derive(Debug)]
+    struct Integrator {
+        x: f64,
+        u: f64,
+        steps: u64,
+        state: Out<SeaState>,
+        stop_at_x: f64,
+    }
+
+    #[derive(Debug, Clone, Serialize, Deserialize)]
+    struct Params {
+        mode: Mode,
+        plant_rate_hz: f64,
+        publish_rate_hz: f64,
+        command_rate_hz: f64,
+        clock_rate_hz: f64,
+        sim_duration_s: f64,
+        lockstep: LockstepParams,
+        stop_at_x: f64,
+    }
+    impl Default for Params {
+        fn default() -> Self {
+            Params {
+                mode: Mode::Lockstep,
+                plant_rate_hz: 5000.0,
+                publish_rate_hz: 1000.0,
+                command_rate_hz: 500.0,
+                clock_rate_hz: 100.0,
+                sim_duration_s: 0.01,
+                lockstep: LockstepParams::default(),
+                stop_at_x: f64::INFINITY,
+            }
+        }
+    }
+    impl PlantParams for Params {
+        fn loop_params(&self) -> LoopParams {
+            crate::loop_params!(self)
+        }
+        fn validate(&self) -> Result<(), String> {
+            if self.stop_at_x.is_nan() {
+                return Err("stop_at_x is NaN".into());
+            }
+            Ok(())
+        }
+    }
+
+    impl Integrator {
+        fn apply(&mut self, c: &SeaCommand) -> Result<(), String> {
+            if !c.motor_command_v.is_finite() {
+                return Err(format!("non-finite {}", c.motor_command_v));
+            }
+            self.u = c.motor_command_v;
+            Ok(())
+        }
+        fn safe(&mut self, s: SafeCommand) {
+            if s == SafeCommand::Zero {
+                self.u = 0.0;
+            }
+        }
+    }
+
+    impl Plant for Integrator {
+        type Params = Params;
+        fn new<B: Backend>(p: &Params, b: &mut Binder<'_, Self, B>) -> Result<Self, String> {
+            let state = b.output::<SeaState>("state")?;
+            b.command::<SeaCommand>("command", Self::apply, Self::safe)?;
+            Ok(Integrator { x: 0.0, u: 0.0, steps: 0, state, stop_at_x: p.stop_at_x })
+        }
+        fn publish(&mut self, tick: &PlantTick, out: &mut Outbox) -> Result<(), String> {
+            out.publish(&self.state, SeaState { header: tick.header("j"), output_position_m: self.x, ..SeaState::default() });
+            Ok(())
+        }
+        fn step(&mut self, dt_s: f64) -> Result<(), String> {
+            self.x += self.u * dt_s;
+            self.steps += 1;
+            Ok(())
+        }
+        fn finished(&self) -> Option<String> {
+            (self.x >= self.stop_at_x).then(|| format!("x = {}", self.x))
+        }
+        fn summary(&self) -> Json {
+            json!({ "final_x": self.x, "simulated_s": "the plant's" })
+        }
+    }
+
+    fn cmd(t_ns: i64, u: f64) -> Box<dyn Any + Send> {
+        let mut c = SeaCommand { motor_command_v: u, ..SeaCommand::default() };
+        c.header.stamp = ns_to_time(t_ns);
+        Box::new(c)
+    }
+
+    fn engine(p: Params) -> (PlantEngine<Integrator>, Recorded) {
+        let mut rec = Recorded::default();
+        let e = PlantEngine::<Integrator>::new(&p, &mut rec).expect("engine");
+        (e, rec)
+    }
+
+    const MS: i64 = 1_000_000;
+
+    #[test]
+    fn declares_its_topics_and_checks_the_loop_before_the_node() {
+        let (e, rec) = engine(Params::default());
+        assert_eq!(rec.outputs, ["state"]);
+        assert_eq!(rec.inputs, ["command"]);
+        assert_eq!(e.periods(), Periods { plant_ns: 200_000, publish_ns: MS, command_ns: 2 * MS, clock_ns: 10 * MS });
+        let bad = |p: Params| PlantEngine::<Integrator>::new(&p, &mut Recorded::default()).map(|_| ()).unwrap_err();
+        // No silent 1 kHz fallback: a bad rate is an error naming it.
+        assert_eq!(bad(Params { plant_rate_hz: 0.0, ..Params::default() }), "plant_rate_hz must be finite and > 0, got 0");
+        assert_eq!(bad(Params { publish_rate_hz: f64::NAN, ..Params::default() }), "publish_rate_hz must be finite and > 0, got NaN");
+        assert_eq!(bad(Params { command_rate_hz: 300.0, ..Params::default() }), "command_rate_hz 300 must divide publish_rate_hz 1000");
+        assert_eq!(
+            bad(Params { plant_rate_hz: 0.0, stop_at_x: f64::NAN, ..Params::default() }),
+            "plant_rate_hz must be finite and > 0, got 0",
+            "the loop is checked first"
+        );
+        assert_eq!(bad(Params { stop_at_x: f64::NAN, ..Params::default() }), "stop_at_x is NaN");
+    }
+
+    #[test]
+    fn lockstep_applies_the_command_stamped_t_k_for_the_whole_tick_in_substeps() {
+        let (mut e, _) = engine(Params::default());
+        assert!(e.waits(), "t = 0 is a command tick");
+        assert!(!e.ready(0));
+        e.push(0, cmd(0, 2.0)).expect("push");
+        e.push(0, cmd(2 * MS, 9.0)).expect("push"); // for a later tick: stays queued
+        assert!(e.ready(0));
+        assert!(e.apply_tick(0).is_empty());
+        assert_eq!(e.plant().u, 2.0);
+        e.advance().expect("step");
+        // 5 sub-steps of 0.2 ms at u = 2: x = 2 · 1 ms.
+        assert_eq!(e.plant().steps, 5);
+        assert!((e.plant().x - 2e-3).abs() < 1e-15, "x = {}", e.plant().x);
+        // t = 1 ms is not a command tick (500 Hz): u holds, no wait.
+        assert_eq!(e.t_ns(), MS);
+        assert!(!e.waits());
+        e.advance().expect("step");
+        assert!((e.plant().x - 4e-3).abs() < 1e-15);
+        assert!(e.waits());
+        assert!(e.ready(2 * MS), "the early command is still queued");
+        assert_eq!(e.counters().ticks, 2);
+    }
+
+    #[test]
+    fn a_missing_command_takes_the_safe_path_zero_or_hold_last() {
+        for (safe, u_after) in [(SafeCommand::Zero, 0.0), (SafeCommand::HoldLast, 3.0)] {
+            let p = Params {
+                command_rate_hz: 1000.0,
+                lockstep: LockstepParams { safe_command: safe, ..LockstepParams::default() },
+                ..Params::default()
+            };
+            let (mut e, _) = engine(p);
+            e.push(0, cmd(0, 3.0)).expect("push");
+            e.apply_tick(0);
+            e.advance().expect("step");
+            // Nothing for t = 1 ms: the driver timed out.
+            assert!(!e.ready(MS));
+            e.timed_out();
+            let logs = e.apply_tick(MS);
+            assert_eq!(e.plant().u, u_after, "{safe:?}");
+            assert_eq!(e.counters().timeouts, 1);
+            assert_eq!(
+                logs,
+                [LogLine::Warn(format!("no command stamped t = 0.001000 s on command within 1 s; applying {safe:?} (timeouts so far: 1)"))]
+            );
+        }
+    }
+
+    #[test]
+    fn a_non_finite_command_is_refused_counted_and_the_safe_command_applies() {
+        let p = Params { lockstep: LockstepParams { safe_command: SafeCommand::Zero, ..LockstepParams::default() }, ..Params::default() };
+        let (mut e, _) = engine(p);
+        e.push(0, cmd(0, 1.0)).expect("push");
+        e.apply_tick(0);
+        e.advance().expect("step");
+        e.advance().expect("step");
+        e.push(0, cmd(2 * MS, f64::NAN)).expect("push");
+        let logs = e.apply_tick(2 * MS);
+        assert_eq!(e.plant().u, 0.0);
+        assert_eq!(e.counters().rejected, 1);
+        assert_eq!(logs, [LogLine::Warn("refused command on command at t = 0.002000 s (non-finite NaN); applying Zero".into())]);
+        let d = e.diagnostics(2 * MS, "/plant", 1.0);
+        assert_eq!(d.status[0].level, 1);
+        assert_eq!(d.status[0].values[2].value, "1");
+    }
+
+    #[test]
+    fn stale_commands_are_dropped_and_the_outputs_carry_t_k() {
+        let (mut e, _) = engine(Params::default());
+        e.push(0, cmd(0, 1.0)).expect("push");
+        e.apply_tick(0);
+        e.advance().expect("step");
+        e.advance().expect("step");
+        // A late answer for t = 0 and the one for t = 2 ms: only the latter applies.
+        e.push(0, cmd(0, 7.0)).expect("push");
+        e.push(0, cmd(2 * MS, 4.0)).expect("push");
+        e.apply_tick(2 * MS);
+        assert_eq!(e.plant().u, 4.0);
+        let out = e.outputs(2 * MS).expect("outputs");
+        assert_eq!(out.len(), 1);
+        let s = out[0].1.downcast_ref::<SeaState>().expect("a SeaState");
+        assert_eq!(crate::time_to_ns(&s.header.stamp), 2 * MS);
+        assert!((s.output_position_m - 2e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn real_time_applies_every_arrival_in_order() {
+        let p = Params { mode: Mode::Realtime, ..Params::default() };
+        let (mut e, _) = engine(p);
+        assert!(!e.waits());
+        e.push(0, cmd(123, 1.0)).expect("push");
+        e.push(0, cmd(5, f64::INFINITY)).expect("push");
+        e.push(0, cmd(7, 6.0)).expect("push");
+        let logs = e.apply_arrivals();
+        assert_eq!(e.plant().u, 6.0, "the newest arrival wins, whatever its stamp");
+        assert_eq!(logs.len(), 1);
+        assert_eq!(e.counters().rejected, 1);
+        assert!(e.apply_arrivals().is_empty());
+    }
+
+    #[test]
+    fn the_run_ends_at_sim_duration_or_when_the_plant_is_finished() {
+        let (mut e, _) = engine(Params { sim_duration_s: 0.002, command_rate_hz: 1000.0, ..Params::default() });
+        let mut ends = Vec::new();
+        for k in 0..5 {
+            if let Some(end) = e.end() {
+                ends.push((k, end));
+                break;
+            }
+            e.push(0, cmd(e.t_ns(), 0.0)).expect("push");
+            e.apply_tick(e.t_ns());
+            e.advance().expect("step");
+        }
+        assert_eq!(ends, [(2, End::Duration)], "t = 2 ms is published, then the run ends");
+
+        let (mut e, _) = engine(Params { sim_duration_s: 0.0, command_rate_hz: 1000.0, stop_at_x: 2.5e-3, ..Params::default() });
+        let mut k = 0;
+        let why = loop {
+            if let Some(End::Finished(why)) = e.end() {
+                break why;
+            }
+            e.push(0, cmd(e.t_ns(), 1.0)).expect("push");
+            e.apply_tick(e.t_ns());
+            e.advance().expect("step");
+            k += 1;
+            assert!(k < 10, "never finished");
+        };
+        assert_eq!(k, 3, "x = 1 mm per tick reaches 2.5 mm after 3 ticks");
+        assert!(why.starts_with("x = 0.003"), "{why}");
+        let s = e.summary(Map::new());
+        assert_eq!(s["finished"], json!(why));
+        assert_eq!(s["command_timeouts"], json!(0));
+        assert_eq!(s["simulated_s"], json!("the plant's"), "a plant key replaces the loop's");
+        assert!((s["final_x"].as_f64().unwrap_or(0.0) - 3e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn clock_ticks_at_its_own_rate() {
+        let (mut e, _) = engine(Params { command_rate_hz: 1000.0, ..Params::default() });
+        let mut clock = Vec::new();
+        for _ in 0..25 {
+            if e.clock_due() {
+                clock.push(e.t_ns() / MS);
+            }
+            e.push(0, cmd(e.t_ns(), 0.0)).expect("push");
+            e.apply_tick(e.t_ns());
+            e.advance().expect("step");
+        }
+        assert_eq!(clock, [0, 10, 20]);
+    }
+}
