@@ -286,9 +286,15 @@ fn terrain_change_with_and_without_adaptation() {
                 assert!(worst_after3_t < 0.05, "{knee:?}: stance {worst_after3_t}");
                 assert!(worst_after3_a < 0.05, "{knee:?}: apex {worst_after3_a}");
             } else {
-                // Without adaptation the stance lengthens markedly (measured +16.5% ideal,
-                // +23.4% AMASC); the energy law keeps the apex (+0.5%).
-                assert!(rel(t_s_late, t_r) > 0.10, "{knee:?}: stance {}", rel(t_s_late, t_r));
+                // Without adaptation the leg command stays K_s* and the ground joins it in series:
+                // a spring-mass stance lasts π sqrt(M/k), so from rigid to soft it lengthens by
+                // sqrt(k_rigid_series / k_soft_series) − 1 = +14.9 %. Asserted ≥ 90 % of that (a
+                // touchdown at a leg angle and the ground damper perturb the half period; measured
+                // +16.6 % ideal, +23.6 % AMASC, whose hardening knee leaves more deflection to the ground).
+                let k_leg = RaibertParams::default().schedule.target_series_stiffness_n_per_m;
+                let series = |k_g: f64| 1.0 / (1.0 / k_leg + 1.0 / k_g);
+                let predicted = (series(TerrainSegment::RIGID.stiffness_n_per_m) / series(TerrainSegment::SOFT.stiffness_n_per_m)).sqrt() - 1.0;
+                assert!(rel(t_s_late, t_r) >= 0.9 * predicted, "{knee:?}: stance {} vs predicted {predicted}", rel(t_s_late, t_r));
             }
         }
     }
