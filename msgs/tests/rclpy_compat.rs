@@ -1,8 +1,9 @@
 //! Byte comparison with real ROS 2 (rclpy 9 / rmw_fastrtps from the PyPI wheels).
 //!
-//! Skipped, with the reason printed, when the venv is absent. Set `TENDON_ROS_VENV` (default
-//! `/tmp/msgsvenv`); make it with
-//! `python3 -m venv /tmp/msgsvenv && /tmp/msgsvenv/bin/pip install ros-rclpy ros-rmw-fastrtps-cpp ros-std-msgs ros-test-msgs ros-sensor-msgs ros-diagnostic-msgs ros-geometry-msgs ros-rosgraph-msgs`.
+//! The venv: `TENDON_ROS_VENV` if set, else the project's test venv (`TENDON_VENV`, default
+//! `<repo>/.venv`, made by `scripts/setup-venv.sh`, which installs `ros-test-msgs` for this test).
+//! Skipped, with the reason printed, when it is absent or lacks rclpy/test_msgs — except under
+//! `TENDON_REQUIRE_VENV` (set by scripts/test.sh), where that is a failure.
 //! Only `rclpy.serialization` is used (no context, no node, no participant); Python still runs in a
 //! private network namespace (`unshare -n`) so nothing could leave the machine even by mistake.
 //! rclpy's output has uninitialised padding and trailing bytes, so bytes are compared at the data
@@ -52,10 +53,13 @@ fn lookup(name: &str) -> Option<&'static TypeInfo> {
 }
 
 fn python() -> Result<PathBuf, String> {
-    let venv = std::env::var("TENDON_ROS_VENV").unwrap_or_else(|_| "/tmp/msgsvenv".into());
-    let py = PathBuf::from(&venv).join("bin/python3");
+    let venv = std::env::var_os("TENDON_ROS_VENV")
+        .or_else(|| std::env::var_os("TENDON_VENV"))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv"));
+    let py = venv.join("bin/python3");
     if !py.exists() {
-        return Err(format!("no ROS 2 venv at {venv} (set TENDON_ROS_VENV)"));
+        return Err(format!("no ROS 2 venv at {} (scripts/setup-venv.sh, or set TENDON_ROS_VENV)", venv.display()));
     }
     let ok = Command::new("unshare").args(["-n", "true"]).status().map(|s| s.success()).unwrap_or(false);
     if !ok {
@@ -74,6 +78,13 @@ fn python() -> Result<PathBuf, String> {
 }
 
 /// Sends (type, payload hex) lines to rclpy; returns one reply line per request.
+/// Skipping is allowed only outside scripts/test.sh, which sets TENDON_REQUIRE_VENV.
+fn skip_or_fail(reason: &str) {
+    let required = std::env::var_os("TENDON_REQUIRE_VENV").is_some_and(|v| !v.is_empty() && v != "0");
+    assert!(!required, "TENDON_REQUIRE_VENV is set: {reason}");
+    println!("skipped: {reason}");
+}
+
 fn ask_rclpy(py: &PathBuf, requests: &[(String, String)]) -> Vec<String> {
     let mut child = Command::new("unshare")
         .arg("-n")
@@ -146,7 +157,7 @@ fn rclpy_reads_our_bytes_and_writes_the_same_data() {
     let py = match python() {
         Ok(p) => p,
         Err(reason) => {
-            println!("skipped: {reason}");
+            skip_or_fail(&reason);
             return;
         }
     };
@@ -256,7 +267,7 @@ fn messages_built_by_rclpy_decode_to_the_msg_defaults() {
     let py = match python() {
         Ok(p) => p,
         Err(reason) => {
-            println!("skipped: {reason}");
+            skip_or_fail(&reason);
             return;
         }
     };

@@ -5,7 +5,8 @@
 //!   as two "hosts".
 //! - [`bin`]: the workspace binaries built with the same profile as the test.
 //! - [`Proc`] / [`TestDir`]: children with output in files, bounded waits, log tails in errors.
-//! - [`venv_python`] / [`run_python_in`]: real rclpy from the venv made by `scripts/setup-venv.sh`.
+//! - [`venv_python`] / [`run_python_in`]: real rclpy from the venv made by `scripts/setup-venv.sh`;
+//!   [`venv_python_or_skip`]: skip without it, except under `TENDON_REQUIRE_VENV` (scripts/test.sh).
 //!
 //! Needs root (`ip netns`), as the test machines and CI are.
 //!
@@ -31,7 +32,7 @@ pub mod python;
 pub use bins::{bin, profile_dir, repo_root, target_dir, try_bin};
 pub use netns::{Netns, VethLink};
 pub use proc::{wait_until, Proc, TestDir};
-pub use python::{require_venv_python, run_python_in, venv_dir, venv_python};
+pub use python::{require_venv_python, run_python_in, venv_dir, venv_python, venv_python_or_skip, venv_required};
 
 #[cfg(test)]
 mod tests {
@@ -227,9 +228,7 @@ mod tests {
     /// missing if `TENDON_REQUIRE_VENV=1` (set by scripts/test.sh); otherwise says it skipped.
     #[test]
     fn venv_python_runs_inside_namespace() -> Result<()> {
-        if venv_python().is_none() {
-            ensure!(std::env::var_os("TENDON_REQUIRE_VENV").is_none(), "TENDON_REQUIRE_VENV=1 but no venv at {}", venv_dir().display());
-            eprintln!("skipped: no venv (scripts/setup-venv.sh)");
+        if crate::venv_python_or_skip("venv_python_runs_inside_namespace")?.is_none() {
             return Ok(());
         }
         let dir = TestDir::new("venv_python")?;

@@ -604,8 +604,7 @@ fn bad_input_fails_cleanly() -> Result<()> {
 #[test]
 fn player_pauses_steps_and_resumes_over_trigger_services_from_rclpy() -> Result<()> {
     let _s = serial();
-    if tendon_tests::venv_python().is_none() {
-        eprintln!("skipping: no test venv (scripts/setup-venv.sh)");
+    if tendon_tests::venv_python_or_skip("player_pauses_steps_and_resumes_over_trigger_services_from_rclpy")?.is_none() {
         return Ok(());
     }
     let dir = TestDir::new("bag_pause")?;

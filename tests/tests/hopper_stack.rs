@@ -7,6 +7,7 @@
 //! hopper_running`, speed changes from rclpy; needs the venv of `scripts/setup-venv.sh`).
 
 use std::collections::HashMap;
+use std::sync::OnceLock;
 use std::time::Duration;
 
 use anyhow::{ensure, Context, Result};
@@ -78,24 +79,97 @@ fn hopper_in_place_amasc_apex_and_pitch() -> Result<()> {
     Ok(())
 }
 
+/// The two running launches (AMASC knee, ideal knee: 1 m/s, 8 s), run once for the tests below.
+fn running_runs() -> Result<&'static [(&'static str, Summaries)]> {
+    static RUNS: OnceLock<Result<Vec<(&'static str, Summaries)>, String>> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        [("amasc", "running.yaml"), ("ideal", "hopper_ideal.yaml")]
+            .into_iter()
+            .map(|(knee, config)| {
+                let args = ["sim_duration_s:=8", "speed_m_per_s:=1.0", "initial_speed_m_per_s:=1.0"];
+                launch(&format!("hopper_run_{knee}"), config, &args).map(|s| (knee, s))
+            })
+            .collect::<Result<Vec<_>>>()
+            .map_err(|e| format!("{e:#}"))
+    })
+    .as_deref()
+    .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// Energy of one run from the plant summary, J, and M g d (the COT denominator).
+struct Energy {
+    net_j: f64,
+    positive_j: f64,
+    dissipated_j: f64,
+    hops: f64,
+    weight_distance_j: f64,
+}
+
+fn energy(s: &Summaries) -> Result<Energy> {
+    let p = sim_plant::hopper::HopperParams::default();
+    Ok(Energy {
+        net_j: num(s, "plant", "actuator_work_j")?,
+        positive_j: num(s, "plant", "actuator_positive_work_j")?,
+        dissipated_j: num(s, "plant", "dissipated_j")?,
+        hops: num(s, "plant", "hops")?,
+        weight_distance_j: p.total_mass_kg() * p.gravity_m_per_s2 * num(s, "plant", "distance_m")?.abs(),
+    })
+}
+
 /// Experiments 2/3/5 (short): running at 1 m/s with the AMASC and with the ideal knee, same controller:
-/// both stable, mean speed near 1 m/s, a finite positive cost of transport.
+/// both stable, mean speed near 1 m/s, the first law holds through the stack, and the cost of
+/// transport is bounded below by what the plant dissipated.
 #[test]
-fn hopper_running_amasc_and_ideal_knee_cost_of_transport() -> Result<()> {
+fn hopper_running_amasc_and_ideal_knee_energy_balance_and_cost_of_transport() -> Result<()> {
     let mut cots = Vec::new();
-    for (knee, config) in [("amasc", "running.yaml"), ("ideal", "hopper_ideal.yaml")] {
-        let s = launch(&format!("hopper_run_{knee}"), config, &["sim_duration_s:=8", "speed_m_per_s:=1.0", "initial_speed_m_per_s:=1.0"])?;
-        no_fall_no_timeouts(&s, 8.0)?;
-        let v = num(&s, "plant", "mean_speed_m_per_s")?;
-        ensure!((v - 1.0).abs() < 0.1, "{knee}: mean speed {v} m/s");
-        let cot = num(&s, "plant", "cost_of_transport")?;
-        ensure!(cot > 0.0 && cot < 2.0, "{knee}: COT {cot}");
-        // Running has no pitch target in the issue (±5° is for hopping in place); measured 5.4° (AMASC)
-        // in the landing transient at 1 m/s. Asserted: the body stays upright.
-        ensure!(num(&s, "plant", "max_abs_pitch_deg")? <= 10.0, "{knee}: pitch {}", num(&s, "plant", "max_abs_pitch_deg")?);
+    for (knee, s) in running_runs()? {
+        no_fall_no_timeouts(s, 8.0)?;
+        // Started at and commanded to 1 m/s; issue 6 holds the flight speed within 0.05 m/s of it.
+        let v = num(s, "plant", "mean_speed_m_per_s")?;
+        ensure!((v - 1.0).abs() <= 0.05, "{knee}: mean speed {v} m/s");
+        let e = energy(s)?;
+        let cot = num(s, "plant", "cost_of_transport")?;
+        // COT = positive actuator work / (M g d), M = 30 kg (sim_plant's hopper), recomputed here
+        // (the summary prints 6 significant digits).
+        ensure!((cot * e.weight_distance_j / e.positive_j - 1.0).abs() <= 1e-4, "{knee}: COT {cot} is not W+/(M g d)");
+        let cot_net = num(s, "plant", "cost_of_transport_net")?;
+        ensure!((cot_net * e.weight_distance_j / e.net_j - 1.0).abs() <= 1e-4, "{knee}: net COT {cot_net} is not W/(M g d)");
+        // First law: W = D + ΔE. Start and end are both in steady running at the commanded apex and
+        // speed, where the energy swings within one hop by at most what one hop dissipates (and the
+        // law puts back), so |W − D| ≤ D / hops.
+        let hop_j = e.dissipated_j / e.hops;
+        ensure!(e.dissipated_j > 0.0 && (e.net_j - e.dissipated_j).abs() <= hop_j,
+            "{knee}: actuator work {} J vs dissipated {} J (one hop: {hop_j:.1} J)", e.net_j, e.dissipated_j);
+        // The positive part of the work is at least the work, so COT ≥ (D − D/hops)/(M g d).
+        let cot_min = (e.dissipated_j - hop_j) / e.weight_distance_j;
+        ensure!(e.positive_j >= e.net_j && cot >= cot_min, "{knee}: COT {cot} below the dissipation bound {cot_min:.4}");
+        eprintln!("{knee}: COT {cot:.3} (net {cot_net:.3}, dissipation bound {cot_min:.3}), W {:.1} J, D {:.1} J, hops {}", e.net_j, e.dissipated_j, e.hops);
+        // Running has no pitch target in the issue (±5° is for hopping in place); the leg swing alone
+        // turns the body by μ l²/I_b × 0.28 rad ≈ 5.2° (tests in laws/raibert), plus the landing
+        // transient at 1 m/s. Asserted: the body stays upright.
+        ensure!(num(s, "plant", "max_abs_pitch_deg")? <= 10.0, "{knee}: pitch {}", num(s, "plant", "max_abs_pitch_deg")?);
         cots.push(cot);
     }
     eprintln!("COT amasc {:.3}, ideal {:.3}", cots[0], cots[1]);
+    Ok(())
+}
+
+/// Characterisation, not physics: the share of the actuators' positive work that they take back as
+/// negative work (hip braking of the leg swing, pitch control in stance, the AMASC set-point moving
+/// back). Measured 13 % (AMASC) and 17 % (ideal knee); a change of the hip gains, the swing profile,
+/// the touchdown angle or the set-point law moves it. Held to 25 % so such a change is noticed; with
+/// the first law above it bounds the COT from above: W+ = W/(1 − share) ≤ (D + D/hops)/0.75.
+#[test]
+fn characterisation_hopper_running_negative_actuator_work_share() -> Result<()> {
+    for (knee, s) in running_runs()? {
+        let e = energy(s)?;
+        let share = (e.positive_j - e.net_j) / e.positive_j;
+        eprintln!("{knee}: negative work {:.1} J of {:.1} J positive ({:.1} %)", e.positive_j - e.net_j, e.positive_j, 100.0 * share);
+        ensure!((0.0..=0.25).contains(&share), "{knee}: negative work share {share}");
+        let cot_max = (e.dissipated_j + e.dissipated_j / e.hops) / (0.75 * e.weight_distance_j);
+        let cot = num(s, "plant", "cost_of_transport")?;
+        ensure!(cot <= cot_max, "{knee}: COT {cot} above {cot_max}");
+    }
     Ok(())
 }
 
@@ -108,13 +182,22 @@ fn hopper_terrain_scheduler_estimates_soft_ground_and_stiffens_the_leg() -> Resu
     no_fall_no_timeouts(&s, 9.0)?;
     ensure!(num(&s, "plant", "distance_m")? > 6.0, "distance {}", num(&s, "plant", "distance_m")?);
     let kg = num(&s, "stiffness_scheduler", "ground_stiffness_estimate_n_per_m")?;
-    ensure!((kg - 3.0e4).abs() < 0.2 * 3.0e4, "ground estimate {kg} N/m (true 3e4)");
+    // The soft ground is exactly F_n = k_g p + b_g ṗ (sim_plant terrain), the model the least-squares fit
+    // assumes, and the estimate is the last stance's fit (update weight 1): it recovers k_g up to the
+    // 1 kHz sampling of a 0.2 s stance. 1 %.
+    ensure!((kg - 3.0e4).abs() <= 0.01 * 3.0e4, "ground estimate {kg} N/m (true 3e4)");
     ensure!(num(&s, "raibert", "upstream_missing")? == 0.0, "raibert missed leg_stiffness answers");
-    // K_leg for 3e4 N/m ground and a 1e4 N/m series target: 1.5e4 N/m effective (small-signal command
-    // divided by the measured leg ratio); on rigid ground it was ≈ 1.01e4.
+    // Seed 001 §2: leg and ground in series at K_s* = 1e4 N/m, so K_leg = 1/(1/K_s* − 1/k_g) = 1.5e4 N/m
+    // on 3e4 N/m ground; the command is the small-signal K* = K_leg / ρ (ρ the leg's stance-to-small-
+    // signal ratio), inside the scheduler's [7e3, 2e4] N/m range, so no clamp applies. From the
+    // reported estimate exactly (6 printed digits), and from the true ground within the estimate's
+    // 1 %, which moves K_leg by K_leg/k_g = 0.5 times as much.
     let k = num(&s, "stiffness_scheduler", "leg_stiffness_n_per_m")?;
     let rho = num(&s, "stiffness_scheduler", "leg_ratio")?;
-    ensure!((k * rho - 1.5e4).abs() < 0.1 * 1.5e4 || k >= 2.0e4 - 1.0, "K_leg {k} N/m × ρ {rho}");
+    let k_leg = 1.0 / (1.0 / 1.0e4 - 1.0 / kg);
+    ensure!((7.0e3..=2.0e4).contains(&(k_leg / rho)), "K* = {} N/m would be clamped", k_leg / rho);
+    ensure!((k * rho / k_leg - 1.0).abs() <= 1e-4, "K* {k} N/m × ρ {rho} = {} N/m, the law gives {k_leg} N/m", k * rho);
+    ensure!((k * rho - 1.5e4).abs() <= 0.5 * 0.01 * 1.5e4, "K_leg {} N/m, 1.5e4 N/m for the true ground", k * rho);
     Ok(())
 }
 

@@ -1,9 +1,9 @@
 //! Issue 7 through the stack: the seed 002 quadruped experiments (`quadruped_sweep`,
 //! `quadruped_de_fit`, `cpg_gait_switch`) run as `tendon experiment NAME --out DIR` inside a private
-//! network namespace; their figures are asserted with numbers. `cpg_gait_switch` states three figures
-//! that do not hold with the paper's α_φ = 1 (a switch within 1 s: 1.35 s, worst gait pair 1.69 s;
-//! random-start convergence within 5 cycles at 4 Hz: 12.6), asserted as measured, plus the smallest
-//! α_φ meeting both (2.55) and, with the venv, the pronk → trot switch sent live from rclpy.
+//! network namespace; their figures are asserted with numbers. `cpg_gait_switch`: with the paper's
+//! α_φ = 1 each switch against its linear two-stage prediction (issue 14), random starts, the
+//! `fast_switch` preset (α_φ = 2.55) against issue 7's 1 s / 5 cycles and, with the venv, the
+//! pronk → trot switch sent live from rclpy.
 //! `quadruped_stiffness_schedule`: the scheduler's `frequency` profile against the fixed variants.
 
 use std::time::Duration;
@@ -79,12 +79,28 @@ fn quadruped_sweep_trot_speed_linear_and_stiffness_matters() -> Result<()> {
     let (r, ok) = experiment("quadruped_sweep", &[])?;
     all_hold(&r, &[])?;
     ensure!(ok, "quadruped_sweep exited non-zero although every figure holds");
+    // Paper §VI-C: 0.52 m/s. ±25 %: twice the paper's own mean simulation-to-robot error on trot speed
+    // and pronk height (12.7 %, §VI-D), for a different model of the same robot.
     let (v, _) = fig(&r, "max_trot_speed_m_per_s")?;
-    ensure!((0.39..=0.65).contains(&v), "max trot speed {v} m/s (paper 0.52)");
+    ensure!((0.52 * 0.75..=0.52 * 1.25).contains(&v), "max trot speed {v} m/s (paper 0.52)");
     let (e, _) = fig(&r, "max_stiffness_effect_pct")?;
     ensure!(e >= 10.0, "stiffness effect {e} %");
+    // COT = P/(m g v) with the paper's m = 0.396 kg (§V-C) and P the average positive mechanical servo
+    // power (§V-D), recomputed here from the table over the trots that move (> 0.05 m/s).
+    let rows = r["data"]["table"].as_array().context("data.table")?;
+    let mut best = f64::INFINITY;
+    for row in rows.iter().filter(|x| x["gait"] == "trot") {
+        let (p, speed) = (row["average_positive_power_w"].as_f64().unwrap_or(f64::NAN), row["average_speed_m_per_s"].as_f64().unwrap_or(f64::NAN));
+        if speed > 0.05 {
+            best = best.min(p / (0.396 * 9.81 * speed));
+        }
+    }
     let (cot, _) = fig(&r, "best_trot_cot_mechanical")?;
-    ensure!(cot > 0.3 && cot <= 3.2, "best COT {cot}");
+    ensure!((cot - best).abs() <= 1e-9 * best, "best COT {cot}, P/(m g v) from the table {best}");
+    // Upper bound: the paper's robot's lowest COT, 3.2, uses the electrical power (5 V × servo
+    // current), which exceeds the mechanical power it delivers (servo efficiency < 1). No lower bound
+    // without a dissipation ledger in the quadruped plant; P > 0 and v > 0.05 m/s make COT > 0.
+    ensure!(cot > 0.0 && cot <= 3.2, "best mechanical COT {cot}, the robot's electrical 3.2");
     Ok(())
 }
 
@@ -100,36 +116,77 @@ fn quadruped_de_fit_recovers_hidden_damping() -> Result<()> {
     Ok(())
 }
 
+/// Time for a ψ step of `step_rad` through ψ's eq. (6) smoothing (rate `a` = α_p) and the phase
+/// locking of linearised eq. (1) (rate `b` = 4 α_φ) to come within `tol_rad`: the test's own root
+/// of step · (b e^{−at} − a e^{−bt})/(b − a) = tol (a ≠ b), independent of `cpg::convergence`.
+fn predicted_switch_s(step_rad: f64, a: f64, b: f64, tol_rad: f64) -> f64 {
+    let remainder = |t: f64| (b * (-a * t).exp() - a * (-b * t).exp()) / (b - a);
+    let (mut lo, mut hi) = (0.0, 20.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if step_rad * remainder(mid) > tol_rad {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// Issue 14's CPG targets through the stack: with the paper's α_φ = 1 the pronk → trot switch (Δψ = π)
+/// settles within 1.5× the two-stage prediction (α_p = 10, 4 α_φ = 4 /s: 1.163 s) and not before it;
+/// every gait pair likewise in process; random starts within 4 s and 5 cycles at 1 Hz; the
+/// `fast_switch` preset (α_φ = 2.55) within issue 7's 1 s and 5 cycles at 1–4 Hz, and it is the
+/// smallest α_φ that is. With the venv (always under scripts/test.sh) the switch also comes live
+/// from rclpy.
 #[test]
-fn cpg_gait_switch_settles_as_measured() -> Result<()> {
-    let (r, _) = experiment("cpg_gait_switch", &[])?;
-    // The stated figures that do not hold with the paper's α_φ = 1 (see the module doc): asserted as measured.
-    let stated = ["gait_switch_phase_settle_s_alpha1", "worst_switch_any_gait_pair_s_alpha1", "random_start_worst_cycles_4hz_alpha1"];
-    let (t1, holds) = fig(&r, "gait_switch_phase_settle_s_alpha1")?;
-    ensure!(!holds && (1.03..=1.75).contains(&t1), "α_φ = 1 switch settled in {t1} s");
-    let (w1, _) = fig(&r, "worst_switch_any_gait_pair_s_alpha1")?;
-    ensure!((1.03..=1.75).contains(&w1), "α_φ = 1 worst switch {w1} s");
-    let (c4, _) = fig(&r, "random_start_worst_cycles_4hz_alpha1")?;
-    ensure!(c4 > 5.0, "α_φ = 1 at 4 Hz converged within {c4} cycles: the 5-cycle claim would hold");
-    all_hold(&r, &stated)?;
+fn cpg_gait_switch_settles_within_its_prediction_and_fast_switch_within_1s() -> Result<()> {
+    let (r, ok) = experiment("cpg_gait_switch", &[])?;
+    all_hold(&r, &[])?;
+    ensure!(ok, "cpg_gait_switch exited non-zero although every figure holds");
+    let tol = 0.05;
+    let pred = predicted_switch_s(std::f64::consts::PI, 10.0, 4.0, tol);
+    let (pred_fig, _) = fig(&r, "gait_switch_predicted_s_alpha1")?;
+    ensure!((pred_fig - pred).abs() <= 1e-3, "experiment predicts {pred_fig} s, this test {pred} s");
+    // Two 10 ms CPG ticks of slack below: settling is read on the bag's grid.
+    let (t1, _) = fig(&r, "gait_switch_phase_settle_s_alpha1")?;
+    ensure!(t1 >= pred - 0.02 && t1 <= 1.5 * pred, "α_φ = 1 switch settled in {t1} s, predicted {pred:.3} s");
+    let (ratio, _) = fig(&r, "worst_switch_measured_over_predicted_alpha1")?;
+    ensure!((1.0..=1.5).contains(&ratio), "worst measured/predicted {ratio}");
+    // The other pairs: Δψ = π/2 (trot ↔ walk) and 3π/2 (pronk ↔ walk).
+    for (name, step) in [("switch_trot_to_walk_s_alpha1", 0.5), ("switch_pronk_to_walk_s_alpha1", 1.5)] {
+        let p = predicted_switch_s(step * std::f64::consts::PI, 10.0, 4.0, tol);
+        let (t, _) = fig(&r, name)?;
+        ensure!(t >= p - 0.01 && t <= 1.5 * p, "{name}: {t} s, predicted {p:.3} s");
+    }
+    let (rs, _) = fig(&r, "random_start_worst_s_alpha1")?;
+    ensure!(rs <= 4.0, "random start took {rs} s");
     let (c1, _) = fig(&r, "random_start_worst_cycles_1hz_alpha1")?;
     ensure!(c1 <= 5.0, "α_φ = 1 at 1 Hz: {c1} cycles");
-    // The smallest α_φ meeting both targets (measured 2.55) meets them through the stack too.
-    let (a_min, _) = fig(&r, "smallest_alpha_phi_meeting_both_targets")?;
-    ensure!((2.0..=3.2).contains(&a_min), "smallest α_φ {a_min}");
-    let (tm, _) = fig(&r, "gait_switch_phase_settle_s_alpha_min")?;
-    ensure!(tm <= 1.0, "α_φ = {a_min} switch settled in {tm} s");
+    let (tf, _) = fig(&r, "gait_switch_phase_settle_s_fast_switch")?;
+    ensure!(tf <= 1.0, "fast_switch switch settled in {tf} s through the stack");
+    let (wf, _) = fig(&r, "worst_switch_any_gait_pair_s_fast_switch")?;
+    ensure!(wf <= 1.0, "fast_switch worst pair {wf} s");
+    let (cf, _) = fig(&r, "random_start_worst_cycles_1_to_4hz_fast_switch")?;
+    ensure!(cf <= 5.0, "fast_switch random start {cf} cycles");
+    let (a_min, _) = fig(&r, "smallest_alpha_phi_meeting_issue_7_targets")?;
+    ensure!((a_min - 2.55).abs() <= 0.025, "smallest α_φ {a_min}, preset 2.55");
     let (d99, _) = fig(&r, "eq6_duty_factor_99pct_settle_s")?;
     ensure!((d99 - 100f64.ln() / 10.0).abs() <= 0.02, "eq. (6) 99 % in {d99} s");
-    // With the project's venv the pronk -> trot switch also comes live from rclpy
-    // (examples/rclpy/cpg_switch_gait.py); the bag shows ψ_pronk before it and ψ_trot after it.
-    if repo_root().join(".venv/bin/python3").is_file() || std::env::var_os("TENDON_RCLPY_PYTHON").is_some() {
+    // The pronk → trot switch sent live from rclpy (examples/rclpy/cpg_switch_gait.py); the bag shows
+    // ψ_pronk before it and ψ_trot after it. From locked pronk the phase differences evolve the same
+    // whichever tick the command lands on, so it settles as the scheduled switch, to two ticks.
+    let have_venv = repo_root().join(".venv/bin/python3").is_file() || std::env::var_os("TENDON_RCLPY_PYTHON").is_some();
+    ensure!(have_venv || !tendon_tests::venv_required(), "TENDON_REQUIRE_VENV is set but there is no {}", repo_root().join(".venv").display());
+    if have_venv {
         let (before, _) = fig(&r, "rclpy_pronk_phase_error_before_switch_rad")?;
         let (after, _) = fig(&r, "rclpy_trot_phase_error_from_2s_after_switch_rad")?;
         let (ts, _) = fig(&r, "rclpy_switch_phase_settle_s_alpha1")?;
         eprintln!("rclpy switch: pronk error before {before:.2e} rad, trot error after {after:.4} rad, settled in {ts:.2} s");
-        ensure!(before <= 0.05 && after <= 0.05, "rclpy switch: before {before} rad, after {after} rad");
-        ensure!((ts - t1).abs() <= 0.1, "rclpy switch settled in {ts} s, scheduled switch in {t1} s");
+        ensure!(before <= tol && after <= tol, "rclpy switch: before {before} rad, after {after} rad");
+        ensure!((ts - t1).abs() <= 0.02, "rclpy switch settled in {ts} s, scheduled switch in {t1} s");
+    } else {
+        eprintln!("skipped the rclpy switch: no venv (scripts/setup-venv.sh)");
     }
     Ok(())
 }

@@ -789,60 +789,76 @@ cpg_gait_switch:
     kind: at_most
     target: 1.0
     source: "seed 002 §III eq. (6): α_p = 10 keeps the settling time within a second (99 % in ln(100)/10 = 0.46 s)"
+  - key: switch_predicted_alpha1
+    figure: "gait_switch_predicted_s_alpha1"
+    unit: s
+    kind: reported
+    source: "ours: pronk -> trot (Δψ = π) through two first-order stages, ψ smoothed by eq. (6) at α_p = 10, then the phase differences at 4 α_φ (eq. (1) linearised, Laplacian of K4); time to 0.05 rad"
   - key: switch_settle_alpha1
     figure: "gait_switch_phase_settle_s_alpha1"
     unit: s
-    kind: at_most
-    target: 1.0
-    source: "ours: issue 7 asked a gait switch to settle within 1 s; with the paper's α_φ = 1 the phases need ≥ ln(π/0.05)/4 = 1.03 s, so this fails by design (issue 14 restates it)"
-  - key: switch_settle_alpha1_vs_theory
-    figure: "gait_switch_phase_settle_s_alpha1_vs_theory"
+    kind: between
+    target: ["{lo}", "{hi}"]
+    source: "issue 14: a switch settles within 1.5x its two-stage prediction (gait_switch_predicted_s_alpha1; ± 2 samples of 10 ms); sin x ≤ x makes the real coupling slower than the linear one, never faster"
+  - key: switch_pair_alpha1
+    figure: "switch_{from}_to_{to}_s_alpha1"
     unit: s
     kind: between
-    target: [1.03, 1.75]
-    source: "ours: linearised eq. (1) relaxes phase errors at 4 α_φ: ≥ ln(π/0.05)/4 = 1.03 s; 1.75 s bounds the smoothing of ψ by eq. (6)"
-  - key: worst_switch_alpha1
-    figure: "worst_switch_any_gait_pair_s_alpha1"
+    target: ["{lo}", "{hi}"]
+    source: "issue 14: every gait pair (pure CPG, 100 Hz, paper's α_φ = 1) within [pred, 1.5 pred] of its own Δψ's two-stage prediction"
+  - key: worst_switch_ratio_alpha1
+    figure: "worst_switch_measured_over_predicted_alpha1"
+    kind: at_most
+    target: 1.5
+    source: "issue 14: measured / predicted switch time over every gait pair ≤ 1.5"
+  - key: random_start_worst_s_alpha1
+    figure: "random_start_worst_s_alpha1"
     unit: s
     kind: at_most
-    target: 1.0
-    source: "ours: issue 7's 1 s switch target over every gait pair, with the paper's α_φ = 1 (fails by design, see switch_settle_alpha1)"
+    target: 4.0
+    source: "issue 14: a random start converges within 4 s at any frequency (f does not enter the phase differences of eq. (1))"
   - key: random_start_1hz_alpha1
     figure: "random_start_worst_cycles_1hz_alpha1"
     unit: cycles
     kind: at_most
     target: 5
-    source: "ours: issue 7 asks convergence from a random start within 5 cycles"
-  - key: random_start_4hz_alpha1
-    figure: "random_start_worst_cycles_4hz_alpha1"
+    source: "issue 14 (issue 7's target kept at 1 Hz): a random start converges within 5 cycles"
+  - key: worst_switch_fast_switch
+    figure: "worst_switch_any_gait_pair_s_fast_switch"
+    unit: s
+    kind: at_most
+    target: 1.0
+    source: "issue 14: the fast_switch preset (α_φ = 2.55) meets issue 7's 1 s switch over every gait pair"
+  - key: random_start_cycles_fast_switch
+    figure: "random_start_worst_cycles_1_to_4hz_fast_switch"
     unit: cycles
     kind: at_most
     target: 5
-    source: "ours: issue 7 asks convergence within 5 cycles; at 4 Hz times scale as 1/α_φ, so α_φ = 1 fails it by design"
+    source: "issue 14: the fast_switch preset meets issue 7's 5-cycle convergence at 1–4 Hz"
+  - key: worst_switch_ratio_fast_switch
+    figure: "worst_switch_measured_over_predicted_fast_switch"
+    kind: at_most
+    target: 1.5
+    source: "issue 14: the two-stage prediction holds for the preset's α_φ too"
   - key: smallest_alpha
-    figure: "smallest_alpha_phi_meeting_both_targets"
+    figure: "smallest_alpha_phi_meeting_issue_7_targets"
     unit: rad/s
-    kind: reported
-    describe: "exists in [1, 10] (reported)"
-    source: "ours: the smallest α_φ (0.05 steps) meeting issue 7's switch and convergence targets; the paper keeps α_φ = 1"
-  - key: worst_switch_alpha_min
-    figure: "worst_switch_any_gait_pair_s_alpha_min"
+    kind: within
+    target: "{preset}"
+    tolerance: 0.025
+    source: "ours: the smallest α_φ (0.05 steps) meeting issue 7's switch and convergence targets, recomputed, is the shipped fast_switch preset; the paper keeps α_φ = 1"
+  - key: switch_settle_fast_switch
+    figure: "gait_switch_phase_settle_s_fast_switch"
     unit: s
     kind: at_most
     target: 1.0
-    source: "ours: issue 7's 1 s switch target with that α_φ"
-  - key: random_start_4hz_alpha_min
-    figure: "random_start_worst_cycles_4hz_alpha_min"
-    unit: cycles
-    kind: at_most
-    target: 5
-    source: "ours: issue 7's 5-cycle convergence target with that α_φ"
-  - key: switch_settle_alpha_min
-    figure: "gait_switch_phase_settle_s_alpha_min"
+    source: "issue 14: the pronk -> trot switch through the stack with fast_switch within issue 7's 1 s"
+  - key: switch_settle_fast_switch_vs_prediction
+    figure: "gait_switch_phase_settle_s_fast_switch_vs_prediction"
     unit: s
-    kind: at_most
-    target: 1.0
-    source: "ours: the same 1 s switch through the stack with that α_φ"
+    kind: between
+    target: ["{lo}", "{hi}"]
+    source: "issue 14: the same switch within [pred, 1.5 pred] of its prediction at the preset's α_φ"
   - key: phases_in_range
     figure: "phases_in_0_2pi"
     kind: flag
@@ -876,8 +892,8 @@ cpg_gait_switch:
     figure: "rclpy_switch_phase_settle_s_alpha1"
     unit: s
     kind: between
-    target: [1.03, 1.75]
-    source: "ours: the live switch settles like the scheduled one (switch_settle_alpha1_vs_theory)"
+    target: ["{lo}", "{hi}"]
+    source: "issue 14: the live switch settles like the scheduled one, within [pred, 1.5 pred] (gait_switch_predicted_s_alpha1)"
 
 quadruped_stiffness_schedule:
   - key: speed_after_vs_best_fixed

@@ -9,8 +9,9 @@
 //!   runs. The CPG is open loop (no sensory feedback, §III), so the recorded joint commands drive every
 //!   candidate simulation in-process; the stack run is the measurement.
 //! - `cpg_gait_switch` (§III): a pronk → trot switch while running (scheduled, and sent live from
-//!   rclpy when the venv exists); phase settling with the paper's α_φ = 1 and with the smallest α_φ
-//!   that meets issue 7's targets, eq. (6) settling, and the gait diagram from the bag.
+//!   rclpy when the venv exists); phase settling with the paper's α_φ = 1 against its linear
+//!   prediction (`cpg::convergence`), the `fast_switch` preset against issue 7's 1 s / 5 cycles,
+//!   eq. (6) settling, and the gait diagram from the bag.
 //! - `quadruped_stiffness_schedule` (§VI-C): trot 4 → 3 Hz with `stiffness_scheduler_node`'s
 //!   `frequency` profile choosing the leg variant from the sweep table, against S1, S2, S3 fixed.
 
@@ -559,62 +560,80 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     }
     r.record("eq6_settle", d99)?;
     r.note("seed 002 §III says α_p = 10 keeps eq. (6)'s settling within a second: that holds (analytic ln(100)/10 = 0.46 s)");
-    // Issue 7 asks a gait switch (the phases) to settle within 1 s; with the paper's α_φ = 1 the phase
-    // differences relax at 4 α_φ = 4 /s (all-to-all coupling of 4 oscillators), so ≥ ln(π/0.05)/4 = 1.03 s.
-    r.record("switch_settle_alpha1", settle)?;
-    r.record("switch_settle_alpha1_vs_theory", settle)?;
+    // Issue 14's targets for the paper's α_φ = 1: a switch settles within 1.5x the step response of
+    // ψ's smoothing (α_p) followed by the phase locking (4 α_φ) for its Δψ (cpg::convergence).
+    use cpg::{convergence as conv, Gait};
+    let paper_params = cpg::CpgParams::table_i_pronk(2.0);
+    // [pred, 1.5 pred] with 2 samples of slack: the bag's 10 ms CPG states, and the switch tick itself.
+    let band = |p: &cpg::CpgParams, from: Gait, to: Gait| {
+        let pred = conv::predicted_switch_settle_s(p, from, to, tol).unwrap_or(f64::NAN);
+        let (lo, hi) = conv::switch_target_band_s(pred, 2.0 * cpg::PAPER_DT_S);
+        (pred, lo, hi)
+    };
+    let (pred_p2t, lo_p2t, hi_p2t) = band(&paper_params, Gait::Pronk, Gait::Trot);
+    r.record("switch_predicted_alpha1", pred_p2t)?;
+    r.record_with("switch_settle_alpha1", settle, args![lo = lo_p2t, hi = hi_p2t])?;
     r.note(format!(
-        "phase settling (max pair error ≤ {tol} rad) after a pronk -> trot switch: {settle:.2} s with the paper's α_φ = 1. \
-         Eq. (1) as printed: φ in rad (2πf, wrapped into [0, 2π)), α_φ = 1 rad/s, c_ij = 1 − δ_ij, summed over j: the phase \
-         differences linearise to −α_φ L δ with L the Laplacian of K4 (eigenvalues 4), so even a linear decay from π to 0.05 rad \
-         takes ln(π/0.05)/4 = 1.04 s. The paper's 100 Hz forward Euler gives 1.35 s (RK4 here 1.36 s, 1 kHz 1.36 s); the paper's \
-         literal ψ step (ψ not in its smoothed p) sits on the unstable anti-phase equilibrium and leaves it only by noise \
-         (5.2 s with 1e-7 rad, 2.9 s with 1e-3 rad); a mean over j instead of a sum is 3x slower. No faithful reading reaches 1 s; \
-         the paper's 'within a second' is about eq. (6) (α_p). α_φ stays 1 by default (cpg.phase_coupling_gain_per_s)."
+        "phase settling (max pair error ≤ {tol} rad) after a pronk -> trot switch through the stack: {settle:.2} s with the paper's α_φ = 1, \
+         predicted {pred_p2t:.3} s: ψ moves by Δψ = π through eq. (6) at α_p = 10, the phase differences follow at 4 α_φ (eq. (1) \
+         linearised: the Laplacian of K4 has eigenvalues 4), error(t) = Δψ (b e^-at − a e^-bt)/(b − a). sin x ≤ x makes the real \
+         coupling weaker, so measured switches are 1.0–1.4x slower than predicted. Issue 7's 1 s is met by the fast_switch preset \
+         (α_φ = {}), not by the paper's gain (the paper's 'within a second' is about eq. (6), α_p).",
+        cpg::CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S
     ));
 
-    // In-process (pure CPG, 100 Hz): the paper's α_φ against both targets, and the smallest α_φ that meets them.
+    // In-process (pure CPG, 100 Hz): every gait pair against its prediction, random starts, and the
+    // fast_switch preset against issue 7's older targets (1 s, 5 cycles at 1–4 Hz).
     let base = cpg::CpgParams::default();
     let (starts, seed) = (100, 2);
-    let paper = cpg::convergence::evaluate(&base, 1.0, &FREQS, starts, seed, tol, 10.0);
-    let cycles_at = |rep: &cpg::convergence::ConvergenceReport, f: f64| {
-        rep.worst_random_start_cycles.iter().find(|x| x.0 == f).map_or(f64::NAN, |x| x.1)
-    };
-    r.record("worst_switch_alpha1", paper.worst_switch_s)?;
-    r.record("random_start_1hz_alpha1", cycles_at(&paper, 1.0))?;
-    r.record("random_start_4hz_alpha1", cycles_at(&paper, 4.0))?;
-    let switch_only = cpg::convergence::smallest_alpha(&base, &[], 0, seed, tol, 1.0, f64::INFINITY, 1.0, 0.05);
-    let min = cpg::convergence::smallest_alpha(&base, &FREQS, starts, seed, tol, 1.0, 5.0, 1.0, 0.05)
+    let paper = conv::evaluate(&base, 1.0, &FREQS, starts, seed, tol, 10.0);
+    for sw in &paper.switches {
+        let (_, lo, hi) = band(&base, sw.from, sw.to);
+        r.record_with("switch_pair_alpha1", sw.measured_s, args![from = sw.from.name(), to = sw.to.name(), lo = lo, hi = hi])?;
+    }
+    r.record("worst_switch_ratio_alpha1", paper.worst_switch_ratio)?;
+    let worst_s = paper.worst_random_start_s.iter().map(|x| x.1).fold(0.0, f64::max);
+    r.record("random_start_worst_s_alpha1", worst_s)?;
+    r.record("random_start_1hz_alpha1", paper.random_start_cycles_at(1.0))?;
+    let fast_params = base.with_coupling(cpg::CouplingPreset::FastSwitch);
+    let a_fast = fast_params.phase_coupling_gain_per_s;
+    let fast = conv::evaluate(&base, a_fast, &FREQS, starts, seed, tol, 10.0);
+    r.record("worst_switch_fast_switch", fast.worst_switch_s)?;
+    let fast_cycles = fast.worst_random_start_cycles.iter().map(|x| x.1).fold(0.0, f64::max);
+    r.record("random_start_cycles_fast_switch", fast_cycles)?;
+    r.record("worst_switch_ratio_fast_switch", fast.worst_switch_ratio)?;
+    // The preset is the smallest α_φ (0.05 steps) that meets issue 7's targets: recomputed here.
+    let min = conv::smallest_alpha(&base, &FREQS, starts, seed, tol, conv::FAST_SWITCH_LIMIT_S, conv::FAST_SWITCH_CYCLES_LIMIT, 1.0, 0.05)
         .context("no α_φ ≤ 10 meets a 1 s switch and 5-cycle convergence")?;
     let a_min = (min.phase_coupling_gain_per_s * 100.0).round() / 100.0;
-    r.record("smallest_alpha", a_min)?;
-    r.record("worst_switch_alpha_min", min.worst_switch_s)?;
-    r.record("random_start_4hz_alpha_min", cycles_at(&min, 4.0))?;
+    r.record_with("smallest_alpha", a_min, args![preset = a_fast])?;
     r.data("convergence_alpha1", serde_json::to_value(&paper)?);
-    r.data("convergence_alpha_min", serde_json::to_value(&min)?);
-    if let Some(s) = &switch_only {
-        r.data("smallest_alpha_phi_switch_only", s.phase_coupling_gain_per_s);
-    }
+    r.data("convergence_fast_switch", serde_json::to_value(&fast)?);
+    let per_pair: Vec<String> =
+        paper.switches.iter().map(|s| format!("{} {:.3}/{:.2}", s.label(), s.predicted_s, s.measured_s)).collect();
     r.note(format!(
-        "α_φ = 1: worst switch {:.2} s ({}), pronk -> trot {:.2} s; from {starts} random starts per gait (SplitMix64 seed {seed}) the \
-         worst settling is {:.2} cycles at 1 Hz but {:.2} at 4 Hz (median {:.2} s; times scale as 1/α_φ, so 5 cycles holds only at 1 Hz). \
-         Smallest α_φ (0.05 steps) for a ≤ 1 s switch alone: {}; for both targets: {a_min} (worst switch {:.2} s, 4 Hz worst {:.2} cycles), \
-         set through the cpg_node parameter cpg.phase_coupling_gain_per_s.",
+        "α_φ = 1, switches predicted/measured (s): {}; worst {:.2} s ({}), worst measured/predicted {:.2}. From {starts} random starts \
+         per gait (SplitMix64 seed {seed}) the worst settling is {worst_s:.2} s ({:.2} cycles at 1 Hz; f does not enter the phase \
+         differences, so the time is the same at every f: {:.2} cycles at 4 Hz). fast_switch (α_φ = {a_fast}): worst switch {:.2} s \
+         ({}), worst random start {fast_cycles:.2} cycles at 1–4 Hz; the smallest α_φ meeting both of issue 7's targets, recomputed: \
+         {a_min}. Set with the cpg_node parameter cpg.phase_coupling_gain_per_s.",
+        per_pair.join(", "),
         paper.worst_switch_s,
         paper.worst_switch_pair,
-        paper.pronk_to_trot_switch_s,
-        cycles_at(&paper, 1.0),
-        cycles_at(&paper, 4.0),
-        paper.median_random_start_s,
-        switch_only.as_ref().map_or("none".to_string(), |s| format!("{:.2}", s.phase_coupling_gain_per_s)),
-        min.worst_switch_s,
-        cycles_at(&min, 4.0),
+        paper.worst_switch_ratio,
+        paper.random_start_cycles_at(1.0),
+        paper.random_start_cycles_at(4.0),
+        fast.worst_switch_s,
+        fast.worst_switch_pair,
     ));
-    // The same switch through the stack with that α_φ.
-    let (am, pm) = args(&format!("{a_min}"));
-    let run_m = ctx.launch("switch_alpha_min", "quadruped_pronk.yaml", &am, &pm)?;
+    // The same switch through the stack with fast_switch.
+    let (am, pm) = args(&format!("{a_fast}"));
+    let run_m = ctx.launch("switch_fast_switch", "quadruped_pronk.yaml", &am, &pm)?;
     let cpg_m: Vec<CpgState> = run_m.messages("/quadruped/cpg_state")?;
-    r.record("switch_settle_alpha_min", settle_after(&cpg_m, t_switch, tol))?;
+    let settle_fast = settle_after(&cpg_m, t_switch, tol);
+    r.record("switch_settle_fast_switch", settle_fast)?;
+    let (_, lo_f, hi_f) = band(&fast_params, Gait::Pronk, Gait::Trot);
+    r.record_with("switch_settle_fast_switch_vs_prediction", settle_fast, args![lo = lo_f, hi = hi_f])?;
 
     // Phases stay in [0, 2π) and never jump (|Δφ| per 10 ms tick ≤ (2π f + 3 α_φ) dt).
     let mut worst_jump: f64 = 0.0;
@@ -675,7 +694,7 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
             r.record_with("rclpy_received_at", t_sw - t0, args![send_at = send_at])?;
             r.record_with("rclpy_pronk_error_before", before, args![tol = tol])?;
             r.record_with("rclpy_trot_error_after", later, args![tol = tol])?;
-            r.record("rclpy_switch_settle_alpha1", settle_after(&st, t_sw, tol))?;
+            r.record_with("rclpy_switch_settle_alpha1", settle_after(&st, t_sw, tol), args![lo = lo_p2t, hi = hi_p2t])?;
             r.note(format!(
                 "rclpy: GaitCommand sent at simulated {send_at} s, seen by cpg_node at {:.2} s; before it the phases held ψ_pronk within \
                  {before:.2e} rad ({nb} samples), from {after} s after it ψ_trot within {later:.4} rad ({na} samples)",
@@ -703,7 +722,7 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let errm: Vec<(f64, f64)> = cpg_m.iter().map(|s| (t_s(&s.header), phase_error(&s.phases_rad, &TROT_THETA))).collect();
     let mut errc = Chart::new("Phase error to ψ_trot (max over pairs)", "time (s)", "rad")
         .with(Series::line("α_φ = 1 (paper)", err))
-        .with(Series::line(&format!("α_φ = {a_min}"), errm));
+        .with(Series::line(&format!("α_φ = {a_fast} (fast_switch)"), errm));
     if !rclpy_err.is_empty() {
         errc = errc.with(Series::line(
             "α_φ = 1, rclpy switch (shifted to 3 s)",
