@@ -79,19 +79,16 @@ fn t_s(s: &AmascState) -> f64 {
     tendon_msgs::time_to_ns(&s.header.stamp) as f64 * 1e-9
 }
 
-/// Complex first harmonic (re, im) of `y` at `f_hz` over samples with `t0 <= t < t1`.
+/// Complex first harmonic (re, im) of `y` at `f_hz` over samples with `t0 <= t < t1`: the
+/// least-squares sine of `sim_plant::ident::sine_fit` (with offset) as the phasor `A e^{iφ}` of
+/// `y ≈ A cos(ωt + φ)`. NaN when the window cannot be fitted.
 fn harmonic(t: &[f64], y: &[f64], f_hz: f64, t0: f64, t1: f64) -> (f64, f64) {
-    let (mut re, mut im, mut n) = (0.0, 0.0, 0usize);
-    for (&ti, &yi) in t.iter().zip(y) {
-        if ti >= t0 - 1e-9 && ti < t1 - 1e-9 {
-            let (s, c) = (TAU * f_hz * ti).sin_cos();
-            re += yi * c;
-            im -= yi * s;
-            n += 1;
-        }
+    let (tw, yw): (Vec<f64>, Vec<f64>) = t.iter().zip(y).filter(|(&ti, _)| ti >= t0 - 1e-9 && ti < t1 - 1e-9).map(|(&a, &b)| (a, b)).unzip();
+    match sim_plant::ident::sine_fit(&tw, &yw, f_hz) {
+        // y = s sin ωt + c cos ωt + o = A cos(ωt + φ) with A cos φ = c, A sin φ = −s.
+        Ok(fit) => (fit.cos_coeff, -fit.sin_coeff),
+        Err(_) => (f64::NAN, f64::NAN),
     }
-    let k = if n > 0 { 2.0 / n as f64 } else { f64::NAN };
-    (re * k, im * k)
 }
 
 /// `a / b` for complex (re, im) pairs.

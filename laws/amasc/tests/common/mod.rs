@@ -138,28 +138,33 @@ impl Rig {
     }
 }
 
-/// First harmonics of `x2` and `F_eff` at `freq_hz` over the samples given.
-#[derive(Debug, Default, Clone, Copy)]
+/// Samples of `x2` and `F_eff` whose first harmonics at one frequency give the impedance ratio
+/// (the one sine fit of the workspace, `sim_plant::ident::sine_fit`).
+#[derive(Debug, Default, Clone)]
 pub struct Harmonic {
-    pub x_re: f64,
-    pub x_im: f64,
-    pub f_re: f64,
-    pub f_im: f64,
+    t: Vec<f64>,
+    x: Vec<f64>,
+    f: Vec<f64>,
+    freq_hz: f64,
 }
 
 impl Harmonic {
     pub fn add(&mut self, t: f64, freq_hz: f64, x: f64, f: f64) {
-        let (s, c) = (std::f64::consts::TAU * freq_hz * t).sin_cos();
-        self.x_re += x * c;
-        self.x_im -= x * s;
-        self.f_re += f * c;
-        self.f_im -= f * s;
+        self.freq_hz = freq_hz;
+        self.t.push(t);
+        self.x.push(x);
+        self.f.push(f);
     }
 
     /// `F̂ / (Z* X̂)` with `Z* = K* + jω(b* − b2)` given as (re, im): magnitude and phase (deg).
     pub fn ratio_to(&self, z_re: f64, z_im: f64) -> (f64, f64) {
-        let d = self.x_re * self.x_re + self.x_im * self.x_im;
-        let (zr, zi) = ((self.f_re * self.x_re + self.f_im * self.x_im) / d, (self.f_im * self.x_re - self.f_re * self.x_im) / d);
+        let phasor = |y: &[f64]| {
+            // y = s sin ωt + c cos ωt + o = A cos(ωt + φ): the phasor A e^{iφ} = (c, −s).
+            sim_plant::ident::sine_fit(&self.t, y, self.freq_hz).map_or((f64::NAN, f64::NAN), |fit| (fit.cos_coeff, -fit.sin_coeff))
+        };
+        let ((x_re, x_im), (f_re, f_im)) = (phasor(&self.x), phasor(&self.f));
+        let d = x_re * x_re + x_im * x_im;
+        let (zr, zi) = ((f_re * x_re + f_im * x_im) / d, (f_im * x_re - f_re * x_im) / d);
         let dz = z_re * z_re + z_im * z_im;
         let re = (zr * z_re + zi * z_im) / dz;
         let im = (zi * z_re - zr * z_im) / dz;
