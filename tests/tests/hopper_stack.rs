@@ -63,7 +63,8 @@ fn no_fall_no_timeouts(s: &Summaries, sim_s: f64) -> Result<()> {
 }
 
 /// Experiment 1 (short): hopping in place on the AMASC knee, 8 s: apex within 5 % of 1.1 m, pitch
-/// within ±5°, no drift, and the 3-process lockstep graph faster than real time at 1 kHz.
+/// within ±5°, no drift. (Its lockstep speed is a benchmark, `tests/benches/lockstep.rs`, not asserted:
+/// a loaded CI machine would fail a timed bound without any defect.)
 #[test]
 fn hopper_in_place_amasc_apex_and_pitch() -> Result<()> {
     let s = launch("hopper_in_place", "hopper.yaml", &["sim_duration_s:=8", "apex_height_m:=1.1"])?;
@@ -74,7 +75,6 @@ fn hopper_in_place_amasc_apex_and_pitch() -> Result<()> {
     ensure!(num(&s, "plant", "max_abs_pitch_deg")? <= 5.0, "pitch {}", num(&s, "plant", "max_abs_pitch_deg")?);
     ensure!(num(&s, "plant", "distance_m")?.abs() < 0.05, "drift {}", num(&s, "plant", "distance_m")?);
     ensure!(num(&s, "setpoint_controller", "refused_steps")? == 0.0, "set-point law refused steps");
-    ensure!(num(&s, "plant", "lockstep_speed_x_realtime")? > 1.0, "lockstep speed {}", num(&s, "plant", "lockstep_speed_x_realtime")?);
     Ok(())
 }
 
