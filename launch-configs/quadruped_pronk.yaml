@@ -1,5 +1,6 @@
 # Seed 002: the 400 g quadruped pronking (in place), CPG (100 Hz, Table I) + planar plant (10 kHz) in lockstep.
 #   tendon launch launch-configs/quadruped_pronk.yaml [frequency_hz:=1|2|3|4] [legs:=S1|S2|S3] [sim_duration_s:=5.0]
+#     [switch_at_s:=3 switch_gait:=trot] [coupling:=fast_switch]  (α_φ preset: "" = the paper's 1, fast_switch = 2.55)
 # (inside a private network namespace: scripts/in-netns.sh). Pronking: d = 0.3, knees 1.5 rad retraction from -0.5 (Table I).
 # Recorded into bags/quadruped_pronk_<UTC time>/ unless record:=false.
 launch:
@@ -12,6 +13,7 @@ launch:
   - arg: {name: switch_at_s, default: "-1.0"}
   - arg: {name: switch_gait, default: pronk}
   - arg: {name: switch_frequency_hz, default: "4.0"}
+  - arg: {name: coupling, default: ""}
   - node:
       exec: quadruped_plant
       name: plant
@@ -40,6 +42,7 @@ launch:
         - {name: switch.at_s, value: $(var switch_at_s)}
         - {name: switch.gait, value: $(var switch_gait)}
         - {name: switch.frequency_hz, value: $(var switch_frequency_hz)}
+        - {name: coupling, value: $(var coupling)}
 duration_s: 300.0
 record:
   enabled: $(var record)

@@ -76,7 +76,11 @@ fn amasc_stiffness_tracking_and_emulation() -> Result<()> {
     // With the project's venv (scripts/setup-venv.sh) the K* steps also come live from rclpy; under
     // TENDON_REQUIRE_VENV (scripts/test.sh) the venv must be there.
     let have_venv = repo_root().join(".venv/bin/python3").is_file() || std::env::var_os("TENDON_RCLPY_PYTHON").is_some();
-    ensure!(have_venv || !tendon_tests::venv_required(), "TENDON_REQUIRE_VENV is set but there is no {}", repo_root().join(".venv").display());
+    ensure!(
+        have_venv || !tendon_tests::venv_required(),
+        "TENDON_REQUIRE_VENV is set but there is no {}",
+        repo_root().join(".venv").display()
+    );
     if have_venv {
         let names: Vec<&str> = v["figures"].as_array().into_iter().flatten().filter_map(|f| f["name"].as_str()).collect();
         ensure!(names.iter().any(|n| n.starts_with("rclpy steps")), "no rclpy figure although a venv exists: {names:?}");

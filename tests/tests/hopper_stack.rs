@@ -138,12 +138,19 @@ fn hopper_running_amasc_and_ideal_knee_energy_balance_and_cost_of_transport() ->
         // speed, where the energy swings within one hop by at most what one hop dissipates (and the
         // law puts back), so |W − D| ≤ D / hops.
         let hop_j = e.dissipated_j / e.hops;
-        ensure!(e.dissipated_j > 0.0 && (e.net_j - e.dissipated_j).abs() <= hop_j,
-            "{knee}: actuator work {} J vs dissipated {} J (one hop: {hop_j:.1} J)", e.net_j, e.dissipated_j);
+        ensure!(
+            e.dissipated_j > 0.0 && (e.net_j - e.dissipated_j).abs() <= hop_j,
+            "{knee}: actuator work {} J vs dissipated {} J (one hop: {hop_j:.1} J)",
+            e.net_j,
+            e.dissipated_j
+        );
         // The positive part of the work is at least the work, so COT ≥ (D − D/hops)/(M g d).
         let cot_min = (e.dissipated_j - hop_j) / e.weight_distance_j;
         ensure!(e.positive_j >= e.net_j && cot >= cot_min, "{knee}: COT {cot} below the dissipation bound {cot_min:.4}");
-        eprintln!("{knee}: COT {cot:.3} (net {cot_net:.3}, dissipation bound {cot_min:.3}), W {:.1} J, D {:.1} J, hops {}", e.net_j, e.dissipated_j, e.hops);
+        eprintln!(
+            "{knee}: COT {cot:.3} (net {cot_net:.3}, dissipation bound {cot_min:.3}), W {:.1} J, D {:.1} J, hops {}",
+            e.net_j, e.dissipated_j, e.hops
+        );
         // Running has no pitch target in the issue (±5° is for hopping in place); the leg swing alone
         // turns the body by μ l²/I_b × 0.28 rad ≈ 5.2° (tests in laws/raibert), plus the landing
         // transient at 1 m/s. Asserted: the body stays upright.

@@ -90,7 +90,8 @@ fn quadruped_sweep_trot_speed_linear_and_stiffness_matters() -> Result<()> {
     let rows = r["data"]["table"].as_array().context("data.table")?;
     let mut best = f64::INFINITY;
     for row in rows.iter().filter(|x| x["gait"] == "trot") {
-        let (p, speed) = (row["average_positive_power_w"].as_f64().unwrap_or(f64::NAN), row["average_speed_m_per_s"].as_f64().unwrap_or(f64::NAN));
+        let (p, speed) =
+            (row["average_positive_power_w"].as_f64().unwrap_or(f64::NAN), row["average_speed_m_per_s"].as_f64().unwrap_or(f64::NAN));
         if speed > 0.05 {
             best = best.min(p / (0.396 * 9.81 * speed));
         }
@@ -177,7 +178,11 @@ fn cpg_gait_switch_settles_within_its_prediction_and_fast_switch_within_1s() -> 
     // ψ_pronk before it and ψ_trot after it. From locked pronk the phase differences evolve the same
     // whichever tick the command lands on, so it settles as the scheduled switch, to two ticks.
     let have_venv = repo_root().join(".venv/bin/python3").is_file() || std::env::var_os("TENDON_RCLPY_PYTHON").is_some();
-    ensure!(have_venv || !tendon_tests::venv_required(), "TENDON_REQUIRE_VENV is set but there is no {}", repo_root().join(".venv").display());
+    ensure!(
+        have_venv || !tendon_tests::venv_required(),
+        "TENDON_REQUIRE_VENV is set but there is no {}",
+        repo_root().join(".venv").display()
+    );
     if have_venv {
         let (before, _) = fig(&r, "rclpy_pronk_phase_error_before_switch_rad")?;
         let (after, _) = fig(&r, "rclpy_trot_phase_error_from_2s_after_switch_rad")?;

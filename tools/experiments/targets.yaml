@@ -799,47 +799,47 @@ cpg_gait_switch:
     unit: s
     kind: between
     target: ["{lo}", "{hi}"]
-    source: "issue 14: a switch settles within 1.5x its two-stage prediction (gait_switch_predicted_s_alpha1; ± 2 samples of 10 ms); sin x ≤ x makes the real coupling slower than the linear one, never faster"
+    source: "ours: issue 14 asks: a switch settles within 1.5x its two-stage prediction (gait_switch_predicted_s_alpha1; ± 2 samples of 10 ms); sin x ≤ x makes the real coupling slower than the linear one, never faster"
   - key: switch_pair_alpha1
     figure: "switch_{from}_to_{to}_s_alpha1"
     unit: s
     kind: between
     target: ["{lo}", "{hi}"]
-    source: "issue 14: every gait pair (pure CPG, 100 Hz, paper's α_φ = 1) within [pred, 1.5 pred] of its own Δψ's two-stage prediction"
+    source: "ours: issue 14 asks: every gait pair (pure CPG, 100 Hz, paper's α_φ = 1) within [pred, 1.5 pred] of its own Δψ's two-stage prediction"
   - key: worst_switch_ratio_alpha1
     figure: "worst_switch_measured_over_predicted_alpha1"
     kind: at_most
     target: 1.5
-    source: "issue 14: measured / predicted switch time over every gait pair ≤ 1.5"
+    source: "ours: issue 14 asks: measured / predicted switch time over every gait pair ≤ 1.5"
   - key: random_start_worst_s_alpha1
     figure: "random_start_worst_s_alpha1"
     unit: s
     kind: at_most
     target: 4.0
-    source: "issue 14: a random start converges within 4 s at any frequency (f does not enter the phase differences of eq. (1))"
+    source: "ours: issue 14 asks: a random start converges within 4 s at any frequency (f does not enter the phase differences of eq. (1))"
   - key: random_start_1hz_alpha1
     figure: "random_start_worst_cycles_1hz_alpha1"
     unit: cycles
     kind: at_most
     target: 5
-    source: "issue 14 (issue 7's target kept at 1 Hz): a random start converges within 5 cycles"
+    source: "ours: issue 14 (issue 7's target kept at 1 Hz): a random start converges within 5 cycles"
   - key: worst_switch_fast_switch
     figure: "worst_switch_any_gait_pair_s_fast_switch"
     unit: s
     kind: at_most
     target: 1.0
-    source: "issue 14: the fast_switch preset (α_φ = 2.55) meets issue 7's 1 s switch over every gait pair"
+    source: "ours: issue 14 asks: the fast_switch preset (α_φ = 2.55) meets issue 7's 1 s switch over every gait pair"
   - key: random_start_cycles_fast_switch
     figure: "random_start_worst_cycles_1_to_4hz_fast_switch"
     unit: cycles
     kind: at_most
     target: 5
-    source: "issue 14: the fast_switch preset meets issue 7's 5-cycle convergence at 1–4 Hz"
+    source: "ours: issue 14 asks: the fast_switch preset meets issue 7's 5-cycle convergence at 1–4 Hz"
   - key: worst_switch_ratio_fast_switch
     figure: "worst_switch_measured_over_predicted_fast_switch"
     kind: at_most
     target: 1.5
-    source: "issue 14: the two-stage prediction holds for the preset's α_φ too"
+    source: "ours: issue 14 asks: the two-stage prediction holds for the preset's α_φ too"
   - key: smallest_alpha
     figure: "smallest_alpha_phi_meeting_issue_7_targets"
     unit: rad/s
@@ -852,13 +852,13 @@ cpg_gait_switch:
     unit: s
     kind: at_most
     target: 1.0
-    source: "issue 14: the pronk -> trot switch through the stack with fast_switch within issue 7's 1 s"
+    source: "ours: issue 14 asks: the pronk -> trot switch through the stack with fast_switch within issue 7's 1 s"
   - key: switch_settle_fast_switch_vs_prediction
     figure: "gait_switch_phase_settle_s_fast_switch_vs_prediction"
     unit: s
     kind: between
     target: ["{lo}", "{hi}"]
-    source: "issue 14: the same switch within [pred, 1.5 pred] of its prediction at the preset's α_φ"
+    source: "ours: issue 14 asks: the same switch within [pred, 1.5 pred] of its prediction at the preset's α_φ"
   - key: phases_in_range
     figure: "phases_in_0_2pi"
     kind: flag
@@ -893,7 +893,7 @@ cpg_gait_switch:
     unit: s
     kind: between
     target: ["{lo}", "{hi}"]
-    source: "issue 14: the live switch settles like the scheduled one, within [pred, 1.5 pred] (gait_switch_predicted_s_alpha1)"
+    source: "ours: issue 14 asks: the live switch settles like the scheduled one, within [pred, 1.5 pred] (gait_switch_predicted_s_alpha1)"
 
 quadruped_stiffness_schedule:
   - key: speed_after_vs_best_fixed

@@ -293,7 +293,8 @@ fn terrain_change_with_and_without_adaptation() {
                 // +16.6 % ideal, +23.6 % AMASC, whose hardening knee leaves more deflection to the ground).
                 let k_leg = RaibertParams::default().schedule.target_series_stiffness_n_per_m;
                 let series = |k_g: f64| 1.0 / (1.0 / k_leg + 1.0 / k_g);
-                let predicted = (series(TerrainSegment::RIGID.stiffness_n_per_m) / series(TerrainSegment::SOFT.stiffness_n_per_m)).sqrt() - 1.0;
+                let predicted =
+                    (series(TerrainSegment::RIGID.stiffness_n_per_m) / series(TerrainSegment::SOFT.stiffness_n_per_m)).sqrt() - 1.0;
                 assert!(rel(t_s_late, t_r) >= 0.9 * predicted, "{knee:?}: stance {} vs predicted {predicted}", rel(t_s_late, t_r));
             }
         }

@@ -13,7 +13,7 @@
 //! Safe output (the real-time watchdog, or a state refused under policy `safe`): the present joint
 //! commands, without stepping the CPG, so the servos hold their angles and the gait resumes in phase.
 
-use cpg::{Cpg, CpgOutput, CpgParams, Gait, GaitCommand as CpgGaitCommand, LegVariant, PerLeg};
+use cpg::{CouplingPreset, Cpg, CpgOutput, CpgParams, Gait, GaitCommand as CpgGaitCommand, LegVariant, PerLeg};
 use serde::{Deserialize, Serialize};
 use tendon_contract::{Backend, Binder, Controller, In, InputSpec, Io, Out, OutputSpec, Policy, RunParams, Tick};
 use tendon_msgs::{
@@ -48,6 +48,10 @@ pub struct CpgNodeParams {
     pub table_i: bool,
     /// eq. (1)–(6) parameters (Table I trot 4 Hz, α_φ = 1, α_p = 10).
     pub cpg: CpgParams,
+    /// A shipped coupling preset that sets α_φ (`cpg.phase_coupling_gain_per_s`): `paper` (1) or
+    /// `fast_switch` (2.55: every gait switch within 1 s, a random start within 5 cycles at 1–4 Hz);
+    /// "" = `cpg.phase_coupling_gain_per_s` as given.
+    pub coupling: String,
     pub switch: SwitchParams,
 }
 
@@ -58,6 +62,7 @@ impl Default for CpgNodeParams {
             leg_variant: "S1".into(),
             table_i: true,
             cpg: CpgParams::default(),
+            coupling: String::new(),
             switch: SwitchParams { at_s: -1.0, gait: "trot".into(), frequency_hz: 4.0 },
         }
     }
@@ -104,12 +109,32 @@ pub fn table_i(gait: Gait, f_hz: f64, legs: LegVariant, gains: &CpgParams) -> Re
     Ok(p)
 }
 
+/// `coupling` as a preset; "" = none.
+fn parse_coupling(s: &str) -> Result<Option<CouplingPreset>, String> {
+    match s {
+        "" => Ok(None),
+        _ => CouplingPreset::ALL.into_iter().find(|c| c.name() == s).map(Some).ok_or_else(|| {
+            let names: Vec<&str> = CouplingPreset::ALL.iter().map(|c| c.name()).collect();
+            format!("unknown coupling preset '{s}' ({} or \"\")", names.join(" | "))
+        }),
+    }
+}
+
 impl CpgNodeParams {
+    /// `cpg` with the coupling preset applied.
+    fn gains(&self) -> Result<CpgParams, String> {
+        Ok(match parse_coupling(&self.coupling)? {
+            Some(preset) => self.cpg.with_coupling(preset),
+            None => self.cpg,
+        })
+    }
+
     /// The gait and targets these parameters ask for.
     pub fn targets(&self) -> Result<(Gait, CpgParams), String> {
         let gait = parse_gait(&self.gait)?;
         let legs = parse_variant(&self.leg_variant)?;
-        let p = if self.table_i { table_i(gait, self.cpg.frequency_hz, legs, &self.cpg)? } else { self.cpg };
+        let gains = self.gains()?;
+        let p = if self.table_i { table_i(gait, gains.frequency_hz, legs, &gains)? } else { gains };
         p.validate().map_err(|e| e.to_string())?;
         Ok((gait, p))
     }
@@ -120,10 +145,11 @@ impl CpgNodeParams {
         }
         let gait = parse_gait(&self.switch.gait)?;
         let legs = parse_variant(&self.leg_variant)?;
+        let gains = self.gains()?;
         let p = if self.table_i {
-            table_i(gait, self.switch.frequency_hz, legs, &self.cpg)?
+            table_i(gait, self.switch.frequency_hz, legs, &gains)?
         } else {
-            CpgParams { frequency_hz: self.switch.frequency_hz, ..self.cpg }
+            CpgParams { frequency_hz: self.switch.frequency_hz, ..gains }
         };
         p.validate().map_err(|e| e.to_string())?;
         Ok(Some((self.switch.at_s, gait, p)))

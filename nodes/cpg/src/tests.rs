@@ -200,3 +200,29 @@ fn the_safe_output_holds_the_joints_without_stepping() {
     assert_eq!(held.position, next);
     assert_ne!(held.position, before);
 }
+
+/// `coupling: fast_switch` is the shipped preset: α_φ = 2.55 on the start and the switch targets,
+/// with Table I's rows otherwise unchanged; "" leaves `cpg.phase_coupling_gain_per_s` as given; an
+/// unknown name is refused with the choices.
+#[test]
+fn coupling_preset_sets_alpha_phi_on_every_target() {
+    let fast = CpgNodeParams {
+        coupling: "fast_switch".into(),
+        switch: SwitchParams { at_s: 1.0, gait: "pronk".into(), frequency_hz: 2.0 },
+        ..CpgNodeParams::default()
+    };
+    let (_, t) = fast.targets().expect("targets");
+    assert_eq!(t.phase_coupling_gain_per_s, CpgParams::FAST_SWITCH_PHASE_COUPLING_GAIN_PER_S);
+    assert_eq!(t.phase_coupling_gain_per_s, 2.55);
+    let (_, g, s) = fast.switch_targets().expect("switch").expect("a switch");
+    assert_eq!(g, Gait::Pronk);
+    assert_eq!(s.phase_coupling_gain_per_s, 2.55);
+    let plain = CpgNodeParams::default();
+    let (_, t0) = plain.targets().expect("targets");
+    assert_eq!(t0.phase_coupling_gain_per_s, 1.0);
+    // The preset only changes α_φ: the rest of Table I's trot row is the same.
+    assert_eq!(CpgParams { phase_coupling_gain_per_s: 1.0, ..t }, t0);
+    let bad = CpgNodeParams { coupling: "quick".into(), ..CpgNodeParams::default() };
+    let e = bad.targets().expect_err("unknown preset");
+    assert!(e.contains("quick") && e.contains("fast_switch"), "{e}");
+}

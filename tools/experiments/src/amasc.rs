@@ -83,7 +83,8 @@ fn t_s(s: &AmascState) -> f64 {
 /// least-squares sine of `sim_plant::ident::sine_fit` (with offset) as the phasor `A e^{iφ}` of
 /// `y ≈ A cos(ωt + φ)`. NaN when the window cannot be fitted.
 fn harmonic(t: &[f64], y: &[f64], f_hz: f64, t0: f64, t1: f64) -> (f64, f64) {
-    let (tw, yw): (Vec<f64>, Vec<f64>) = t.iter().zip(y).filter(|(&ti, _)| ti >= t0 - 1e-9 && ti < t1 - 1e-9).map(|(&a, &b)| (a, b)).unzip();
+    let (tw, yw): (Vec<f64>, Vec<f64>) =
+        t.iter().zip(y).filter(|(&ti, _)| ti >= t0 - 1e-9 && ti < t1 - 1e-9).map(|(&a, &b)| (a, b)).unzip();
     match sim_plant::ident::sine_fit(&tw, &yw, f_hz) {
         // y = s sin ωt + c cos ωt + o = A cos(ωt + φ) with A cos φ = c, A sin φ = −s.
         Ok(fit) => (fit.cos_coeff, -fit.sin_coeff),

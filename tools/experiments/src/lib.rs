@@ -350,9 +350,10 @@ mod tests {
         ("hopper", include_str!("hopper.rs"), hopper::EXPERIMENTS),
     ];
 
-    /// The string literals that follow `pattern` in `src` (`.record("key"` → `key`).
+    /// The string literals that follow `pattern` in `src`, across whitespace as rustfmt may break the
+    /// call (`.record(` + `"key"` → `key`).
     fn literals_after<'a>(src: &'a str, pattern: &str) -> Vec<&'a str> {
-        src.match_indices(pattern).filter_map(|(i, _)| src[i + pattern.len()..].split('"').next()).collect()
+        src.match_indices(pattern).filter_map(|(i, _)| src[i + pattern.len()..].trim_start().strip_prefix('"')?.split('"').next()).collect()
     }
 
     #[test]
@@ -375,10 +376,10 @@ mod tests {
     fn the_code_records_every_listed_key_and_no_other() {
         for (module, src, experiments) in SOURCES {
             let listed: BTreeSet<&str> = experiments.iter().flat_map(|e| e.figures.iter().copied()).collect();
-            let mut used: BTreeSet<&str> = literals_after(src, ".record(\"").into_iter().collect();
-            used.extend(literals_after(src, ".record_with(\""));
+            let mut used: BTreeSet<&str> = literals_after(src, ".record(").into_iter().collect();
+            used.extend(literals_after(src, ".record_with("));
             assert_eq!(used, listed, "{module}.rs: keys recorded in the code vs the experiments' figure lists");
-            let results: BTreeSet<&str> = literals_after(src, "Results::new(\"").into_iter().collect();
+            let results: BTreeSet<&str> = literals_after(src, "Results::new(").into_iter().collect();
             let names: BTreeSet<&str> = experiments.iter().map(|e| e.name).collect();
             assert_eq!(results, names, "{module}.rs: Results::new names vs its experiments (rows are looked up by it)");
             assert!(

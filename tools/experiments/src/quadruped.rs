@@ -62,15 +62,18 @@ pub const EXPERIMENTS: &[Experiment] = &[
         run: gait_switch,
         figures: &[
             "eq6_settle",
+            "switch_predicted_alpha1",
             "switch_settle_alpha1",
-            "switch_settle_alpha1_vs_theory",
-            "worst_switch_alpha1",
+            "switch_pair_alpha1",
+            "worst_switch_ratio_alpha1",
+            "random_start_worst_s_alpha1",
             "random_start_1hz_alpha1",
-            "random_start_4hz_alpha1",
+            "worst_switch_fast_switch",
+            "random_start_cycles_fast_switch",
+            "worst_switch_ratio_fast_switch",
             "smallest_alpha",
-            "worst_switch_alpha_min",
-            "random_start_4hz_alpha_min",
-            "switch_settle_alpha_min",
+            "switch_settle_fast_switch",
+            "switch_settle_fast_switch_vs_prediction",
             "phases_in_range",
             "max_phase_increment",
             "rclpy_received_at",
@@ -609,8 +612,7 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
     r.record_with("smallest_alpha", a_min, args![preset = a_fast])?;
     r.data("convergence_alpha1", serde_json::to_value(&paper)?);
     r.data("convergence_fast_switch", serde_json::to_value(&fast)?);
-    let per_pair: Vec<String> =
-        paper.switches.iter().map(|s| format!("{} {:.3}/{:.2}", s.label(), s.predicted_s, s.measured_s)).collect();
+    let per_pair: Vec<String> = paper.switches.iter().map(|s| format!("{} {:.3}/{:.2}", s.label(), s.predicted_s, s.measured_s)).collect();
     r.note(format!(
         "α_φ = 1, switches predicted/measured (s): {}; worst {:.2} s ({}), worst measured/predicted {:.2}. From {starts} random starts \
          per gait (SplitMix64 seed {seed}) the worst settling is {worst_s:.2} s ({:.2} cycles at 1 Hz; f does not enter the phase \
@@ -626,9 +628,11 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
         fast.worst_switch_s,
         fast.worst_switch_pair,
     ));
-    // The same switch through the stack with fast_switch.
-    let (am, pm) = args(&format!("{a_fast}"));
-    let run_m = ctx.launch("switch_fast_switch", "quadruped_pronk.yaml", &am, &pm)?;
+    // The same switch through the stack with the shipped preset (`coupling:=fast_switch`, cpg_node's
+    // `coupling` parameter), not a hand-set α_φ.
+    let (mut am, _) = args("1.0");
+    am.push(("coupling", "fast_switch".to_string()));
+    let run_m = ctx.launch("switch_fast_switch", "quadruped_pronk.yaml", &am, &[])?;
     let cpg_m: Vec<CpgState> = run_m.messages("/quadruped/cpg_state")?;
     let settle_fast = settle_after(&cpg_m, t_switch, tol);
     r.record("switch_settle_fast_switch", settle_fast)?;
