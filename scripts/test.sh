@@ -8,7 +8,7 @@
 # 3. cargo build --release --workspace --bins --tests   (multi-process tests use the release binaries;
 #    building the test targets in the same invocation unifies dev-dependency features, so step 4
 #    reuses every artifact instead of compiling the dependency tree a second time)
-# 3b. cargo fmt --check
+# 3b. cargo fmt --check; cargo clippy --workspace --all-targets -- -D warnings (lints allowed only locally, with a reason)
 # 4. cargo test --release --workspace --no-fail-fast    (same profile, so tests find those binaries)
 # 5. pytest tests/python with the venv          (rclpy tests; "no tests collected" is a failure)
 # Ends with "summary: N passed, N failed" over cargo + pytest; exits non-zero if any step failed.
@@ -61,14 +61,19 @@ if ! cargo build --release --workspace --bins --tests; then
   failed_steps+=("cargo build")
 fi
 
-# --- 3b. style: rustfmt (clippy -D warnings is not enforced yet: see issue 14's note) --------------------
-step "cargo fmt --check"
+# --- 3b. style: rustfmt and clippy (-D warnings) --------------------------------------------------------
+step "cargo fmt --check; cargo clippy --workspace --all-targets -- -D warnings"
 # Counted apart, so a style failure does not skip the tests below.
 style_failed=()
 cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt >/dev/null 2>&1 || true
 if ! cargo fmt --all -- --check >"$LOGDIR/fmt.log" 2>&1; then
   head -40 "$LOGDIR/fmt.log"
   style_failed+=("cargo fmt --check")
+fi
+cargo clippy --version >/dev/null 2>&1 || rustup component add clippy >/dev/null 2>&1 || true
+if ! cargo clippy --workspace --all-targets -- -D warnings >"$LOGDIR/clippy.log" 2>&1; then
+  grep -E -A12 '^(warning|error)' "$LOGDIR/clippy.log" | head -80
+  style_failed+=("cargo clippy -D warnings")
 fi
 
 # --- 4. cargo test --------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ fn bench(c: &mut Criterion) {
             let mut plant = plant0.clone();
             let mut k = 0u32;
             b.iter(|| {
-                if k % 20_000 == 0 {
+                if k.is_multiple_of(20_000) {
                     plant = plant0.clone();
                 }
                 k += 1;

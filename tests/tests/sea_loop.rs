@@ -180,8 +180,8 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
     // The plant's (the controller publishes its own `<node>: controller` status on the same topic).
     let diag = lines
         .iter()
-        .filter(|l| l["topic"] == "/diagnostics" && l["msg"]["status"][0]["name"].as_str().is_some_and(|n| n.ends_with(": lockstep")))
-        .last()
+        .rev()
+        .find(|l| l["topic"] == "/diagnostics" && l["msg"]["status"][0]["name"].as_str().is_some_and(|n| n.ends_with(": lockstep")))
         .context("no plant /diagnostics")?;
     let st = &diag["msg"]["status"][0];
     ensure!(st["level"] == 1, "diagnostic level {}", st["level"]);

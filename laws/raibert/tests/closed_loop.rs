@@ -134,10 +134,12 @@ fn attitude_integral_centres_the_running_pitch() {
 #[test]
 fn foot_impact_model_predicts_the_learnt_bias() {
     let learnt = |knee: Knee, v: f64, compensation: f64| {
-        let mut p = RaibertParams::default();
-        p.foot_impact_compensation = compensation;
-        p.speed_integral_gain_s = 0.02;
-        p.speed_integral_window_m_per_s = 100.0;
+        let p = RaibertParams {
+            foot_impact_compensation: compensation,
+            speed_integral_gain_s: 0.02,
+            speed_integral_window_m_per_s: 100.0,
+            ..RaibertParams::default()
+        };
         let mut sim = Sim::new(knee, Terrain::default(), p);
         let mut st = HopperState::dropped(sim.plant.params(), 0.1, 0.08);
         st.body_velocity_m_per_s[0] = v;

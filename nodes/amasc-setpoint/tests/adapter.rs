@@ -1,6 +1,7 @@
 //! The set-point adapter without DDS: its command and status are the law's for the same measurement
 //! and impedance, the upstream impedance stamped t_k is the one used, and a bad state gets the safe
 //! output (no torque, pretension held).
+#![allow(clippy::expect_used, reason = "test helpers: a failed expect is the test failing")]
 
 use amasc_control::{AmascMeasurement, ImpedanceCommand, SetpointController};
 use amasc_setpoint_node::{AmascSetpoint, SetpointNodeParams};

@@ -113,8 +113,8 @@ fn each_tick_publishes_the_cpgs_output_at_t_k() {
         assert_eq!(j.position, out.joint_commands_rad().to_vec());
         assert_eq!((st.phases_rad, st.joint_commands_rad, st.gait.as_str()), (out.phases_rad, out.joint_commands_rad(), "trot"));
         if let Some(l) = last {
-            for i in 0..4 {
-                assert!((dphi(st.phases_rad[i], l[i]) - 2.0 * PI * 4.0 * 0.01).abs() < 1e-9, "leg {i}: {} -> {}", l[i], st.phases_rad[i]);
+            for (i, (&now, &before)) in st.phases_rad.iter().zip(l.iter()).enumerate() {
+                assert!((dphi(now, before) - 2.0 * PI * 4.0 * 0.01).abs() < 1e-9, "leg {i}: {before} -> {now}");
             }
         }
         // Trot: FL with RR, FR with RL, the two pairs half a cycle apart.

@@ -9,6 +9,9 @@ use tendon_contract::{
     LogLine, Msg,
 };
 
+/// A command for an input, built for the tick stamp t_k it is sent at.
+pub(crate) type MakeCommand = Box<dyn FnOnce(i64) -> Box<dyn Any + Send>>;
+
 pub(crate) struct Rig<P: Plant> {
     pub engine: PlantEngine<P>,
     /// The outputs of the last tick, (output index, message).
@@ -32,7 +35,7 @@ impl<P: Plant> Rig<P> {
 
     /// One lockstep tick: publish t_k (kept in `last`), push `cmds` (input index, message, stamped
     /// t_k here) if t_k is a command tick, apply (an input without a message timed out), step.
-    pub fn tick_inputs(&mut self, cmds: Vec<(usize, Box<dyn FnOnce(i64) -> Box<dyn Any + Send>>)>) -> Vec<LogLine> {
+    pub fn tick_inputs(&mut self, cmds: Vec<(usize, MakeCommand)>) -> Vec<LogLine> {
         let t = self.engine.t_ns();
         self.last = self.engine.outputs(t).expect("outputs");
         let mut logs = Vec::new();

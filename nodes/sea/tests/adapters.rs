@@ -1,6 +1,7 @@
 //! The SEA adapters without DDS: each tick's command equals the pure law's for the same reading,
 //! references come from where the parameters say, mode commands apply at their stamp, and a bad
 //! state gets the safe output (0 V).
+#![allow(clippy::expect_used, reason = "test helpers: a failed expect is the test failing")]
 
 use sea_control::{
     force_reference_n,

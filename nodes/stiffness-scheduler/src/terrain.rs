@@ -66,7 +66,7 @@ impl Controller for TerrainScheduler {
         let sched = StiffnessSchedule::new();
         let last_k = sched.leg_stiffness_n_per_m(&p.terrain);
         Ok(TerrainScheduler {
-            tp: p.terrain.clone(),
+            tp: p.terrain,
             sched,
             out: b.output(OutputSpec::answer("leg_stiffness"))?,
             touchdown_ns: None,
@@ -120,7 +120,7 @@ impl Controller for TerrainScheduler {
     }
 
     fn params_changed(&mut self, p: &SchedulerNodeParams, _: &RunParams) -> Result<Option<String>, String> {
-        self.tp = p.terrain.clone();
+        self.tp = p.terrain;
         Ok(None)
     }
 

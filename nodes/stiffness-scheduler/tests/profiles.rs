@@ -1,5 +1,6 @@
 //! The scheduler's four profile adapters without DDS: each output is the pure profile's for the same
 //! input, stamped t_k; a stiffness command sent ahead applies exactly at its stamp.
+#![allow(clippy::expect_used, reason = "test helpers: a failed expect is the test failing")]
 
 use serde_json::json;
 use stiffness_schedule::{

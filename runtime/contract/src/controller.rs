@@ -319,8 +319,11 @@ pub struct InputSpec<T> {
     pub topic: String,
     pub kind: InputKind,
     /// The node's range check: `Err(reason)` refuses the message (non-finite values need no check).
-    pub check: Option<fn(&T) -> Result<(), String>>,
+    pub check: Option<RangeCheck<T>>,
 }
+
+/// A node's range check on an input message: `Err(reason)` refuses it.
+pub type RangeCheck<T> = fn(&T) -> Result<(), String>;
 
 impl<T> fmt::Debug for InputSpec<T> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -300,12 +300,10 @@ mod tests {
 
     #[test]
     fn finds_the_first_non_finite_field_by_its_path() {
-        let mut s = SeaState::default();
-        assert_eq!(non_finite_field(&s), None);
-        s.spring_deflection_m = f64::NAN;
+        assert_eq!(non_finite_field(&SeaState::default()), None);
+        let s = SeaState { spring_deflection_m: f64::NAN, ..SeaState::default() };
         assert_eq!(non_finite_field(&s).as_deref(), Some("spring_deflection_m"));
-        let mut k = StiffnessCommand::default();
-        k.stiffness_n_per_m = f64::INFINITY;
+        let k = StiffnessCommand { stiffness_n_per_m: f64::INFINITY, ..StiffnessCommand::default() };
         assert_eq!(non_finite_field(&k).as_deref(), Some("stiffness_n_per_m"));
         assert_eq!(non_finite_field(&vec![1.0, 2.0, f64::NEG_INFINITY]).as_deref(), Some("2"));
         assert_eq!(non_finite_field(&(1.0f32, [0.0, f64::NAN])).as_deref(), Some("1.1"));

@@ -1,6 +1,7 @@
 //! The controller engine, driven without DDS: the tick grid, the lockstep match of upstream inputs,
 //! the per-input policy (hold_last / zero / safe) for missing, late, non-finite and out-of-range input,
 //! commands at their stamp, the safe output on a failed update, and the counters.
+#![allow(clippy::expect_used, reason = "test helpers: a failed expect is the test failing")]
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;

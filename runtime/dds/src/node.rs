@@ -153,8 +153,11 @@ pub fn context() -> Result<Context, RuntimeError> {
     Context::from_domain_participant(dp).map_err(|e| RuntimeError::Dds(format!("context: {e:?}")))
 }
 
+/// Parameter overrides in the order given: (dotted name, value).
+type Overrides = Vec<(String, serde_json::Value)>;
+
 /// The node's name, namespace, fully qualified name and parameter overrides (params files, then `-p`).
-fn overrides(default_name: &str, args: &RosArgs) -> Result<(String, String, String, Vec<(String, serde_json::Value)>), RuntimeError> {
+fn overrides(default_name: &str, args: &RosArgs) -> Result<(String, String, String, Overrides), RuntimeError> {
     let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
     names::validate_node_name(&name)?;
     let namespace = names::normalize_namespace(args.namespace.as_deref().unwrap_or("/"))?;
@@ -175,7 +178,7 @@ fn overrides(default_name: &str, args: &RosArgs) -> Result<(String, String, Stri
 pub fn param_override_from_env(default_name: &str, key: &str) -> Result<Option<serde_json::Value>, RuntimeError> {
     let args = RosArgs::parse(std::env::args().skip(1))?;
     let (_, _, _, ov) = overrides(default_name, &args)?;
-    Ok(ov.into_iter().filter(|(k, _)| k == key).map(|(_, v)| v).last())
+    Ok(ov.into_iter().rev().find(|(k, _)| k == key).map(|(_, v)| v))
 }
 
 impl<P: NodeParams> Runtime<P> {

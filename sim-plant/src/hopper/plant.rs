@@ -8,6 +8,7 @@ use crate::amasc::{AmascParams, AmascParamsError, CableSpring};
 use crate::integrate::rk4_step;
 
 /// Which knee spring the leg has (seed 001 §4.3: ideal actuator first, then the AMASC).
+#[allow(clippy::large_enum_variant, reason = "a Copy parameter value, one per plant: a Box would cost Copy and save nothing that matters")]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum KneeModel {
