@@ -10,12 +10,13 @@
 
 use std::{any::Any, collections::BTreeMap, collections::VecDeque, fmt, marker::PhantomData};
 
+use schemars::{JsonSchema, Schema, SchemaGenerator};
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use serde_json::{json, Map, Value as Json};
 use tendon_msgs::std_msgs::msg::Header;
 
 use crate::{
-    lockstep::{is_tick, period_ns, Due, TickGrid},
+    lockstep::{is_tick, period_ns, Due, TickGrid, MAX_RATE_HZ},
     policy::{non_finite_field, worth_logging, Fault, InputCounters, Policy},
     Headed, Msg, Stamped,
 };
@@ -25,16 +26,22 @@ use crate::{
 // ---------------------------------------------------------------------------------------------
 
 /// The runtime's parameters, served beside the node's own under the same names in every node.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RunParams {
-    /// Control rate, Hz: one answer per period, counted from the first state.
+    /// Control rate, Hz: one answer per period, counted from the first state (the period is rounded
+    /// to whole ns, at least 1 ns).
+    #[schemars(range(max = MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0))]
     pub rate_hz: f64,
-    /// Lockstep (reliable QoS, wait for inputs stamped t_k) or real time. Read-only once started.
+    /// Lockstep (reliable QoS, wait for inputs stamped t_k) or real time (best-effort, newest input).
+    /// The QoS is fixed when the node starts.
+    #[schemars(extend("readOnly" = true))]
     pub lockstep: bool,
     /// Wait this long (wall) for the plant and the node's peers before giving up, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub startup_timeout_s: f64,
     /// Chained lockstep: wait this long (wall) for an upstream input stamped t_k, then apply its policy, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub upstream_timeout_s: f64,
     /// Per input (the driving `state` included): what to use when it is missing or bad.
     pub inputs: BTreeMap<String, InputParams>,
@@ -43,23 +50,26 @@ pub struct RunParams {
 }
 
 /// One input's policy.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InputParams {
-    /// `hold_last`, `zero` or `safe` (see [`crate::policy`]).
+    /// What a tick uses when this input is missing, non-finite or out of range (see `policy`).
     pub policy: Policy,
     /// Upstream inputs: the rate the upstream ticks at, Hz; between its ticks the last value is held.
     /// 0 = it ticks with this node.
+    #[schemars(range(min = 0.0))]
     pub rate_hz: f64,
 }
 
 /// Real-time hooks: command age and deadline accounting, and the watchdog.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RealtimeParams {
     /// An answer published later than this after its state's stamp counts as a deadline miss, s (0 = off).
+    #[schemars(range(min = 0.0))]
     pub deadline_s: f64,
     /// No state for this long: publish the safe output (stamped with the wall clock), s (0 = off).
+    #[schemars(range(min = 0.0))]
     pub watchdog_s: f64,
 }
 
@@ -193,6 +203,42 @@ impl<'de, C: Controller> Deserialize<'de> for Served<C> {
     }
 }
 
+/// One flat object: the runtime's properties and the node's, as [`Serialize`] lays them out.
+impl<C: Controller> JsonSchema for Served<C> {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        format!("Served_{}", C::NAME).into()
+    }
+
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        let run = RunParams::json_schema(generator).to_value();
+        let node = C::Params::json_schema(generator).to_value();
+        let mut props = Map::new();
+        let mut required = Vec::new();
+        for part in [&run, &node] {
+            // A struct-wide `readOnly` (a node that reads its parameters once) stays on each of them.
+            let read_only = part.get("readOnly") == Some(&Json::Bool(true));
+            if let Some(p) = part.get("properties").and_then(Json::as_object) {
+                // The node's own keys never shadow the runtime's (Serialize refuses that too).
+                for (k, v) in p {
+                    let mut v = v.clone();
+                    if let (true, Some(m)) = (read_only, v.as_object_mut()) {
+                        m.insert("readOnly".into(), Json::Bool(true));
+                    }
+                    props.entry(k.clone()).or_insert(v);
+                }
+            }
+            if let Some(r) = part.get("required").and_then(Json::as_array) {
+                required.extend(r.iter().cloned());
+            }
+        }
+        let mut s = json!({ "type": "object", "properties": props, "required": required, "additionalProperties": false });
+        if let (Some(d), Some(m)) = (node.get("description"), s.as_object_mut()) {
+            m.insert("description".into(), d.clone());
+        }
+        Schema::try_from(s).unwrap_or_default()
+    }
+}
+
 impl<C: Controller> Served<C> {
     pub fn validate(&self) -> Result<(), String> {
         self.run.validate()?;
@@ -233,7 +279,9 @@ pub trait Controller: Sized + Send + 'static {
     /// The driving input's topic; its messages set the ticks.
     const STATE_TOPIC: &'static str = "state";
     /// The node's own parameters (units in the names, `deny_unknown_fields`).
-    type Params: Serialize + DeserializeOwned + Default + Clone + Send + Sync + fmt::Debug + 'static;
+    /// `#[derive(JsonSchema)]` declares each one: doc comment = description, `range(..)`, `readOnly`,
+    /// `x-unit` (see [`crate::schema`]).
+    type Params: Serialize + DeserializeOwned + JsonSchema + Default + Clone + Send + Sync + fmt::Debug + 'static;
     /// The driving state (the plant's, or an upstream node's state topic).
     type State: Msg;
 
@@ -1086,5 +1134,87 @@ impl<C: Controller> Engine<C> {
             m.extend(own);
         }
         Json::Object(m)
+    }
+}
+
+#[cfg(test)]
+mod served_schema_tests {
+    use super::*;
+    use crate::schema::{declarations, range_mismatches, Bound, Kind};
+    use tendon_msgs::msg::SeaState;
+
+    /// A node with one parameter of its own.
+    #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+    #[serde(deny_unknown_fields)]
+    struct GainParams {
+        /// Force-loop gain, V/N.
+        #[schemars(range(min = 0.0, max = 0.5))]
+        kp_v_per_n: f64,
+    }
+    impl Default for GainParams {
+        fn default() -> Self {
+            GainParams { kp_v_per_n: 0.1 }
+        }
+    }
+
+    struct Gain;
+    impl Controller for Gain {
+        const NAME: &'static str = "gain";
+        type Params = GainParams;
+        type State = SeaState;
+        fn run_defaults() -> RunParams {
+            RunParams::at(1000.0).input("force_command", Policy::HoldLast)
+        }
+        fn validate(p: &GainParams, _: &RunParams) -> Result<(), String> {
+            if (0.0..=0.5).contains(&p.kp_v_per_n) {
+                Ok(())
+            } else {
+                Err(format!("kp_v_per_n must be in [0, 0.5], got {}", p.kp_v_per_n))
+            }
+        }
+        fn new<B: Backend>(_: &GainParams, _: &RunParams, _: &mut Binder<'_, B>) -> Result<Self, String> {
+            Ok(Gain)
+        }
+        fn update(&mut self, _: &Tick, _: &SeaState, _: &mut Io<'_>) -> Result<(), String> {
+            Ok(())
+        }
+        fn safe_output(&mut self, _: &Tick, _: Option<&SeaState>, _: &mut Io<'_>) {}
+    }
+
+    #[test]
+    fn served_declares_the_runtime_and_the_node_parameters_under_one_flat_set() {
+        let d = declarations(&Served::<Gain>::default()).unwrap_or_else(|e| panic!("{e}"));
+        let names: Vec<&str> = d.iter().map(|d| d.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "inputs.force_command.policy",
+                "inputs.force_command.rate_hz",
+                "inputs.state.policy",
+                "inputs.state.rate_hz",
+                "kp_v_per_n",
+                "lockstep",
+                "rate_hz",
+                "realtime.deadline_s",
+                "realtime.watchdog_s",
+                "startup_timeout_s",
+                "upstream_timeout_s",
+            ]
+        );
+        let by = |n: &str| d.iter().find(|d| d.name == n).unwrap_or_else(|| panic!("{n}"));
+        // lockstep: read-only (the QoS is fixed at start), and the same check refuses a set.
+        assert!(by("lockstep").read_only);
+        assert!(by("lockstep").check_set(&Json::Bool(false)).is_err());
+        assert!(!by("rate_hz").read_only);
+        // rate_hz: (0, 2e9] Hz, from period_ns (a whole number of ns, at least 1).
+        assert_eq!((by("rate_hz").min, by("rate_hz").max), (Some(Bound { value: 0.0, exclusive: true }), Some(Bound { value: 2e9, exclusive: false })));
+        assert_eq!(by("kp_v_per_n").unit.as_deref(), Some("V/N"));
+        let pol = by("inputs.state.policy");
+        assert_eq!((pol.kind, pol.default.as_str()), (Kind::String, Some("safe")));
+        assert_eq!(pol.choices.iter().map(|c| c.value.as_str()).collect::<Vec<_>>(), ["hold_last", "zero", "safe"]);
+        assert!(pol.choices.iter().all(|c| !c.description.is_empty()));
+        assert_eq!(by("inputs.force_command.policy").default.as_str(), Some("hold_last"));
+        // The declared ranges are validate()'s: every bound probed at its edge.
+        assert_eq!(range_mismatches(&Served::<Gain>::default(), Served::validate), Ok(vec![]));
     }
 }

@@ -26,6 +26,9 @@ pub fn is_tick(t_ns: i64, period_ns: i64) -> bool {
     period_ns > 0 && t_ns.rem_euclid(period_ns) == 0
 }
 
+/// The highest rate [`period_ns`] accepts, Hz: 1e9/rate rounds to a period of at least 1 ns.
+pub const MAX_RATE_HZ: f64 = 2e9;
+
 /// Rate in Hz → period in integer ns; refuses rates that do not give a whole number of ns... within 1 ns.
 pub fn period_ns(rate_hz: f64) -> Option<i64> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {

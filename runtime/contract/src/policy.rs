@@ -16,7 +16,7 @@ use serde::{ser, Deserialize, Serialize};
 use std::fmt;
 
 /// What a tick uses in place of a missing or bad input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Policy {
     /// The last good message; the zero message before any arrived.

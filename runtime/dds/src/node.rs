@@ -164,8 +164,19 @@ pub fn context() -> Result<Context, RuntimeError> {
 
 impl<P: NodeParams> Runtime<P> {
     /// Starts a node from the process arguments (the ROS 2 `--ros-args` protocol).
+    ///
+    /// `--describe-params[=markdown|json|check]` (before `--ros-args`) prints the node's parameter
+    /// declaration instead, without opening DDS, and exits: `markdown` (the default) is the section of
+    /// `docs/parameters.md`, `json` the [`params::ParamDecl`]s, `check` probes each declared range
+    /// against `validate()` (exit 1 on a disagreement).
     pub fn from_env(default_name: &str) -> Result<Self, RuntimeError> {
-        Self::new(default_name, RosArgs::parse(std::env::args().skip(1))?)
+        let args = RosArgs::parse(std::env::args().skip(1))?;
+        if let Some(mode) = args.node_args.iter().find_map(|a| params::describe_flag(a)) {
+            let exe = std::env::args().next().unwrap_or_default();
+            let exe = std::path::Path::new(&exe).file_name().map_or(exe.clone(), |f| f.to_string_lossy().into_owned());
+            std::process::exit(params::describe_main::<P>(&exe, default_name, mode));
+        }
+        Self::new(default_name, args)
     }
 
     pub fn new(default_name: &str, args: RosArgs) -> Result<Self, RuntimeError> {
@@ -200,13 +211,23 @@ impl<P: NodeParams> Runtime<P> {
             opts = opts.declare_parameter(&k, v);
         }
         opts = opts.declare_parameter("use_sim_time", ros2_client::ParameterValue::Boolean(use_sim_time));
-        let (v, a) = (Arc::clone(&shared), Arc::clone(&shared));
+        let (v, a, d) = (Arc::clone(&shared), Arc::clone(&shared), Arc::clone(&shared));
+        let sim_time = params::use_sim_time_decl(use_sim_time);
+        let sim_time_check = sim_time.clone();
         opts = opts
             .parameter_validator(Box::new(move |name, value| {
                 if name == "use_sim_time" {
-                    return Ok(());
+                    return sim_time_check.check_set(&params::to_json(value));
                 }
                 v.check(name, value).map(|_| ())
+            }))
+            // What describe_parameters answers (third_party/ros2-client/TENDON_PATCH.md): the same
+            // declarations the validator checks against.
+            .parameter_describer(Box::new(move |name, _| {
+                if name == "use_sim_time" {
+                    return Some(params::descriptor(&sim_time));
+                }
+                d.descriptor(name)
             }))
             .parameter_set_action(Box::new(move |name, value| {
                 if name == "use_sim_time" {

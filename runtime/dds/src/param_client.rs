@@ -56,6 +56,66 @@ pub struct ParamDescription {
     pub type_code: u8,
     pub description: String,
     pub read_only: bool,
+    pub additional_constraints: String,
+    /// `floating_point_range`: from, to, step.
+    pub floating_point_range: Option<(f64, f64, f64)>,
+    /// `integer_range`: from, to, step.
+    pub integer_range: Option<(i64, i64, i64)>,
+}
+
+impl ParamDescription {
+    /// What a Tendon node's `describe_parameters` answers for `d` (the same [`params::descriptor`]).
+    pub fn from_decl(d: &crate::params::ParamDecl) -> Self {
+        from_raw(raw::ParameterDescriptor::from(crate::params::descriptor(d)))
+    }
+
+    /// As `ros2 param describe` prints it.
+    pub fn text(&self) -> String {
+        let mut s = format!("Parameter name: {}\n  Type: {}\n", self.name, type_code_name(self.type_code));
+        if !self.description.is_empty() {
+            s.push_str(&format!("  Description: {}\n", self.description));
+        }
+        let mut c = Vec::new();
+        if self.read_only {
+            c.push("Read only: true".to_string());
+        }
+        if let Some((from, to, step)) = self.floating_point_range {
+            c.push(format!("Min value: {from:?}"));
+            c.push(format!("Max value: {to:?}"));
+            if step != 0.0 {
+                c.push(format!("Step: {step:?}"));
+            }
+        }
+        if let Some((from, to, step)) = self.integer_range {
+            c.push(format!("Min value: {from}"));
+            c.push(format!("Max value: {to}"));
+            if step != 0 {
+                c.push(format!("Step: {step}"));
+            }
+        }
+        if !self.additional_constraints.is_empty() {
+            c.push(format!("Additional constraints: {}", self.additional_constraints));
+        }
+        if !c.is_empty() {
+            s.push_str("  Constraints:\n");
+            for line in c {
+                s.push_str(&format!("    {line}\n"));
+            }
+        }
+        s
+    }
+}
+
+fn from_raw(d: raw::ParameterDescriptor) -> ParamDescription {
+    ParamDescription {
+        name: d.name,
+        type_code: d.r#type,
+        description: d.description,
+        read_only: d.read_only,
+        additional_constraints: d.additional_constraints,
+        floating_point_range: d.floating_point_range.first().map(|r| (r.from_value, r.to_value, r.step)),
+        integer_range: d.integer_range.first().map(|r| (r.from_value, r.to_value, r.step)),
+    }
 }
 
 /// Name of a `ParameterType` code, as `ros2 param describe` prints it.
@@ -247,10 +307,10 @@ impl ParamClient {
     ) -> Result<Vec<ParamDescription>, ParamClientError> {
         let req = DescribeParametersRequest { names: names.to_vec() };
         let values = self.call(rt, &self.describe, "describe_parameters", req, timeout)?.values;
-        Ok(values
-            .into_iter()
-            .map(|d| ParamDescription { name: d.name, type_code: d.r#type, description: d.description, read_only: d.read_only })
-            .collect())
+        if values.len() != names.len() {
+            return Err(ParamClientError::BadAnswer { node: self.node.clone(), service: "describe_parameters", asked: names.len(), got: values.len() });
+        }
+        Ok(values.into_iter().map(from_raw).collect())
     }
 }
 
@@ -292,6 +352,29 @@ mod tests {
         assert!(parse_value("{a: 1}").is_err());
         assert!(parse_value("[").is_err());
         assert_eq!(describe_value(&ParameterValue::Double(2.0)), "Double value is: 2.0");
+    }
+
+    #[test]
+    fn a_description_prints_like_ros2_param_describe() {
+        let d = crate::params::ParamDecl {
+            name: "force_loop.kp_v_per_m".into(),
+            kind: crate::params::Kind::Double,
+            default: serde_json::json!(2000.0),
+            description: "K_p, V per m of spring-length error.".into(),
+            unit: Some("V/m".into()),
+            min: Some(tendon_contract::schema::Bound { value: 0.0, exclusive: false }),
+            max: None,
+            choices: vec![],
+            read_only: false,
+            constraints: String::new(),
+        };
+        let p = ParamDescription::from_decl(&d);
+        assert_eq!(p.floating_point_range, Some((0.0, f64::INFINITY, 0.0)));
+        assert_eq!(
+            p.text(),
+            "Parameter name: force_loop.kp_v_per_m\n  Type: double\n  Description: K_p, V per m of spring-length error.\n  \
+             Constraints:\n    Min value: 0.0\n    Max value: inf\n    Additional constraints: unit: V/m; range >= 0\n"
+        );
     }
 
     #[test]

@@ -1,9 +1,12 @@
 //! Typed node parameters served as ROS 2 parameters.
 //!
 //! A node describes its parameters as one serde struct `P` (units in the field names, `deny_unknown_fields`,
-//! a `validate()`); the runtime flattens it to ROS 2's dotted names (`plant.mass_kg`), overlays the launch
-//! config's params file and `-p` arguments, declares every leaf on the node, and refuses a later `set`
-//! that does not deserialize into `P` or fails `P::validate` — with the reason, and without applying it.
+//! a `validate()`) that also derives `JsonSchema`: its doc comments, ranges, units and read-only flags
+//! are the parameters' declaration ([`tendon_contract::schema`]). The runtime flattens `P` to ROS 2's
+//! dotted names (`plant.mass_kg`), overlays the launch config's params file and `-p` arguments, declares
+//! every leaf on the node with a descriptor built from its [`ParamDecl`] (what rclpy's
+//! `describe_parameters` returns), and refuses a later `set` that is read-only, outside its declared
+//! range, does not deserialize into `P` or fails `P::validate` — with the reason, and without applying it.
 
 use std::{
     collections::BTreeMap,
@@ -14,70 +17,69 @@ use std::{
     },
 };
 
-use ros2_client::ParameterValue;
+use ros2_client::{
+    parameters::{NumericRange, ParameterDescriptor, ParameterType},
+    ParameterValue,
+};
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::{Map, Number, Value as Json};
+pub use tendon_contract::schema::{flatten, unflatten, Kind, ParamDecl};
+use tendon_contract::JsonSchema;
 
 use crate::RuntimeError;
 
-/// What a node's parameter struct must provide.
-pub trait NodeParams: Serialize + DeserializeOwned + Default + Clone + Send + Sync + 'static {
-    /// Says what is wrong (with the offending value and the allowed range) or `Ok`.
+/// What a node's parameter struct must provide: serde, the schema (`#[derive(JsonSchema)]`: each
+/// field's doc comment, `#[schemars(range(..))]`, `readOnly`, `x-unit`), and the cross-field rules.
+pub trait NodeParams: Serialize + DeserializeOwned + JsonSchema + Default + Clone + Send + Sync + 'static {
+    /// Says what is wrong (with the offending value and the allowed range) or `Ok`. Single-field
+    /// ranges belong in the schema too (the runtime checks those first, and a test probes that the
+    /// two agree: `--describe-params=check`).
     fn validate(&self) -> Result<(), String>;
 }
 
-/// Flattens a JSON object into dotted leaves. Arrays of scalars stay leaves (ROS 2 array parameters);
-/// arrays of objects are indexed (`segments.0.until_s`), since ROS 2 has no parameter of that shape.
-pub fn flatten(v: &Json) -> BTreeMap<String, Json> {
-    fn rec(prefix: &str, v: &Json, out: &mut BTreeMap<String, Json>) {
-        let key = |k: &str| if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
-        match v {
-            Json::Object(m) => m.iter().for_each(|(k, v)| rec(&key(k), v, out)),
-            Json::Array(a) if a.iter().any(|x| x.is_object() || x.is_array()) => {
-                a.iter().enumerate().for_each(|(i, v)| rec(&key(&i.to_string()), v, out))
-            }
-            Json::Null => {}
-            leaf => {
-                out.insert(prefix.to_string(), leaf.clone());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    rec("", v, &mut out);
-    out
+/// The declarations of `P`'s parameters (defaults from `P::default()`).
+pub fn declarations<P: NodeParams>() -> Result<Vec<ParamDecl>, String> {
+    tendon_contract::schema::declarations(&P::default())
 }
 
-/// Inverse of [`flatten`]: objects whose keys are exactly 0..n become arrays.
-pub fn unflatten(flat: &BTreeMap<String, Json>) -> Json {
-    let mut root = Json::Object(Map::new());
-    for (k, v) in flat {
-        let mut cur = &mut root;
-        let parts: Vec<&str> = k.split('.').collect();
-        for (i, p) in parts.iter().enumerate() {
-            let Json::Object(m) = cur else { break };
-            if i + 1 == parts.len() {
-                m.insert((*p).to_string(), v.clone());
-                break;
-            }
-            cur = m.entry((*p).to_string()).or_insert_with(|| Json::Object(Map::new()));
+/// The ROS 2 descriptor of a declared parameter: description, read-only flag, the range (inclusive
+/// in ROS 2: an exclusive bound is given as its value, a missing side as ±inf / i64::MIN..MAX) and,
+/// as `additional_constraints`, what the typed fields cannot say (unit, exclusive ends, choices).
+pub fn descriptor(d: &ParamDecl) -> ParameterDescriptor {
+    let range = match d.kind {
+        _ if d.min.is_none() && d.max.is_none() => NumericRange::NotSpecified,
+        Kind::Double => NumericRange::FloatingPointRange {
+            from_value: d.min.map_or(f64::NEG_INFINITY, |b| b.value),
+            to_value: d.max.map_or(f64::INFINITY, |b| b.value),
+            step: 0.0,
+        },
+        Kind::Integer => {
+            // Integers: an exclusive end is the next integer inside.
+            let lo = d.min.map_or(i64::MIN, |b| if b.exclusive { b.value.floor() as i64 + 1 } else { b.value.ceil() as i64 });
+            let hi = d.max.map_or(i64::MAX, |b| if b.exclusive { b.value.ceil() as i64 - 1 } else { b.value.floor() as i64 });
+            NumericRange::IntegerRange { from_value: lo, to_value: hi, step: 0 }
         }
+        // ROS 2 ranges are for scalars; an array's element range is in the constraints text.
+        _ => NumericRange::NotSpecified,
+    };
+    ParameterDescriptor {
+        name: d.name.clone(),
+        param_type: match d.kind {
+            Kind::Bool => ParameterType::Bool,
+            Kind::Integer => ParameterType::Integer,
+            Kind::Double => ParameterType::Double,
+            Kind::String => ParameterType::String,
+            Kind::BoolArray => ParameterType::BoolArray,
+            Kind::IntegerArray => ParameterType::IntegerArray,
+            Kind::DoubleArray => ParameterType::DoubleArray,
+            Kind::StringArray => ParameterType::StringArray,
+        },
+        description: d.description.clone(),
+        additional_constraints: d.constraints_text(),
+        read_only: d.read_only,
+        dynamic_typing: false,
+        range,
     }
-    fn arrays(v: Json) -> Json {
-        match v {
-            Json::Object(m) => {
-                let n = m.len();
-                let indexed = n > 0 && (0..n).all(|i| m.contains_key(&i.to_string()));
-                if indexed {
-                    let mut m = m;
-                    Json::Array((0..n).filter_map(|i| m.remove(&i.to_string())).map(arrays).collect())
-                } else {
-                    Json::Object(m.into_iter().map(|(k, v)| (k, arrays(v))).collect())
-                }
-            }
-            other => other,
-        }
-    }
-    arrays(root)
 }
 
 /// A ROS 2 parameter value as JSON (what serde sees).
@@ -236,27 +238,137 @@ pub fn params_file_entries(path: &Path, fqn: &str) -> Result<Vec<(String, Json)>
     Ok(out)
 }
 
-/// The live parameter set of a node: the typed struct, its flat form, and a version bumped on every change.
+/// `use_sim_time`, which every node has: the runtime reads it once, at start (the `/clock` reader and
+/// the node's `Clock` are made then), so a later set is refused rather than silently ignored.
+pub fn use_sim_time_decl(value: bool) -> ParamDecl {
+    ParamDecl {
+        name: "use_sim_time".into(),
+        kind: Kind::Bool,
+        default: Json::Bool(value),
+        description: "Read time from /clock (rosgraph_msgs/msg/Clock) instead of the wall clock. Lockstep nodes \
+                      use their input's stamps either way."
+            .into(),
+        unit: None,
+        min: None,
+        max: None,
+        choices: Vec::new(),
+        read_only: true,
+        constraints: String::new(),
+    }
+}
+
+/// `--describe-params[=MODE]` → `Some(MODE)` (`markdown` if none given).
+pub fn describe_flag(arg: &str) -> Option<&str> {
+    match arg.strip_prefix("--describe-params")? {
+        "" => Some("markdown"),
+        m => m.strip_prefix('='),
+    }
+}
+
+/// Prints `P`'s declaration for `--describe-params=MODE`; returns the exit code.
+pub fn describe_main<P: NodeParams>(exe: &str, node: &str, mode: &str) -> i32 {
+    let decls = match declarations::<P>() {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("[fatal] {exe}: parameter schema: {e}");
+            return 1;
+        }
+    };
+    match mode {
+        "markdown" => {
+            print!("{}", describe_markdown(exe, node, &decls));
+            0
+        }
+        "json" => match serde_json::to_string_pretty(&decls) {
+            Ok(s) => {
+                println!("{s}");
+                0
+            }
+            Err(e) => {
+                eprintln!("[fatal] {exe}: {e}");
+                1
+            }
+        },
+        "check" => match tendon_contract::schema::range_probe(&P::default(), P::validate) {
+            Ok(p) => {
+                for line in p.schema_only.iter().chain(&p.cross_field) {
+                    println!("{exe}: note: {line}");
+                }
+                for line in &p.errors {
+                    println!("{exe}: error: {line}");
+                }
+                if p.errors.is_empty() {
+                    println!("{exe}: {} parameters, every declared range agrees with validate()", decls.len());
+                    0
+                } else {
+                    1
+                }
+            }
+            Err(e) => {
+                eprintln!("[fatal] {exe}: {e}");
+                1
+            }
+        },
+        other => {
+            eprintln!("[fatal] {exe}: --describe-params={other}: expected markdown, json or check");
+            2
+        }
+    }
+}
+
+/// One binary's section of `docs/parameters.md`.
+pub fn describe_markdown(exe: &str, node: &str, decls: &[ParamDecl]) -> String {
+    format!(
+        "## `{exe}`\n\nDefault node name `{node}`; {} parameters (and `use_sim_time`).\n\n{}\n",
+        decls.len(),
+        tendon_contract::schema::markdown_table(decls)
+    )
+}
+
+/// The live parameter set of a node: the typed struct, its flat form, its declarations, and a version
+/// bumped on every change.
 #[derive(Debug)]
 pub struct ParamShared<P> {
     node: String,
+    decls: BTreeMap<String, ParamDecl>,
     flat: Mutex<BTreeMap<String, Json>>,
     typed: Mutex<P>,
     version: AtomicU64,
 }
 
 impl<P: NodeParams> ParamShared<P> {
-    /// Builds from defaults + overrides (in order), validating the result.
+    /// Builds from defaults + overrides (in order), checking each against its declaration (read-only
+    /// ones may be set here: this is the start) and validating the result.
     pub fn build(node: &str, overrides: Vec<(String, Json)>) -> Result<Arc<Self>, RuntimeError> {
-        let defaults = serde_json::to_value(P::default())
-            .map_err(|e| RuntimeError::InvalidParameters { node: node.to_string(), reason: e.to_string() })?;
+        let invalid = |reason: String| RuntimeError::InvalidParameters { node: node.to_string(), reason };
+        let defaults = serde_json::to_value(P::default()).map_err(|e| invalid(e.to_string()))?;
+        let decls: BTreeMap<String, ParamDecl> =
+            declarations::<P>().map_err(invalid)?.into_iter().map(|d| (d.name.clone(), d)).collect();
         let mut flat = flatten(&defaults);
         for (name, value) in overrides {
             overlay(&mut flat, &name, value, node)?;
+            if let (Some(d), Some(v)) = (decls.get(&name), flat.get(&name)) {
+                d.check(v).map_err(invalid)?;
+            }
         }
-        let typed = typed_from(&flat).and_then(|p: P| p.validate().map(|_| p))
-            .map_err(|reason| RuntimeError::InvalidParameters { node: node.to_string(), reason })?;
-        Ok(Arc::new(ParamShared { node: node.to_string(), flat: Mutex::new(flat), typed: Mutex::new(typed), version: AtomicU64::new(0) }))
+        let typed = typed_from(&flat).and_then(|p: P| p.validate().map(|_| p)).map_err(invalid)?;
+        Ok(Arc::new(ParamShared {
+            node: node.to_string(),
+            decls,
+            flat: Mutex::new(flat),
+            typed: Mutex::new(typed),
+            version: AtomicU64::new(0),
+        }))
+    }
+
+    /// The declaration of `name` (every declared leaf has one).
+    pub fn decl(&self, name: &str) -> Option<&ParamDecl> {
+        self.decls.get(name)
+    }
+
+    /// What `describe_parameters` answers for `name`.
+    pub fn descriptor(&self, name: &str) -> Option<ParameterDescriptor> {
+        self.decls.get(name).map(descriptor)
     }
 
     /// The leaves to declare on the ROS 2 node.
@@ -265,10 +377,14 @@ impl<P: NodeParams> ParamShared<P> {
         flat.iter().filter_map(|(k, v)| from_json(v).map(|p| (k.clone(), p))).collect()
     }
 
-    /// Would setting `name` to `value` give a valid `P`? Returns it without applying.
+    /// Would setting `name` to `value` give a valid `P`? Returns it without applying. The declaration
+    /// (read-only, range, choices) is checked first, then the struct's own `validate()`.
     pub fn check(&self, name: &str, value: &ParameterValue) -> Result<P, String> {
         let mut flat = self.flat.lock().unwrap_or_else(|e| e.into_inner()).clone();
         overlay(&mut flat, name, to_json(value), &self.node).map_err(|e| e.to_string())?;
+        if let (Some(d), Some(v)) = (self.decls.get(name), flat.get(name)) {
+            d.check_set(v)?;
+        }
         let p: P = typed_from(&flat)?;
         p.validate()?;
         Ok(p)
@@ -302,15 +418,21 @@ mod tests {
     use super::*;
     use serde::Deserialize;
 
-    #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+    #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, JsonSchema)]
     #[serde(deny_unknown_fields)]
     struct Inner {
+        /// Body mass.
+        #[schemars(range(min = 0.5, max = 200.0))]
         mass_kg: f64,
+        /// Legs.
+        #[schemars(range(min = 1, max = 8), extend("readOnly" = true))]
         count: i64,
     }
-    #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+    #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, JsonSchema)]
     #[serde(deny_unknown_fields)]
     struct P {
+        /// Loop gain, V/N.
+        #[schemars(range(max = 10.0), extend("exclusiveMinimum" = 0.0, "x-unit" = "V/N"))]
         gain: f64,
         inner: Inner,
         segments: Vec<Inner>,
@@ -343,8 +465,9 @@ mod tests {
         assert!(e.unwrap_or_default().contains("nope"));
         let e = ParamShared::<P>::build("n", vec![("mode".into(), Json::from(3))]).err().map(|e| e.to_string());
         assert!(e.unwrap_or_default().contains("mode"));
+        // The declared range is checked first; validate() after it.
         let e = ParamShared::<P>::build("n", vec![("gain".into(), Json::from(-1.0))]).err().map(|e| e.to_string());
-        assert!(e.unwrap_or_default().contains("gain must be"));
+        assert!(e.unwrap_or_default().contains("gain = -1 V/N is outside its range (0, 10] V/N"));
     }
 
     #[test]
@@ -355,6 +478,46 @@ mod tests {
         assert!(yaml_to_json(&y).is_err());
         let y: serde_yaml_ng::Value = serde_yaml_ng::from_str("a: [1, 2.5]").unwrap_or_default();
         assert_eq!(yaml_to_json(&y).ok(), Some(serde_json::json!({"a": [1, 2.5]})));
+    }
+
+    #[test]
+    fn descriptors_carry_the_declared_description_range_and_flags() {
+        let Ok(s) = ParamShared::<P>::build("n", vec![]) else { panic!("build") };
+        let Some(g) = s.descriptor("gain") else { panic!("gain") };
+        assert_eq!((g.name.as_str(), g.param_type, g.description.as_str()), ("gain", ParameterType::Double, "Loop gain, V/N."));
+        assert_eq!(g.range, NumericRange::FloatingPointRange { from_value: 0.0, to_value: 10.0, step: 0.0 });
+        assert_eq!(g.additional_constraints, "unit: V/N; range (0, 10]");
+        assert!(!g.read_only);
+        // Inside an array of groups too; the unit from the name.
+        let Some(m) = s.descriptor("segments.0.mass_kg") else { panic!("segments.0.mass_kg") };
+        assert_eq!(m.range, NumericRange::FloatingPointRange { from_value: 0.5, to_value: 200.0, step: 0.0 });
+        assert_eq!((m.description.as_str(), m.additional_constraints.as_str()), ("Body mass.", "unit: kg; range [0.5, 200]"));
+        let Some(c) = s.descriptor("inner.count") else { panic!("inner.count") };
+        assert_eq!(c.range, NumericRange::IntegerRange { from_value: 1, to_value: 8, step: 0 });
+        assert!(c.read_only);
+        let Some(mode) = s.descriptor("mode") else { panic!("mode") };
+        assert_eq!((mode.param_type, mode.range), (ParameterType::String, NumericRange::NotSpecified));
+    }
+
+    #[test]
+    fn a_set_outside_the_declared_range_or_of_a_read_only_parameter_is_refused() {
+        let Ok(s) = ParamShared::<P>::build("n", vec![]) else { panic!("build") };
+        // The descriptor says (0, 10]: 10 is accepted, 10.5 and 0 are refused with the range named.
+        assert!(s.apply("gain", &ParameterValue::Double(10.0)).is_ok());
+        assert_eq!(s.apply("gain", &ParameterValue::Double(10.5)).err().as_deref(), Some("gain = 10.5 V/N is outside its range (0, 10] V/N"));
+        assert!(s.apply("gain", &ParameterValue::Double(0.0)).is_err());
+        assert_eq!(s.get().gain, 10.0);
+        assert!(s.apply("segments.0.mass_kg", &ParameterValue::Double(0.4)).is_err());
+        // An integer where a double is declared: converted first, then range-checked.
+        assert!(s.apply("inner.mass_kg", &ParameterValue::Integer(201)).is_err());
+        assert!(s.apply("inner.mass_kg", &ParameterValue::Integer(20)).is_ok());
+        // Read-only: refused as a set even in range, but a params file / -p may set it at start.
+        let e = s.apply("inner.count", &ParameterValue::Integer(4)).err().unwrap_or_default();
+        assert!(e.starts_with("inner.count is read-only"), "{e}");
+        let b = ParamShared::<P>::build("n", vec![("inner.count".into(), Json::from(4))]).map(|s| s.get().inner.count);
+        assert_eq!(b.ok(), Some(4));
+        let e = ParamShared::<P>::build("n", vec![("inner.count".into(), Json::from(9))]).err().map(|e| e.to_string());
+        assert_eq!(e.as_deref(), Some("node n: invalid parameters: inner.count = 9 is outside its range [1, 8]"));
     }
 
     #[test]

@@ -16,7 +16,7 @@ use tendon_msgs::std_msgs::msg::String as StringMsg;
 use tendon_msgs::RosMessage as _;
 use tendon_runtime::{qos, raw::RawPublisher, NodeParams, Runtime, RuntimeError, Wait};
 
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct NoParams {}
 impl NodeParams for NoParams {

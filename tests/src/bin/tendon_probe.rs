@@ -26,7 +26,7 @@ use tendon_msgs::{
 };
 use tendon_runtime::{qos, NodeParams, Runtime, Sub};
 
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct NoParams {}
 impl NodeParams for NoParams {

@@ -36,7 +36,7 @@ use crate::defs::Definitions;
 
 /// The recorder has no ROS parameters; everything is a command-line flag (the launcher's
 /// `record:` section turns into these flags).
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RecorderParams {}
 

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use tendon_runtime::{args::RosArgs, NodeParams, Runtime};
 
 /// The tools' node has no parameters of its own.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ToolParams {}
 

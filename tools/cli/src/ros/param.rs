@@ -1,8 +1,13 @@
 //! `tendon param list|get|set|describe <node> ...`: a client of the node's standard parameter services
 //! (works on Tendon nodes and on rclpy/rclcpp nodes alike). Output follows `ros2 param`.
+//! `tendon param describe <node binary>` prints a binary's declaration without DDS (it runs
+//! `<binary> --describe-params=json`): the same descriptors its running node would answer.
+
+use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
-use tendon_runtime::param_client::{describe_value, parse_value, type_code_name, ParamClient, ParamClientError, ParameterValue};
+use tendon_runtime::param_client::{describe_value, parse_value, ParamClient, ParamClientError, ParamDescription, ParameterValue};
+use tendon_runtime::params::ParamDecl;
 
 use super::{secs, tool_node, ToolError};
 
@@ -15,8 +20,9 @@ pub enum ParamCmd {
     Get(ParamGetArgs),
     /// Set one parameter (VALUE is YAML: 1 integer, 1.0 double, true, [1.0, 2.0], text).
     Set(ParamSetArgs),
-    /// Print one parameter's type, description and read-only flag.
-    Describe(ParamGetArgs),
+    /// Print parameters' type, description, range, unit and read-only flag, from a running node or
+    /// from a node binary's declaration.
+    Describe(ParamDescribeArgs),
 }
 
 /// Shared by every `param` verb.
@@ -45,6 +51,63 @@ pub struct ParamGetArgs {
     pub name: String,
 }
 
+/// `tendon param describe`.
+#[derive(Debug, Args)]
+pub struct ParamDescribeArgs {
+    /// A running node (/sea/sea_controller), or a node binary: a path, or a name found next to
+    /// `tendon` or on PATH (sea_impedance_node): its declaration, read without DDS.
+    pub target: String,
+    /// Parameter name (dotted); every parameter if left out.
+    pub name: Option<String>,
+    /// Longest wait for the service and its answer (running node), s.
+    #[arg(long, default_value_t = 10.0, value_name = "SECONDS")]
+    pub timeout: f64,
+}
+
+/// `target` as a node binary, if it is one: an existing file path, or (without a leading '/') an
+/// executable next to this `tendon` or on PATH.
+fn binary_of(target: &str) -> Option<PathBuf> {
+    let p = Path::new(target);
+    if target.contains('/') {
+        return p.is_file().then(|| p.to_path_buf());
+    }
+    let beside = std::env::current_exe().ok().and_then(|e| e.parent().map(|d| d.join(target)));
+    let on_path = std::env::var_os("PATH").into_iter().flat_map(|v| std::env::split_paths(&v).collect::<Vec<_>>()).map(|d| d.join(target));
+    beside.into_iter().chain(on_path).find(|c| c.is_file())
+}
+
+/// The declaration a node binary prints with `--describe-params=json`.
+fn binary_declarations(exe: &Path) -> Result<Vec<ParamDecl>, ToolError> {
+    let out = std::process::Command::new(exe)
+        .arg("--describe-params=json")
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| ToolError::input(format!("{}: {e}", exe.display())))?;
+    if !out.status.success() {
+        return Err(ToolError::input(format!(
+            "{} --describe-params=json failed ({}): {}",
+            exe.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    serde_json::from_slice(&out.stdout)
+        .map_err(|e| ToolError::input(format!("{} is not a Tendon node binary (--describe-params=json: {e})", exe.display())))
+}
+
+fn describe_binary(exe: &Path, name: Option<&str>) -> Result<(), ToolError> {
+    let decls = binary_declarations(exe)?;
+    let mut shown = 0;
+    for d in decls.iter().filter(|d| name.is_none_or(|n| n == d.name)) {
+        print!("{}", ParamDescription::from_decl(d).text());
+        shown += 1;
+    }
+    match (name, shown) {
+        (Some(n), 0) => Err(ToolError::input(format!("{} declares no parameter '{n}'", exe.display()))),
+        _ => Ok(()),
+    }
+}
+
 /// `tendon param set`.
 #[derive(Debug, Args)]
 pub struct ParamSetArgs {
@@ -63,10 +126,14 @@ fn graph_err(e: ParamClientError) -> ToolError {
 }
 
 pub fn run(cmd: &ParamCmd) -> Result<(), ToolError> {
+    if let ParamCmd::Describe(a) = cmd {
+        return describe(a);
+    }
     let target = match cmd {
         ParamCmd::List(a) => &a.target,
-        ParamCmd::Get(a) | ParamCmd::Describe(a) => &a.target,
+        ParamCmd::Get(a) => &a.target,
         ParamCmd::Set(a) => &a.target,
+        ParamCmd::Describe(_) => return Err(ToolError::input("unreachable")),
     };
     let timeout = secs("--timeout", target.timeout)?;
     // Check all input before opening DDS.
@@ -93,21 +160,7 @@ pub fn run(cmd: &ParamCmd) -> Result<(), ToolError> {
                 Some(v) => println!("{}", describe_value(v)),
             }
         }
-        (ParamCmd::Describe(a), _) => {
-            let d = client.describe(&mut rt, std::slice::from_ref(&a.name), timeout).map_err(graph_err)?;
-            let Some(d) = d.first() else {
-                return Err(ToolError::graph(format!("{} did not describe '{}'", client.target(), a.name)));
-            };
-            if d.type_code == 0 {
-                return Err(ToolError::graph(format!("parameter '{}' not set on {}", a.name, client.target())));
-            }
-            println!("Parameter name: {}", d.name);
-            println!("  Type: {}", type_code_name(d.type_code));
-            if !d.description.is_empty() {
-                println!("  Description: {}", d.description);
-            }
-            println!("  Read only: {}", d.read_only);
-        }
+        (ParamCmd::Describe(_), _) => {}
         (ParamCmd::Set(a), Some(v)) => {
             let r = client.set(&mut rt, &a.name, v, timeout).map_err(graph_err)?;
             if r.successful {
@@ -122,6 +175,28 @@ pub fn run(cmd: &ParamCmd) -> Result<(), ToolError> {
             }
         }
         (ParamCmd::Set(_), None) => return Err(ToolError::input("no value")),
+    }
+    Ok(())
+}
+
+/// `tendon param describe TARGET [NAME]`: a binary's declaration, or a running node's descriptors.
+fn describe(a: &ParamDescribeArgs) -> Result<(), ToolError> {
+    if let Some(exe) = binary_of(&a.target) {
+        return describe_binary(&exe, a.name.as_deref());
+    }
+    let timeout = secs("--timeout", a.timeout)?;
+    let mut rt = tool_node()?;
+    let client = ParamClient::new(&mut rt, &a.target).map_err(graph_err)?;
+    let names = match &a.name {
+        Some(n) => vec![n.clone()],
+        None => client.list(&mut rt, timeout).map_err(graph_err)?,
+    };
+    let descs = client.describe(&mut rt, &names, timeout).map_err(graph_err)?;
+    for d in &descs {
+        if d.type_code == 0 {
+            return Err(ToolError::graph(format!("parameter '{}' not set on {}", d.name, client.target())));
+        }
+        print!("{}", d.text());
     }
     Ok(())
 }
