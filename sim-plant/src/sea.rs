@@ -35,7 +35,7 @@ pub const DISK_RADIUS_M: f64 = 0.047;
 pub const PEAK_TORQUE_N_M: f64 = 30.0;
 
 /// The three SE spring sets of seed 003 Table 1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SpringSet {
     /// High compliance: catalogue 14.4 kN/m.
@@ -86,7 +86,7 @@ impl SpringSet {
 }
 
 /// c_s in config: either a Table 1 set by name (`medium`) or a number in N/m (`70600.0`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum SpringStiffness {
     /// One of Table 1's sets.
@@ -106,7 +106,7 @@ impl SpringStiffness {
 }
 
 /// What the output axis x3 is connected to (seed 003 Fig. 5).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SeaLoad {
     /// x3 ≡ 0: the fixed output of §4.3.2; the plant is eq. (1), 2nd order.
@@ -117,10 +117,13 @@ pub enum SeaLoad {
     /// A free load with 2nd-order dynamics: M_l x3'' = F_a − d_l x3' − c_l x3 (4th order).
     SecondOrder {
         /// M_l, kg.
+        #[schemars(extend("exclusiveMinimum" = 0.0))]
         mass_kg: f64,
         /// d_l, N s/m.
+        #[schemars(range(min = 0.0))]
         damping_n_s_per_m: f64,
         /// c_l, N/m (0 = free mass).
+        #[schemars(range(min = 0.0))]
         stiffness_n_per_m: f64,
     },
 }
@@ -158,33 +161,42 @@ pub enum SeaLoad {
 /// **Command → force path**: with `current_loop_time_constant_s` = τ > 0 the motor force
 /// lags the saturated command: `τ F_m' = sat(k_m u) − F_m` (§4.2: the current control
 /// "has its own dynamics, albeit of high frequency"). Steps must satisfy h ≤ 2.5 τ.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SeaEffects {
     /// F_c0, load-independent Coulomb friction level on the motor side, N. 0 = off.
+    #[schemars(range(min = 0.0))]
     pub coulomb_friction_n: f64,
     /// v_ε, regularisation velocity of the tanh friction model, m/s.
+    #[schemars(extend("x-constraints" = "> 0 when friction is on (coulomb_friction_n > 0 or a capstan term)"))]
     pub coulomb_velocity_scale_m_per_s: f64,
     /// r_s = F_S / F_C, static-to-Coulomb friction ratio, ≥ 1. 1 = no stiction.
     #[serde(default = "one")]
+    #[schemars(range(min = 1.0))]
     pub static_friction_ratio: f64,
     /// v_s, Stribeck velocity, m/s (> 0 when r_s > 1).
     #[serde(default = "default_stribeck")]
+    #[schemars(extend("x-constraints" = "> 0 when friction is on and static_friction_ratio > 1"))]
     pub stribeck_velocity_m_per_s: f64,
     /// θ, total bend (wrap) angle of the Bowden cable course, rad. 0 = capstan friction off.
     #[serde(default)]
+    #[schemars(range(min = 0.0))]
     pub cable_bend_angle_rad: f64,
     /// μ, inner-cable/liner friction coefficient of the capstan law, per rad of wrap.
     #[serde(default = "default_mu")]
+    #[schemars(range(min = 0.0), extend("x-unit" = "1/rad"))]
     pub cable_friction_coefficient: f64,
     /// T_0, cable pretension summed over the push–pull pair, N.
     #[serde(default = "default_pretension")]
+    #[schemars(range(min = 0.0))]
     pub cable_pretension_n: f64,
     /// P_max, |F_m x1'| limit, W. 0 = off.
     #[serde(default)]
+    #[schemars(range(min = 0.0))]
     pub motor_power_limit_w: f64,
     /// τ of the first-order current loop between command and motor force, s. 0 = pure gain.
     #[serde(default)]
+    #[schemars(range(min = 0.0))]
     pub current_loop_time_constant_s: f64,
 }
 
@@ -353,24 +365,29 @@ impl SeaEffects {
 }
 
 /// Parameters of the SEA IPM (seed 003 Fig. 5). Defaults: medium spring, clamped output.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SeaParams {
     /// M, reflected motor mass, kg. 14 kg (seed 003 §5.1 / Table 2 caption).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub mass_kg: f64,
     /// c_b, Bowden cable stiffness, N/m. The paper gives no value. 100 kN/m puts
     /// sqrt(c_tot/M) at 40.0/54.4/67.6 rad/s for the high/medium/low sets: within 5 % of both
     /// Table 2's model (39/55/71) and identified (41/55/66) ω_e, medium within 1.1 %.
     /// (80 kN/m would give 38.9/51.8/62.8: 11.5 % low for the low-compliance set.)
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub cable_stiffness_n_per_m: f64,
     /// c_s, SE spring stiffness: a Table 1 set name or N/m. See [`SpringSet::stiffness_n_per_m`].
     pub spring_stiffness_n_per_m: SpringStiffness,
     /// d, viscous damping on the motor side (mostly cable friction), N s/m. 680 N s/m gives
     /// ζ = d / (2 sqrt(c_tot M)) = 0.45 for the medium set (Table 2 identified 0.47).
+    #[schemars(range(min = 0.0))]
     pub damping_n_s_per_m: f64,
     /// k_m, gain from control command u to motor force F_m, N/V.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub motor_gain_n_per_v: f64,
     /// |F_m| limit, N: 30 N m peak torque / r = 0.047 m ≈ 638 N.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub motor_force_limit_n: f64,
     /// Output-side connection.
     pub load: SeaLoad,

@@ -16,7 +16,7 @@ use sim_plant::amasc::{
 };
 
 /// Which fits the node uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Calibration {
     /// `ThreeTermFit::BENCH` (large-deflection fit; mistunes small-signal work by ~13%).

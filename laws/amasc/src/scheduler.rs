@@ -23,7 +23,7 @@ use thiserror::Error;
 use crate::spring::{self, KEffModel, ModelError};
 
 /// How `K*` is turned into a pretension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InversionMethod {
     /// 3-term fit, closed form (the paper's choice).
@@ -44,7 +44,7 @@ impl InversionMethod {
 }
 
 /// Scheduler parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SchedulerParams {
     /// Joint this scheduler serves (requests for others are refused).
@@ -56,10 +56,13 @@ pub struct SchedulerParams {
     /// Inversion used.
     pub inversion: InversionMethod,
     /// `[min, max]` pretension, m.
+    #[schemars(extend("x-constraints" = "[min, max] with both fits defined and K_eff increasing over it"))]
     pub pretension_range_m: [f64; 2],
     /// Largest pretension speed scheduled, m/s (plant default 0.1; not published).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub pretension_rate_limit_m_per_s: f64,
     /// `|x3_target − x3_goal|` below which the pretension counts as settled, m.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub settle_tolerance_m: f64,
 }
 

@@ -33,18 +33,23 @@ use thiserror::Error;
 use crate::spring::{self, KEffModel, ModelError};
 
 /// Gains and limits of the pretension PID (§3.2). Not published; defaults are ours.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PretensionGains {
     /// `K_P3`, N/m.
+    #[schemars(range(min = 0.0))]
     pub position_gain_n_per_m: f64,
     /// `K_I3`, N/(m s).
+    #[schemars(range(min = 0.0))]
     pub integral_gain_n_per_m_s: f64,
     /// `K_D3`, N s/m.
+    #[schemars(range(min = 0.0))]
     pub velocity_gain_n_s_per_m: f64,
     /// Anti-windup: `|K_I3 ∫e| ≤` this, N.
+    #[schemars(range(min = 0.0))]
     pub integral_limit_n: f64,
     /// `|F3| ≤` this, N.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub force_limit_n: f64,
 }
 
@@ -61,14 +66,17 @@ impl Default for PretensionGains {
 }
 
 /// Parameters of the set-point law. Defaults: Table 3 bench, `a1 = 3000 N/m`, gains ours.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SetpointParams {
     /// `r1`, m (Table 3: 0.00474); converts `F_com` to `τ1 = r1 F_com`.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub motor_radius_m: f64,
     /// `r2`, m (Table 3: 0.1); converts `B2` to `b2 = B2 / r2²`.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub leg_radius_m: f64,
     /// `B2`, physical leg damping, N m s/rad (Table 3: 0.38).
+    #[schemars(range(min = 0.0))]
     pub leg_damping_n_m_s_per_rad: f64,
     /// Which model gives `K_eff(x3)` in eqs. (7)–(8) (default: the 3-term fit, as the paper).
     pub k_eff_model: KEffModel,
@@ -79,21 +87,29 @@ pub struct SetpointParams {
     /// Eq. (11) fit, used for the spring cancellation of eq. (9) and the pretension feed-forward.
     pub spring_fit: PulleyFit,
     /// `K_P` on `x1`, N/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub position_gain_n_per_m: f64,
     /// `K_D` on `ẋ1`, N s/m.
+    #[schemars(range(min = 0.0))]
     pub velocity_gain_n_s_per_m: f64,
     /// `|F_com| ≤` this, N (motor saturation in cable units).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub motor_force_limit_n: f64,
     /// Pretension range `[min, max]` the law accepts, m.
+    #[schemars(extend("x-constraints" = "[min, max] with K_eff positive and increasing over it (both fits)"))]
     pub pretension_range_m: [f64; 2],
     /// Smallest `K*` accepted, N/m (> 0: a non-positive stiffness is not a spring).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub min_stiffness_n_per_m: f64,
     /// Largest emulated ratio `K*/K_eff(x3)` (x1 moves `K*/K_eff` times the leg motion).
+    #[schemars(range(min = 1.0))]
     pub max_stiffness_ratio: f64,
     /// `|K*/K_eff − 1|` below which the status is [`SetpointStatus::Tuned`].
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub tuned_tolerance: f64,
     /// Cut-off of the first-order filter on the differentiated leg velocity (`ẍ2` for eq. 8 when
     /// no acceleration is measured), Hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub leg_acceleration_cutoff_hz: f64,
     /// Pretension PID.
     pub pretension: PretensionGains,

@@ -116,7 +116,7 @@ pub enum ModelError {
 /// Which stiffness model `K_eff(x3)` the set-point law divides by (eq. 7) and the scheduler inverts.
 /// Keep the two consistent ([`crate::InversionMethod::k_eff_model`]): if the scheduler realises `K*`
 /// by one model and the set-point law measures it by another, the law "emulates" their difference.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum KEffModel {
     /// `a0 + a1 x3 + a2 x3²` (§4.1 3-term fit; the paper's choice for eqs. 7–8).

@@ -11,7 +11,7 @@ pub const MAX_FREQUENCY_HZ: f64 = 10.0;
 pub const MAX_PHASE_COUPLING_GAIN_PER_S: f64 = 10.0;
 
 /// One value per leg, named so a YAML file cannot swap legs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PerLeg {
     /// FL (LF), index 0.
@@ -79,29 +79,63 @@ pub enum LegVariant {
 
 /// Parameters of the CPG. Every field except the two gains is a target p_d of eq. (6).
 /// Default: Table I trotting at 4 Hz (the paper's fastest trot; o_r = 0 for all leg variants).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CpgParams {
-    /// f in eq. (1), Hz. [0, 10].
+    /// f in eq. (1), Hz.
+    #[schemars(
+        range(min = 0.0, max = MAX_FREQUENCY_HZ),
+        extend("x-constraints" = "Table I presets exist only at 1, 2, 3 and 4 Hz for trotting (cpg_node with table_i)")
+    )]
     pub frequency_hz: f64,
-    /// d in eqs. (3), (5): stance fraction of a cycle. [0.01, 0.99].
+    /// d in eqs. (3), (5): stance fraction of a cycle.
+    #[schemars(range(min = 0.01, max = 0.99))]
     pub duty_factor: f64,
     /// o_r in eq. (5): knee retraction starts this fraction of the swing (flight) duration
-    /// after lift-off. [0, 1]; 1 = never retract.
+    /// after lift-off; 1 = never retract.
+    #[schemars(range(min = 0.0, max = 1.0))]
     pub knee_retraction_timing_fraction: f64,
-    /// a^h_i in eq. (2), rad. [−π/2, π/2]; negative swaps the stance direction.
+    /// a^h_i in eq. (2), rad; negative swaps the stance direction.
+    #[schemars(schema_with = "per_leg_within_half_pi")]
     pub hip_amplitude_rad: PerLeg,
-    /// o^h_i in eq. (2), rad (positive = forward). [−π/2, π/2].
+    /// o^h_i in eq. (2), rad (positive = forward).
+    #[schemars(schema_with = "per_leg_within_half_pi")]
     pub hip_offset_rad: PerLeg,
-    /// a^k_i in eq. (4), rad (positive = retract). [−π, π].
+    /// a^k_i in eq. (4), rad (positive = retract).
+    #[schemars(schema_with = "per_leg_within_pi")]
     pub knee_amplitude_rad: PerLeg,
-    /// o^k_i in eq. (4), rad. [−π, π].
+    /// o^k_i in eq. (4), rad.
+    #[schemars(schema_with = "per_leg_within_pi")]
     pub knee_offset_rad: PerLeg,
-    /// α_φ in eq. (1), 1/s: coupling gain. Paper: 1. [0, 10].
+    /// α_φ in eq. (1), 1/s: coupling gain. Paper: 1.
+    #[schemars(range(min = 0.0, max = MAX_PHASE_COUPLING_GAIN_PER_S))]
     pub phase_coupling_gain_per_s: f64,
     /// α_p in eq. (6), 1/s: smoothing rate of every p (and, beyond the paper, of ψ).
-    /// Paper: 10. [0.001, 1e6]; 1e6 is in effect a step.
+    /// Paper: 10; 1e6 is in effect a step.
+    #[schemars(range(min = 1e-3, max = 1e6))]
     pub smoothing_rate_per_s: f64,
+}
+
+/// The schema of a [`PerLeg`] whose four values are each in `[lo, hi]` (the range depends on the
+/// field, so it is set here, not on `PerLeg`).
+fn per_leg_within(generator: &mut schemars::SchemaGenerator, lo: f64, hi: f64) -> schemars::Schema {
+    use schemars::JsonSchema;
+    let mut s = PerLeg::json_schema(generator);
+    if let Some(props) = s.get_mut("properties").and_then(|p| p.as_object_mut()) {
+        for p in props.values_mut().filter_map(|p| p.as_object_mut()) {
+            p.insert("minimum".into(), lo.into());
+            p.insert("maximum".into(), hi.into());
+        }
+    }
+    s
+}
+
+fn per_leg_within_half_pi(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    per_leg_within(generator, -FRAC_PI_2, FRAC_PI_2)
+}
+
+fn per_leg_within_pi(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    per_leg_within(generator, -PI, PI)
 }
 
 /// Why [`CpgParams::validate`] refused.

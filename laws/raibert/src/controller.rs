@@ -44,10 +44,11 @@ pub enum Phase {
 }
 
 /// Commands (a topic and parameters in the node).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct HopCommand {
     /// Desired apex height of the hip (body), m.
+    #[schemars(extend("x-constraints" = "> controller.leg_rest_length_m (raibert_node)"))]
     pub apex_height_m: f64,
     /// Desired forward speed `v*`, m/s.
     pub forward_speed_m_per_s: f64,
@@ -122,41 +123,52 @@ pub struct KneeSpringMeasurement {
 }
 
 /// Controller parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RaibertParams {
     /// Total mass `M`, kg.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "> foot_mass_kg"))]
     pub total_mass_kg: f64,
     /// Foot (unsprung) mass, kg (for the apex centre-of-mass height).
+    #[schemars(range(min = 0.0), extend("x-constraints" = "< total_mass_kg"))]
     pub foot_mass_kg: f64,
     /// Leg rest length `l0`, m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "< command.apex_height_m (raibert_node)"))]
     pub leg_rest_length_m: f64,
     /// Gravity, m/s².
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub gravity_m_per_s2: f64,
     /// Foot-placement speed gain `k_v`, s (Raibert's `K_ẋ`). A metre of placement changes the
     /// speed by about `G = 6.3` m/s per hop here (0.5 → 1.5 m/s step: −0.1 m gave +0.63 m/s), so
     /// the error shrinks by `1 − G k_v` = 0.24 per hop at 0.12 s (0.16 s and more overshot, with
     /// the attitude k_d at 40).
+    #[schemars(range(min = 0.0))]
     pub speed_gain_s: f64,
     /// The placement's speed correction uses `clamp(v − v*, ±this)`, m/s (ours): a large speed
     /// step asks for one large placement, whose leg swing turns the body by `−(m_f l² / I_b) Δφ`
     /// (a direct 2 → 0 m/s step: 0.43 m ahead, −12° in one flight). With 0.75 the 0.5 → 1.5 m/s
     /// step settles in 3 hops on both knees (ideal knee: 5 without) with a 7.4–7.7° pitch peak
     /// (10.1° without); the speed then changes by at most `G k_v` × 0.75 ≈ 0.57 m/s per hop.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub speed_error_limit_m_per_s: f64,
     /// Stance duration before the first stance is measured, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub initial_stance_duration_s: f64,
     /// Flight leg-angle PD: N m/rad.
+    #[schemars(range(min = 0.0))]
     pub flight_angle_gain_n_m_per_rad: f64,
     /// Flight leg-angle PD: N m s/rad.
+    #[schemars(range(min = 0.0))]
     pub flight_rate_gain_n_m_s_per_rad: f64,
     /// Stance attitude PD: N m/rad.
+    #[schemars(range(min = 0.0))]
     pub attitude_gain_n_m_per_rad: f64,
     /// Stance attitude PD: N m s/rad. Default `2 sqrt(k_p I_b)` (I_b = 3 kg m²): critically
     /// damped. Issue 6: each flight's leg swing pitches the body by `−(m_f l² / I_b) Δφ` (−0.09 rad
     /// at 1.5 m/s) and the stance servo's torque reaches the ground as a horizontal force `τ / l`;
     /// under-damped (40) the lift-off pitch rate alternated 0.30 / 0.63 rad/s hop to hop, which
     /// made the speed alternate ±0.05 m/s for 8 hops after a 0.5 → 1.5 m/s step.
+    #[schemars(range(min = 0.0))]
     pub attitude_rate_gain_n_m_s_per_rad: f64,
     /// Stance attitude integral `k_i`, N m/(rad s): integrates the pitch error in stance only
     /// (ours, issue 6). Over a steady stride the hip torque's impulse is fixed by the leg: flight
@@ -166,32 +178,44 @@ pub struct RaibertParams {
     /// carries that torque instead, so the mean stance pitch is the command (stride: −2.5° to +3.0°,
     /// the swing's own range). `k_i / k_p` = 3.3 /s, well below the PD's 10 rad/s: the mean comes
     /// back within ~2 s of a speed step (300 took 8 s). 0 = Raibert's PD.
+    #[schemars(range(min = 0.0))]
     pub attitude_integral_gain_n_m_per_rad_s: f64,
     /// `|τ_hip| ≤` this, N m (the attitude integral is limited to half of it).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub hip_torque_limit_n_m: f64,
     /// Largest foot-placement angle, rad.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub max_leg_angle_rad: f64,
     /// Thrust set-point range `[min, max]`, m.
+    #[schemars(extend("x-constraints" = "min < max"))]
     pub setpoint_range_m: [f64; 2],
     /// Set-point return rate in flight, m/s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub setpoint_return_rate_m_per_s: f64,
     /// `γ` of the loss estimate (0 = seed 001's exact-energy law alone).
+    #[schemars(range(min = 0.0))]
     pub loss_adaptation_gain: f64,
     /// `|Ê_loss| ≤` this, J.
+    #[schemars(range(min = 0.0))]
     pub loss_estimate_limit_j: f64,
     /// Knee damping command `b*`, N s/m (38 = the AMASC's own `b2`: no added damping).
+    #[schemars(range(min = 0.0))]
     pub knee_damping_n_s_per_m: f64,
     /// Stance needs at least this long before the bottom is accepted, s (contact chatter guard).
+    #[schemars(range(min = 0.0))]
     pub min_compression_s: f64,
     /// Per-hop integral gain on the speed error, added to the placement, s (ours: removes the
     /// steady-state speed error of the neutral-point law; 0 = Raibert's law alone).
+    #[schemars(range(min = 0.0))]
     pub speed_integral_gain_s: f64,
     /// `|bias| ≤` this, m.
+    #[schemars(range(min = 0.0))]
     pub placement_bias_limit_m: f64,
     /// The integral learns only from hops whose speed error is below this, m/s (conditional
     /// integration: right after a speed command step the error is the P-law's to remove; summing
     /// those 0.5 m/s errors wound the bias up by 0.007 m and left a 0.07 m/s offset that took
     /// 10+ hops to unwind).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub speed_integral_window_m_per_s: f64,
     /// Gain on the foot-impact term of the neutral point (1 = the model, 0 = Raibert's `v T_s / 2`
     /// alone). Ours, issue 6: at touchdown the foot's horizontal momentum `m_f v` goes into the
@@ -203,13 +227,16 @@ pub struct RaibertParams {
     /// the bias the integral alone learns to 66–88 % (1 m/s: −0.0103 m against −0.0076 m learnt,
     /// AMASC; `laws/raibert/tests/closed_loop.rs::foot_impact_model_predicts_the_learnt_bias`); the
     /// integral keeps only the rest.
+    #[schemars(range(min = 0.0))]
     pub foot_impact_compensation: f64,
     /// Contact loss during compression shorter than this is a foot rebound, s.
+    #[schemars(range(min = 0.0))]
     pub liftoff_debounce_s: f64,
     /// A foot contact in flight starts a stance only while the centre of mass rises slower than
     /// this, m/s (ours, issue 6: the AMASC foot rings on the knee spring after lift-off, 13.7 Hz
     /// at 7.4 kN/m, and re-touched the ground 2 ms into the flight with the body still rising at
     /// 0.97 m/s; that "stance" split every flight in two). ∞ = any contact.
+    #[schemars(extend("x-constraints" = "any number but NaN (inf = no limit)"))]
     pub touchdown_max_rise_rate_m_per_s: f64,
     /// Terrain-adaptation schedule.
     pub schedule: ScheduleParams,

@@ -232,7 +232,7 @@ impl ImpedanceLaw {
 // ---------------------------------------------------------------------------------------------
 
 /// An output motion x3(t) imposed from outside.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ImposedMotion {
     /// x3 = offset + A sin(2π f t).

@@ -42,22 +42,29 @@ pub mod modes;
 // ---------------------------------------------------------------------------------------------
 
 /// Gains and limits of the spring-length PID (seed 003 §4.3.2, C in eq. (2)).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ForceLoopParams {
-    /// K_p, V per m of spring-length error. ≥ 0.
+    /// K_p, V per m of spring-length error.
+    #[schemars(range(min = 0.0))]
     pub kp_v_per_m: f64,
-    /// K_i, V per (m s) of integrated spring-length error. ≥ 0.
+    /// K_i, V per (m s) of integrated spring-length error.
+    #[schemars(range(min = 0.0))]
     pub ki_v_per_m_s: f64,
-    /// K_d, V s/m, multiplies the spring-length rate implied by the motor velocity. ≥ 0.
+    /// K_d, V s/m, multiplies the spring-length rate implied by the motor velocity.
+    #[schemars(range(min = 0.0))]
     pub kd_v_s_per_m: f64,
-    /// c_s, SE spring stiffness, N/m: converts F_ref to l_ref. > 0.
+    /// c_s, SE spring stiffness, N/m: converts F_ref to l_ref.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub spring_stiffness_n_per_m: f64,
-    /// c_b, Bowden cable stiffness, N/m, for c_tot = c_b c_s / (c_b + c_s) in the D term. > 0.
+    /// c_b, Bowden cable stiffness, N/m, for c_tot = c_b c_s / (c_b + c_s) in the D term.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub cable_stiffness_n_per_m: f64,
-    /// |u| limit, V. > 0.
+    /// |u| limit, V.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub command_limit_v: f64,
-    /// |I| limit, V. > 0.
+    /// |I| limit, V.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub integrator_limit_v: f64,
 }
 
@@ -367,40 +374,40 @@ impl ForceLoop {
 // ---------------------------------------------------------------------------------------------
 
 /// Force reference as a function of time (all times absolute, s).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ReferenceProfile {
     /// F = force_n.
     Constant {
-        /// N.
+        /// The constant force F, N.
         force_n: f64,
     },
     /// F = 0 for t < at_s, force_n from at_s on.
     Step {
-        /// N.
+        /// Force from `at_s` on, N.
         force_n: f64,
-        /// s.
+        /// Step time, s.
         at_s: f64,
     },
     /// F = offset_n + amplitude_n sin(2π frequency_hz t).
     Sine {
-        /// N.
+        /// Sine amplitude, N.
         amplitude_n: f64,
-        /// Hz.
+        /// Sine frequency, Hz.
         frequency_hz: f64,
-        /// N.
+        /// Mean force, N.
         offset_n: f64,
     },
     /// The first segment with t < until_s decides; after the last segment F = 0 (the safe
     /// force). Segments see absolute time.
     Sequence {
-        /// In increasing `until_s`.
+        /// The pieces, in increasing `until_s`.
         segments: Vec<Segment>,
     },
 }
 
 /// One piece of a [`ReferenceProfile::Sequence`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Segment {
     /// The segment applies for t < until_s (and t ≥ the previous segment's until_s), s.

@@ -362,33 +362,45 @@ impl SeaController {
 
 /// A test signal added in place of the reference, flat so every field is a ROS 2 parameter
 /// (`excitation.kind`, `excitation.rms`, …). Values are in the target's unit (N or V).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExcitationParams {
     /// `none`, `multisine` (crest-optimised, §4.1), `sine` or `stepped_sine` (one sine per
     /// `frequencies_hz` entry, each for `dwell_s`, phase restarting at each step).
+    #[schemars(extend("enum" = ["none", "multisine", "sine", "stepped_sine"]))]
     pub kind: String,
     /// `force_reference` (F_ref in force mode, N) or `motor_command` (u in open_loop, V).
+    #[schemars(extend("enum" = ["force_reference", "motor_command"]))]
     pub target: String,
     /// Multisine RMS, N or V.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0"))]
     pub rms: f64,
     /// Multisine band, Hz.
+    #[schemars(extend("x-constraints" = "kind multisine: 0 <= f_min_hz <= f_max_hz"))]
     pub f_min_hz: f64,
     /// Multisine band, Hz.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0 and < sample_rate_hz / 2"))]
     pub f_max_hz: f64,
     /// Multisine period (frequency resolution 1/period), s.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0"))]
     pub period_s: f64,
     /// Multisine sample rate (= the control rate), Hz.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0"))]
     pub sample_rate_hz: f64,
     /// Crest-factor iterations.
+    #[schemars(extend("x-constraints" = "clamped to [0, 1000]"))]
     pub crest_iterations: i64,
     /// Sine amplitude, N or V.
+    #[schemars(extend("x-constraints" = "kinds sine and stepped_sine: finite"))]
     pub amplitude: f64,
     /// Sine frequency, Hz.
+    #[schemars(extend("x-constraints" = "kind sine: > 0"))]
     pub frequency_hz: f64,
     /// Stepped-sine frequencies, Hz, in order.
+    #[schemars(extend("x-constraints" = "kind stepped_sine: not empty, each > 0"))]
     pub frequencies_hz: Vec<f64>,
     /// Stepped-sine time per frequency, s (use whole periods of every frequency).
+    #[schemars(extend("x-constraints" = "kind stepped_sine: > 0"))]
     pub dwell_s: f64,
     /// Constant added, N or V.
     pub offset: f64,

@@ -8,18 +8,22 @@ use serde::{Deserialize, Serialize};
 use amasc_control::scheduler::StiffnessRequest;
 
 /// Parameters (parallel arrays: one ROS 2 array parameter each).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DirectParams {
-    /// Entry times, s (non-decreasing, ≥ 0).
+    /// Entry times, s (non-decreasing).
+    #[schemars(inner(range(min = 0.0)), extend("x-constraints" = "non-decreasing; every direct.* array has the same length"))]
     pub time_s: Vec<f64>,
-    /// `K*`, N/m (> 0; 0 = `K_eff` at the measured `x3`).
+    /// `K*`, N/m (0 = `K_eff` at the measured `x3`).
+    #[schemars(inner(range(min = 0.0)))]
     pub stiffness_n_per_m: Vec<f64>,
-    /// `b*`, N s/m (≥ 0; Table 3's leg damping is `b2 = 38`).
+    /// `b*`, N s/m (Table 3's leg damping is `b2 = 38`).
+    #[schemars(inner(range(min = 0.0)))]
     pub damping_n_s_per_m: Vec<f64>,
     /// `x2*`, m.
     pub setpoint_m: Vec<f64>,
-    /// Ramp, s (≥ 0).
+    /// Ramp, s.
+    #[schemars(inner(range(min = 0.0)))]
     pub ramp_time_s: Vec<f64>,
     /// `stiffness_n_per_m` entries are multiples of `K_eff` at the measured `x3` (unitless), e.g.
     /// 2.0 = "twice what the springs give now" (the Fig. 14 mistuned cases).

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 pub use direct::{DirectParams, DirectProfile};
 
 /// The scheduler node's `profile` parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ProfileKind {
     /// Timed list of requests ([`direct`]), plus live commands.

@@ -19,20 +19,26 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Profile parameters (flat: every field is a ROS 2 parameter, set in the launch file).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhaseProfileParams {
-    /// K_td, stiffness in flight and at touchdown, N/m (§4.2: 10 kN/m). > 0.
+    /// K_td, stiffness in flight and at touchdown, N/m (§4.2: 10 kN/m).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub touchdown_stiffness_n_per_m: f64,
-    /// K_st, stance stiffness after the ramp, N/m (§4.2: 20 kN/m). > 0.
+    /// K_st, stance stiffness after the ramp, N/m (§4.2: 20 kN/m).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub stance_stiffness_n_per_m: f64,
-    /// Hold K_td this long after touchdown, s. ≥ 0.
+    /// Hold K_td this long after touchdown, s.
+    #[schemars(range(min = 0.0))]
     pub hold_s: f64,
-    /// Ramp duration, s. > 0 (0.2 s: the landing period of Fig. 13).
+    /// Ramp duration, s (0.2 s: the landing period of Fig. 13).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub ramp_duration_s: f64,
-    /// Foot force that means contact, N. > liftoff threshold.
+    /// Foot force that means contact, N.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "> liftoff_force_threshold_n"))]
     pub contact_force_threshold_n: f64,
-    /// Foot force below which the foot has left the ground, N (hysteresis). ≥ 0.
+    /// Foot force below which the foot has left the ground, N (hysteresis).
+    #[schemars(range(min = 0.0), extend("x-constraints" = "< contact_force_threshold_n"))]
     pub liftoff_force_threshold_n: f64,
 }
 

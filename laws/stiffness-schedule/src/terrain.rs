@@ -21,26 +21,31 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Schedule parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScheduleParams {
     /// Target series vertical stiffness `K_s*`, N/m (default 1e4: `K_leg` 10.1 kN/m on 1e6 N/m
     /// ground, 15 kN/m on 3e4 N/m, both inside the running AMASC's 7.7–20.8 kN/m).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub target_series_stiffness_n_per_m: f64,
     /// Leg stiffness range `[K_min, K_max]`, N/m (the AMASC's `K_eff(x3)` range).
+    #[schemars(extend("x-constraints" = "0 < K_min < K_max"))]
     pub leg_stiffness_range_n_per_m: [f64; 2],
     /// Samples with penetration below this are ignored, m.
+    #[schemars(range(min = 0.0))]
     pub min_penetration_m: f64,
     /// Fewest samples for an estimate.
     pub min_samples: u32,
     /// Weight of the newest stance in the running estimate (1 = last stance only).
+    #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0.0))]
     pub update_weight: f64,
     /// Adaptation on (off: `K_leg` stays at its initial value `K_s*`).
     pub enabled: bool,
     /// Correct the small-signal command by the leg stiffness measured in stance, `K* = K_leg / ρ̂`
     /// (module doc). Needs knee force samples ([`StiffnessSchedule::leg_sample`]); else `ρ̂ = 1`.
     pub leg_correction: bool,
-    /// `ρ̂` is kept in `[1/r, r]` with this `r` (guards a bad fit), ≥ 1.
+    /// `ρ̂` is kept in `[1/r, r]` with this `r` (guards a bad fit).
+    #[schemars(range(min = 1.0))]
     pub max_leg_correction_ratio: f64,
 }
 

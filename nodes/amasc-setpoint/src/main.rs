@@ -26,20 +26,24 @@ use tendon_runtime::{
     qos, NodeParams, Runtime,
 };
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum ImpedanceSource {
+    /// The stiffness scheduler's `impedance`, chained lockstep (stamped t_k).
     Upstream,
+    /// The `fixed.*` parameters; no scheduler.
     Fixed,
 }
 
 /// Impedance used with `impedance_source: fixed`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct FixedImpedance {
     /// `K*`, N/m (0 = `K_eff` at the measured x3: tuned).
+    #[schemars(range(min = 0.0))]
     stiffness_n_per_m: f64,
     /// `b*`, N s/m (38 = Table 3's b2: no damping added).
+    #[schemars(range(min = 0.0))]
     damping_n_s_per_m: f64,
     /// `x2*`, m.
     setpoint_m: f64,
@@ -56,21 +60,32 @@ impl Default for FixedImpedance {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The node reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct SetpointNodeParams {
     /// Control rate, Hz (1 kHz default).
+    #[schemars(range(max = tendon_runtime::lockstep::MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0))]
     rate_hz: f64,
+    /// Joint name, stamped into every command and status (frame_id).
     joint: String,
+    /// Lockstep (reliable QoS, wait for the impedance stamped t_k) or real time. The QoS is fixed at start.
     lockstep: bool,
+    /// Wait this long (wall) for the plant, the scheduler and the readers before giving up, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     startup_timeout_s: f64,
     /// Upstream: give up waiting for the t_k impedance after this long (wall), hold the last, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     upstream_timeout_s: f64,
+    /// Where K*, b*, x2*, x3* come from.
     impedance_source: ImpedanceSource,
+    /// The impedance with impedance_source fixed.
     fixed: FixedImpedance,
     /// Which fits to use (`small_deflection` default; `bench_fit`; `params` = `law.*` as given).
     calibration: Calibration,
     /// `a1` of the plant's fiberglass plates for the calibration, N/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     fiberglass_rate_n_per_m: f64,
     /// The set-point law (gains, limits, fits, `k_eff_model`).
     law: SetpointParams,

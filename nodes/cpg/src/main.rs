@@ -26,35 +26,43 @@ use tendon_runtime::{
 const JOINT_NAMES: [&str; 8] = ["fl_hip", "fr_hip", "rl_hip", "rr_hip", "fl_knee", "fr_knee", "rl_knee", "rr_knee"];
 
 /// A gait switch at a simulated time (lockstep: exact and repeatable).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct SwitchParams {
     /// Time of the switch counted from the first state, s; < 0 = no switch.
     at_s: f64,
     /// Gait after the switch.
+    #[schemars(extend("enum" = ["pronk", "trot", "bound", "pace", "walk"]))]
     gait: String,
     /// f after the switch, Hz (with `table_i`, Table I's preset at this f).
+    #[schemars(extend("x-constraints" = "at_s >= 0: a valid CPG frequency (with table_i, one of Table I’s)"))]
     frequency_hz: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct CpgNodeParams {
     /// CPG rate, Hz (seed 002: 100 Hz on the microcontroller).
+    #[schemars(range(min = 1.0 / cpg::MAX_DT_S, max = tendon_runtime::lockstep::MAX_RATE_HZ))]
     rate_hz: f64,
     /// Lockstep (reliable state QoS, answer every t_k) or real time (best-effort state).
+    #[schemars(extend("readOnly" = true))]
     lockstep: bool,
     /// Wait this long (wall) for the plant before giving up, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     startup_timeout_s: f64,
     /// pronk | trot | bound | pace | walk.
+    #[schemars(extend("enum" = ["pronk", "trot", "bound", "pace", "walk"]))]
     gait: String,
-    /// S1 | S2 | S3: which leg's Table I trot o_r to use.
+    /// S1 | S2 | S3 ("" = S1): which leg's Table I trot o_r to use.
+    #[schemars(extend("enum" = ["S1", "S2", "S3", ""]))]
     leg_variant: String,
     /// true: the targets are Table I's preset for (gait, cpg.frequency_hz, leg_variant) — pronk for
     /// pronk, the trot row for every other gait — with `cpg`'s two gains; false: `cpg.*` as given.
     table_i: bool,
     /// eq. (1)–(6) parameters (Table I trot 4 Hz, α_φ = 1, α_p = 10).
     cpg: CpgParams,
+    /// An optional gait switch at a simulated time.
     switch: SwitchParams,
 }
 

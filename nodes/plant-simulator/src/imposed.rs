@@ -16,7 +16,7 @@ use sim_plant::ident::{multisine, MultisineSpec};
 use sim_plant::{SeaLoad, SeaParams};
 
 /// Which motion is imposed on the output x3.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ImposedKind {
     /// No imposed motion (the load is whatever `sea.load` says; x3 is not driven).
@@ -28,22 +28,28 @@ pub enum ImposedKind {
 }
 
 /// `imposed_output.*`: flat so every field is a ROS 2 parameter. Read once at start.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImposedOutputParams {
     /// `off` | `sine` | `multisine`. Anything but `off` needs `sea.load.kind: imposed`.
     pub kind: ImposedKind,
-    /// A, peak |x3| on the disk, m, in [0, 0.1] (5 mm ≈ 6° on the 0.047 m disk).
+    /// A, peak |x3| on the disk, m (5 mm ≈ 6° on the 0.047 m disk).
+    #[schemars(range(min = 0.0, max = 0.1))]
     pub amplitude_m: f64,
-    /// Sine frequency f, Hz, in (0, plant_rate_hz / 2).
+    /// Sine frequency f, Hz.
+    #[schemars(extend("x-constraints" = "kind sine: in (0, plant_rate_hz / 2)"))]
     pub frequency_hz: f64,
     /// Multisine band, Hz (seed 003 §4.3.3: the hand's spectrum, 0.7–4 Hz).
+    #[schemars(extend("x-constraints" = "kind multisine: 0 < f_min_hz <= f_max_hz"))]
     pub f_min_hz: f64,
     /// Multisine band, Hz.
+    #[schemars(extend("x-constraints" = "kind multisine: f_min_hz <= f_max_hz < plant_rate_hz / 2"))]
     pub f_max_hz: f64,
     /// Multisine period T, s (line spacing 1/T; 10 s puts a line on 0.7 Hz).
+    #[schemars(extend("x-constraints" = "kind multisine: > 0, period_s × plant_rate_hz <= 2e7 samples"))]
     pub period_s: f64,
-    /// Multisine crest-factor iterations, in [0, 1000].
+    /// Multisine crest-factor iterations.
+    #[schemars(extend("x-constraints" = "kind multisine: in [0, 1000]"))]
     pub crest_iterations: i64,
     /// The motion starts at this plant time, s (x3 = 0 before).
     pub start_s: f64,

@@ -30,28 +30,35 @@ use tendon_runtime::{
     Clock as _, NodeParams, Runtime, Sub, Wait, WallClock,
 };
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
+    /// Reliable QoS; each step waits for the commands stamped t_k (deterministic runs).
     Lockstep,
+    /// Best-effort QoS; steps on the wall clock with the newest commands.
     Realtime,
 }
 
 /// What the plant applies when a command is missing (timeout) or unusable (NaN, out of range).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SafeCommand {
+    /// The last command that arrived.
     HoldLast,
+    /// The plant's zero command (0 V, 0 torque, ...).
     Zero,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LockstepParams {
     /// Give up waiting for a command after this long (wall), s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub timeout_s: f64,
+    /// What applies to a step whose command is missing after `timeout_s`, or unusable.
     pub safe_command: SafeCommand,
-    /// Before t = 0: wait this long (wall) for the controllers and the `startup_min_ready` nodes.
+    /// Before t = 0: wait this long (wall) for the controllers and the `startup_min_ready` nodes, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub startup_timeout_s: f64,
     /// Nodes that must announce readiness on `/tendon/ready` before t = 0: the controllers, plus any
     /// recorder or probe that must not miss the first messages.

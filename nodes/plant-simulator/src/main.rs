@@ -13,23 +13,36 @@ use tendon_msgs::{
 };
 use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct PlantNodeParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     mode: Mode,
     /// Integration rate, Hz (RK4 fixed step 1/plant_rate_hz).
+    #[schemars(
+        range(max = tendon_runtime::lockstep::MAX_RATE_HZ),
+        extend("exclusiveMinimum" = 0.0, "x-constraints" = "a multiple of publish_rate_hz")
+    )]
     plant_rate_hz: f64,
     /// State and `/clock` publication rate, Hz; a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     publish_rate_hz: f64,
     /// Rate of the command input, Hz; a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     command_rate_hz: f64,
     /// `/clock` rate, Hz; a divisor of publish_rate_hz. Lockstep controllers use the state's stamp, so
     /// `/clock` only serves `use_sim_time` observers; at 1 kHz it halved the lockstep speed (every
     /// ros2-client node's spinner wakes for each `/clock` sample).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     clock_rate_hz: f64,
     /// Stop (exit 0) after this much simulated time, s; 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     sim_duration_s: f64,
+    /// Joint name, stamped into every state (frame_id).
     joint: String,
+    /// The SEA model (sim_plant::SeaParams, seed 003 Fig. 5): mass, stiffnesses, damping, motor, load, §4.2 effects.
     sea: SeaParams,
     lockstep: LockstepParams,
     /// Output motion x3(t) for `sea.load.kind: imposed` (seed 003 §4.3.3; `kind: off` = none). Read at start.

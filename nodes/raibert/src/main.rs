@@ -31,14 +31,16 @@ use tendon_runtime::{
     qos, NodeParams, Runtime,
 };
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum Knee {
+    /// The AMASC knee: also publish `knee/impedance` for `amasc_setpoint_node`.
     Amasc,
+    /// An ideal spring: `k` and `s` in the hop command only.
     Ideal,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum StiffnessSource {
     /// The controller's own schedule (`controller.schedule`).
@@ -47,25 +49,35 @@ enum StiffnessSource {
     Upstream,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RaibertNodeParams {
     /// Control rate, Hz (1 kHz).
+    #[schemars(range(max = tendon_runtime::lockstep::MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0, "readOnly" = true))]
     rate_hz: f64,
+    /// Lockstep (reliable QoS, answer every t_k) or real time. The QoS is fixed at start.
+    #[schemars(extend("readOnly" = true))]
     lockstep: bool,
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     startup_timeout_s: f64,
     /// Upstream: wait this long (wall) for the t_k leg stiffness, then hold the last, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     upstream_timeout_s: f64,
     /// `amasc` (publish `knee/impedance`) | `ideal`.
+    #[schemars(extend("readOnly" = true))]
     knee: Knee,
+    /// Where the leg stiffness comes from.
+    #[schemars(extend("readOnly" = true))]
     stiffness_source: StiffnessSource,
     /// Desired apex height, speed, pitch (also on `hop_command`).
     command: HopCommand,
     /// The Raibert law (gains, limits, energy, schedule).
     controller: RaibertParams,
     /// `a1` of the AMASC plates for the stiffness → pretension inversion, N/m (§4.3 running: 30 000).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     fiberglass_rate_n_per_m: f64,
     /// Pretension range of the inversion, m.
+    #[schemars(extend("x-constraints" = "0 <= min < max"))]
     pretension_range_m: [f64; 2],
 }
 

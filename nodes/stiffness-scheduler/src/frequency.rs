@@ -28,7 +28,7 @@ use tendon_runtime::{
 use crate::SchedulerNodeParams;
 
 /// `frequency.*` parameters (e.g. `launch-configs/quadruped_schedule.yaml`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct FrequencyParams {
     /// Sweep table (`sweep_table.json` of `tendon experiment quadruped_sweep`); "" = the shipped
@@ -37,10 +37,13 @@ pub struct FrequencyParams {
     /// speed (highest average trot speed) | efficiency (lowest COT).
     pub objective: Objective,
     /// The variant the plant starts with (its `leg_variant`): S1 | S2 | S3.
+    #[schemars(extend("enum" = ["S1", "S2", "S3"]))]
     pub initial_variant: String,
-    /// f must stay within `settle_tolerance_hz` this long before a choice, s. [0.01, 10].
+    /// f must stay within `settle_tolerance_hz` this long before a choice, s.
+    #[schemars(range(min = 0.01, max = 10.0))]
     pub settle_window_s: f64,
-    /// Hz. (0, 1].
+    /// Settled: max − min of f over `settle_window_s` is at most this, Hz.
+    #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0.0))]
     pub settle_tolerance_hz: f64,
     /// Also send the CPG Table I's preset for the chosen legs (o_r depends on the variant).
     pub send_gait_command: bool,

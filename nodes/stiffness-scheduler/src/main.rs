@@ -25,14 +25,18 @@ use stiffness_schedule::{DirectParams, ProfileKind};
 use serde::{Deserialize, Serialize};
 use tendon_runtime::{lockstep::period_ns, NodeParams, Runtime};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The node reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 pub struct SchedulerNodeParams {
     /// Tick rate, Hz (1 kHz: the set-point law's rate).
+    #[schemars(range(max = tendon_runtime::lockstep::MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0))]
     pub rate_hz: f64,
     /// Lockstep (reliable state, answer every tick) or real time.
     pub lockstep: bool,
     /// Wait this long (wall) for the plant before giving up, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub startup_timeout_s: f64,
     /// Where requests come from besides live commands.
     pub profile: ProfileKind,
@@ -41,6 +45,7 @@ pub struct SchedulerNodeParams {
     /// Which fits to use (`small_deflection` default; `bench_fit`; `params` = `scheduler.*` as given).
     pub calibration: Calibration,
     /// `a1` of the plant's fiberglass plates for the calibration, N/m (bench 3000, running 30000).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub fiberglass_rate_n_per_m: f64,
     /// The scheduler law (joint, fits, inversion `closed_form` | `numerical`, range, rate limit).
     pub scheduler: SchedulerParams,

@@ -25,7 +25,7 @@ use tendon_runtime::{
 use crate::SchedulerNodeParams;
 
 /// `phase.*` parameters (set in the launch file, e.g. `launch-configs/virtual_leg_landing.yaml`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhaseParams {
     /// Leg name written to each command's `joint`.

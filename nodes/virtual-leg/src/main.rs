@@ -23,20 +23,26 @@ use tendon_msgs::{
 };
 use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped, TickGrid, Upstream}, qos, NodeParams, Runtime};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct StiffnessParams {
     /// `schedule`, `phase_profile` (in this node) or `upstream` (`scheduled_stiffness`, chained lockstep).
+    #[schemars(extend("enum" = ["schedule", "phase_profile", "upstream"]))]
     source: String,
     /// `upstream`: give up waiting for the t_k stiffness after this long (wall), hold the last, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     upstream_timeout_s: f64,
     /// Schedule knots, s (increasing); K is linear between knots and held outside.
+    #[schemars(extend("x-constraints" = "finite, increasing, same non-zero length as schedule_stiffness_n_per_m"))]
     schedule_times_s: Vec<f64>,
     /// Schedule values, N/m (same length as the times).
+    #[schemars(extend("x-constraints" = "each in [min_stiffness_n_per_m, max_stiffness_n_per_m]"))]
     schedule_stiffness_n_per_m: Vec<f64>,
     /// Commands below this are clamped, N/m (§4: the robot's range is 5–20 kN/m).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "<= max_stiffness_n_per_m"))]
     min_stiffness_n_per_m: f64,
     /// Commands above this are clamped, N/m.
+    #[schemars(extend("x-constraints" = ">= min_stiffness_n_per_m"))]
     max_stiffness_n_per_m: f64,
     /// The landing profile (source `phase_profile`).
     phase_profile: PhaseProfileParams,
@@ -56,7 +62,7 @@ impl Default for StiffnessParams {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct PositionParams {
     /// Position law: hold the actuator at this x_d, m (a rigid, position-controlled actuator:
@@ -70,19 +76,27 @@ impl Default for PositionParams {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The node reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
+#[schemars(extend("readOnly" = true))]
 struct LegNodeParams {
     /// Control rate, Hz.
+    #[schemars(range(max = tendon_runtime::lockstep::MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0))]
     rate_hz: f64,
+    /// Leg name, stamped into every command (frame_id).
     leg: String,
     /// Lockstep QoS (must match the plant).
     lockstep: bool,
     /// Wait this long (wall) for the plant, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     startup_timeout_s: f64,
     /// `tba` (eqs. 4–6), `sfa` (eq. 8) or `position` (no stiffness control; baseline of Fig. 14).
+    #[schemars(extend("enum" = ["tba", "sfa", "position"]))]
     law: String,
+    /// Where K_virtual comes from, and its limits.
     stiffness: StiffnessParams,
+    /// The position law (law position).
     position: PositionParams,
     /// Geometry and VSEU the laws are fitted to (must describe the plant).
     model: VirtualLegParams,

@@ -240,7 +240,7 @@ fn mean_abs_error(data: &[LoadCellSample], f: impl Fn(f64, f64) -> f64) -> f64 {
 }
 
 /// 3-term fit, linear in deflection: `F_eff = (a0 + a1 x3 + a2 x3²) Δx` (§4.1).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ThreeTermFit {
     /// `a0`, N/m.
@@ -401,7 +401,7 @@ impl Poly14Fit {
 }
 
 /// Eq. (11) fit: plate polynomial `F_y(y) = Σ a_n yⁿ` through the exact pulleys.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PulleyFit {
     /// Pulley geometry used for `G`, `G'` (Table 2).

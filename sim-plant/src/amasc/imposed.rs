@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
 /// Which motion.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ImposedKind {
     /// Nothing imposed (`x = offset`, `v = 0`).
@@ -31,7 +31,7 @@ pub enum ImposedKind {
 }
 
 /// Parameters of the imposed motion (flat, so every field is one ROS 2 parameter).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImposedMotion {
     /// Which motion.
@@ -39,28 +39,40 @@ pub struct ImposedMotion {
     /// Constant offset, m.
     pub offset_m: f64,
     /// `A`, sine amplitude (sine, stepped sine), m.
+    #[schemars(extend("x-constraints" = "kinds sine and stepped_sine: > 0"))]
     pub amplitude_m: f64,
     /// `f`, sine frequency, Hz.
+    #[schemars(extend("x-constraints" = "kind sine: > 0"))]
     pub frequency_hz: f64,
     /// Sweep: first frequency, Hz.
+    #[schemars(extend("x-constraints" = "kind stepped_sine: > 0"))]
     pub sweep_start_hz: f64,
     /// Sweep: last frequency, Hz.
+    #[schemars(extend("x-constraints" = "kind stepped_sine: > 0"))]
     pub sweep_stop_hz: f64,
     /// Sweep: number of log-spaced points (≥ 2).
+    #[schemars(extend("x-constraints" = "kind stepped_sine: >= 2"))]
     pub sweep_points: u32,
     /// Sweep: settling time per segment before measuring (rounded to whole cycles), s.
+    #[schemars(extend("x-constraints" = "kind stepped_sine: >= 0"))]
     pub settle_s: f64,
     /// Sweep: measured cycles per segment.
+    #[schemars(extend("x-constraints" = "kind stepped_sine: >= 1"))]
     pub measure_cycles: u32,
     /// Sweep: measure at least this long (more whole cycles at high frequency), s.
+    #[schemars(extend("x-constraints" = "kind stepped_sine: > 0"))]
     pub min_measure_s: f64,
     /// Multisine: RMS of the signal, m.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0"))]
     pub rms_m: f64,
     /// Multisine: lowest line, Hz (rounded up to the grid 1/T).
+    #[schemars(extend("x-constraints" = "kind multisine: 0 <= f_min_hz <= f_max_hz, at least one line in the band"))]
     pub f_min_hz: f64,
     /// Multisine: highest line, Hz.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0"))]
     pub f_max_hz: f64,
     /// Multisine: period `T`, s.
+    #[schemars(extend("x-constraints" = "kind multisine: > 0"))]
     pub period_s: f64,
 }
 
@@ -86,7 +98,7 @@ impl Default for ImposedMotion {
 }
 
 /// One stepped-sine segment.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Segment {
     /// Frequency, Hz.
     pub frequency_hz: f64,

@@ -53,13 +53,14 @@ pub enum PlantMode {
 }
 
 /// Pretension-dependent friction (seed 000 Fig. 7 / seed 001 Fig. 11): `|F| = c · x3`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PretensionFriction {
     /// Switch (off by default).
     pub enabled: bool,
     /// `c`, friction force per metre of pretension, N/m. Default 75: the loop width `2 c x3`
     /// is 18 N = 10% of a 180 N load at `x3 = 0.12 m` (the paper's "nearly 10%").
+    #[schemars(range(min = 0.0))]
     pub force_per_pretension_n_per_m: f64,
 }
 
@@ -74,16 +75,19 @@ impl Default for PretensionFriction {
 
 /// Stiction on the fiberglass springs (§4.2's hypothesis), Stribeck curve on `Δx'`:
 /// `F = [F_C + (F_S − F_C) e^{−(v/v_S)²}] tanh(v / v_ε)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Stiction {
     /// Switch (off by default).
     pub enabled: bool,
     /// `F_S`, breakaway force, N.
+    #[schemars(range(min = 0.0), extend("x-constraints" = ">= coulomb_n"))]
     pub static_n: f64,
     /// `F_C`, sliding (Coulomb) force, N.
+    #[schemars(range(min = 0.0), extend("x-constraints" = "<= static_n"))]
     pub coulomb_n: f64,
     /// `v_S`, Stribeck velocity, m/s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub stribeck_velocity_m_per_s: f64,
 }
 
@@ -99,12 +103,13 @@ impl Default for Stiction {
 }
 
 /// Cubic term added to the fiberglass plate, `F_y = a1 y + c3 y³`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpringNonlinearity {
     /// Switch (off by default).
     pub enabled: bool,
     /// `c3`, N/m³.
+    #[schemars(range(min = 0.0))]
     pub cubic_n_per_m3: f64,
 }
 
@@ -119,7 +124,7 @@ impl Default for SpringNonlinearity {
 }
 
 /// Effects of a "measured robot", all off by default.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct AmascEffects {
     /// Friction growing with pretension.
@@ -130,6 +135,7 @@ pub struct AmascEffects {
     pub spring_nonlinearity: SpringNonlinearity,
     /// `v_ε`, velocity of the `tanh` that regularises every friction law (so RK4 sees a smooth
     /// right-hand side), m/s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub smoothing_velocity_m_per_s: f64,
 }
 

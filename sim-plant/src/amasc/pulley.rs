@@ -32,16 +32,20 @@ pub const BENCH_FIBERGLASS_RATE_N_PER_M: f64 = 3000.0;
 pub const RUNNING_FIBERGLASS_RATE_N_PER_M: f64 = 30_000.0;
 
 /// Logarithmic spiral pulley pair, seed 001 Table 2.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PulleyGeometry {
     /// `C`, centre distance between the spiral axles, m (Table 2: 0.1).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "> scale_a_m"))]
     pub center_distance_c_m: f64,
     /// `r`, radius of the round pulley the cable wraps, m (Table 2: 0.05).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub round_radius_r_m: f64,
     /// `k`, "steepness" of the spiral, 1/rad (Table 2: 0.2446489).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-unit" = "1/rad"))]
     pub steepness_k: f64,
     /// `A`, scale of the spiral, m (Table 2: 0.017696).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "< center_distance_c_m"))]
     pub scale_a_m: f64,
     /// `φ0`, pulley position at `z = 0`, rad (Table 2: −10.2078).
     pub phi0_rad: f64,

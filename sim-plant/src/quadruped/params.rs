@@ -36,20 +36,25 @@ fn check(name: &'static str, value: f64, min: f64, max: f64) -> Result<(), Quadr
 }
 
 /// The rigid body (trunk with everything rigidly attached; the legs' mass is lumped in).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BodyParams {
-    /// m, kg. Paper: 0.396 (the COT mass). (0, 100].
+    /// m, kg. Paper: 0.396 (the COT mass).
+    #[schemars(range(min = 1e-6, max = 100.0))]
     pub mass_kg: f64,
     /// Distance between front and rear hip axes, m: one body length. Paper: 0.52 m/s =
-    /// 4.4 body lengths/s gives 0.118 m. (0, 10].
+    /// 4.4 body lengths/s gives 0.118 m.
+    #[schemars(range(min = 1e-6, max = 10.0))]
     pub hip_spacing_m: f64,
     /// Footprint length, m ("similar to an adult hand"; chosen 0.18). Sets the pitch inertia.
+    #[schemars(range(min = 1e-6, max = 10.0))]
     pub footprint_length_m: f64,
     /// Footprint width, m (chosen 0.09). Not used by the planar model (no roll); kept so the
     /// footprint is stated in one place.
+    #[schemars(range(min = 1e-6, max = 10.0))]
     pub footprint_width_m: f64,
     /// Trunk height, m (two fiberglass sheets around the servos; chosen 0.03).
+    #[schemars(range(min = 0.0, max = 10.0))]
     pub height_m: f64,
 }
 
@@ -78,24 +83,31 @@ impl BodyParams {
 /// Torque: τ = τ_stall · clamp((k_p e − k_d ω)/τ_stall, −1, 1) − (τ_stall/ω₀) ω, e = θ_cmd − θ:
 /// the saturated term is the PWM duty (voltage) limit, the last term the back-EMF of a DC
 /// motor, so the torque–speed line runs from τ_stall at rest to 0 at the no-load speed ω₀.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ServoParams {
-    /// N, gearbox ratio (datasheet: 77.4 hip, 288.4 knee). [1, 10000].
+    /// N, gearbox ratio (datasheet: 77.4 hip, 288.4 knee).
+    #[schemars(range(min = 1.0, max = 1e4), extend("x-constraints" = "the armature J N² counts in the hip and knee inertia checks"))]
     pub gear_ratio: f64,
-    /// τ_stall at the output, N m (datasheet at 5 V: 0.228 hip, 0.52 knee). (0, 100].
+    /// τ_stall at the output, N m (datasheet at 5 V: 0.228 hip, 0.52 knee).
+    #[schemars(range(min = 1e-9, max = 100.0))]
     pub stall_torque_nm: f64,
-    /// ω₀ at the output, rad/s (datasheet at 5 V: 383 rpm hip, 103 rpm knee). (0, 1e9] (large
-    /// values remove the back-EMF damping, e.g. for a conservative test).
+    /// ω₀ at the output, rad/s (datasheet at 5 V: 383 rpm hip, 103 rpm knee; large values remove
+    /// the back-EMF damping, e.g. for a conservative test).
+    #[schemars(range(min = 1e-9, max = 1e9))]
     pub no_load_speed_rad_per_s: f64,
     /// Motor rotor inertia, kg m² (chosen 1e-9 for the XL330's 8 mm-class motor; armature
-    /// J N² at the output: 6.0e-6 hip, 8.3e-5 knee). [0, 1].
+    /// J N² at the output: 6.0e-6 hip, 8.3e-5 knee).
+    #[schemars(range(min = 0.0, max = 1.0), extend("x-constraints" = "the armature J N² counts in the hip and knee inertia checks"))]
     pub rotor_inertia_kg_m2: f64,
-    /// k_p, the servo's position "spring", N m/rad (chosen so a 0.1 rad error saturates). [0, 1e4].
+    /// k_p, the servo's position "spring", N m/rad (chosen so a 0.1 rad error saturates).
+    #[schemars(range(min = 0.0, max = 1e4))]
     pub position_gain_nm_per_rad: f64,
-    /// k_d, the PID's D term, N m s/rad. [0, 100].
+    /// k_d, the PID's D term, N m s/rad.
+    #[schemars(range(min = 0.0, max = 100.0))]
     pub damping_gain_nm_s_per_rad: f64,
-    /// Static (Coulomb) friction at the output, N m (chosen ≈ 3 % of stall). [0, 100].
+    /// Static (Coulomb) friction at the output, N m (chosen ≈ 3 % of stall).
+    #[schemars(range(min = 0.0, max = 100.0))]
     pub static_friction_nm: f64,
 }
 
@@ -159,35 +171,46 @@ const HIP_SERVO_NAMES: [&str; 7] = ["hip_servo.gear_ratio", "hip_servo.stall_tor
 const KNEE_SERVO_NAMES: [&str; 7] = ["knee_servo.gear_ratio", "knee_servo.stall_torque_nm", "knee_servo.no_load_speed_rad_per_s", "knee_servo.rotor_inertia_kg_m2", "knee_servo.position_gain_nm_per_rad", "knee_servo.damping_gain_nm_s_per_rad", "knee_servo.static_friction_nm"];
 
 /// Leg geometry and the knee cable (§II-A, §II-B).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LegGeometry {
-    /// Hip-to-foot length with the crank at its extended limit, m (chosen 0.09: "finger-length"). (0, 1].
+    /// Hip-to-foot length with the crank at its extended limit, m (chosen 0.09: "finger-length").
+    #[schemars(range(min = 1e-6, max = 1.0), extend("x-constraints" = ">= stroke_m"))]
     pub extended_length_m: f64,
-    /// Crank travel of the four-bar, rad. Paper: 1.16. (0, π].
+    /// Crank travel of the four-bar, rad. Paper: 1.16.
+    #[schemars(range(min = 1e-6, max = std::f64::consts::PI))]
     pub crank_travel_rad: f64,
     /// Leg-length change over that travel, m. Paper: 0.06. The four-bar's foot path is "an
     /// approximated straight line", modelled as a prismatic leg with L linear in the crank angle.
+    #[schemars(range(min = 1e-6), extend("x-constraints" = "<= extended_length_m"))]
     pub stroke_m: f64,
     /// Knee input angle per knee-servo angle (output pulley ratio of the cable drive). Chosen
     /// 0.75 so Table I's largest knee command span (1.5 rad, pronking) fits the 1.16 rad crank
-    /// travel; the paper gives no pulley radii. (0, 10].
+    /// travel; the paper gives no pulley radii.
+    #[schemars(range(min = 1e-6, max = 10.0), extend("x-constraints" = "input + knee armature / cable_ratio² in [1e-9, 1] kg m²"))]
     pub cable_ratio: f64,
     /// Friction of the cable passing the hip pins, at the knee input, N m (chosen; the paper
-    /// names this "friction loss" of the cable drive). [0, 10].
+    /// names this "friction loss" of the cable drive).
+    #[schemars(range(min = 0.0, max = 10.0))]
     pub cable_friction_nm: f64,
     /// Knee servo angle at which the crank is at its extended limit, rad (chosen −0.5, Table I's
-    /// pronking stance knee offset: the most extended command). [−π, π].
+    /// pronking stance knee offset: the most extended command).
+    #[schemars(range(min = -std::f64::consts::PI, max = std::f64::consts::PI))]
     pub knee_extended_servo_rad: f64,
-    /// Leg link inertia about the hip, kg m² (15 g leg, paper; its centre ≈ 5 cm from the hip). [0, 1].
+    /// Leg link inertia about the hip, kg m² (15 g leg, paper; its centre ≈ 5 cm from the hip).
+    #[schemars(range(min = 0.0, max = 1.0), extend("x-constraints" = "leg + hip armature inertia in [1e-9, 1] kg m²"))]
     pub leg_inertia_kg_m2: f64,
-    /// Crank + coupler + foot inertia about the knee, kg m² (chosen from a 5 g foot at r = L'/θ'). [1e-9, 1].
+    /// Crank + coupler + foot inertia about the knee, kg m² (chosen from a 5 g foot at r = L'/θ').
+    #[schemars(range(min = 1e-9, max = 1.0))]
     pub crank_inertia_kg_m2: f64,
-    /// Knee input link + output pulley inertia, kg m² (chosen). [0, 1].
+    /// Knee input link + output pulley inertia, kg m² (chosen).
+    #[schemars(range(min = 0.0, max = 1.0), extend("x-constraints" = "input + knee armature / cable_ratio² in [1e-9, 1] kg m²"))]
     pub input_inertia_kg_m2: f64,
-    /// Stiffness of the joint limits (crank travel ends, one-sided spring ends), N m/rad. [0, 1e5].
+    /// Stiffness of the joint limits (crank travel ends, one-sided spring ends), N m/rad.
+    #[schemars(range(min = 0.0, max = 1e5))]
     pub limit_stiffness_nm_per_rad: f64,
-    /// Damping of the joint limits, N m s/rad. [0, 100].
+    /// Damping of the joint limits, N m s/rad.
+    #[schemars(range(min = 0.0, max = 100.0))]
     pub limit_damping_nm_s_per_rad: f64,
 }
 
@@ -235,20 +258,26 @@ impl LegGeometry {
 /// Parallel spring: between the input link and the ground link (body), torque
 /// k_lo δ_p + (k_hi − k_lo) δ₀ tanh(δ_p/δ₀) (+ c_p δ̇_p) for δ_p = θ_input − θ_extended ≥ 0, "initially
 /// stiffer at smaller deflections" (k_hi below ≈ δ₀, k_lo beyond); for δ_p < 0 the joint limit.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LegSprings {
-    /// k_s, N m/rad ("nearly linear", Fig. 7). [0, 1e3].
+    /// k_s, N m/rad ("nearly linear", Fig. 7).
+    #[schemars(range(min = 0.0, max = 1e3))]
     pub series_stiffness_nm_per_rad: f64,
-    /// c_s, N m s/rad: unknown in the paper (fitted by DE, §V-D). [0, 10].
+    /// c_s, N m s/rad: unknown in the paper (fitted by DE, §V-D).
+    #[schemars(range(min = 0.0, max = 10.0))]
     pub series_damping_nm_s_per_rad: f64,
-    /// k_hi, parallel stiffness at small deflection, N m/rad (Fig. 8). [0, 1e3].
+    /// k_hi, parallel stiffness at small deflection, N m/rad (Fig. 8).
+    #[schemars(range(min = 0.0, max = 1e3))]
     pub parallel_initial_stiffness_nm_per_rad: f64,
-    /// k_lo, parallel stiffness at large deflection, N m/rad. [0, 1e3].
+    /// k_lo, parallel stiffness at large deflection, N m/rad.
+    #[schemars(range(min = 0.0, max = 1e3))]
     pub parallel_final_stiffness_nm_per_rad: f64,
-    /// δ₀, deflection where the parallel spring softens, rad. (0, π].
+    /// δ₀, deflection where the parallel spring softens, rad.
+    #[schemars(range(min = 1e-6, max = std::f64::consts::PI))]
     pub parallel_transition_rad: f64,
-    /// c_p, N m s/rad: unknown in the paper. [0, 10].
+    /// c_p, N m s/rad: unknown in the paper.
+    #[schemars(range(min = 0.0, max = 10.0))]
     pub parallel_damping_nm_s_per_rad: f64,
 }
 
@@ -389,18 +418,23 @@ impl LegVariant {
 }
 
 /// Foot–ground contact: penalty normal force, stick–slip tangential force bounded by Coulomb.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactParams {
-    /// μ, Coulomb friction coefficient. Paper §V-D: 0.39 (dragging the robot with a force gauge). [0, 10].
+    /// μ, Coulomb friction coefficient. Paper §V-D: 0.39 (dragging the robot with a force gauge).
+    #[schemars(range(min = 0.0, max = 10.0))]
     pub friction_coefficient: f64,
-    /// Normal penalty stiffness, N/m (chosen: 0.2 mm sink under the robot's weight on one foot). (0, 1e7].
+    /// Normal penalty stiffness, N/m (chosen: 0.2 mm sink under the robot's weight on one foot).
+    #[schemars(range(min = 1e-6, max = 1e7))]
     pub normal_stiffness_n_per_m: f64,
-    /// Normal penalty damping, N s/m (chosen: near-critical for the foot). [0, 1e4].
+    /// Normal penalty damping, N s/m (chosen: near-critical for the foot).
+    #[schemars(range(min = 0.0, max = 1e4))]
     pub normal_damping_n_s_per_m: f64,
-    /// Tangential stick stiffness, N/m (spring to the touchdown anchor while sticking). (0, 1e7].
+    /// Tangential stick stiffness, N/m (spring to the touchdown anchor while sticking).
+    #[schemars(range(min = 1e-6, max = 1e7))]
     pub tangential_stiffness_n_per_m: f64,
-    /// Tangential stick damping, N s/m. [0, 1e4].
+    /// Tangential stick damping, N s/m.
+    #[schemars(range(min = 0.0, max = 1e4))]
     pub tangential_damping_n_s_per_m: f64,
 }
 
@@ -417,7 +451,7 @@ impl Default for ContactParams {
 }
 
 /// Everything the quadruped plant needs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QuadrupedParams {
     /// Trunk.
@@ -432,10 +466,12 @@ pub struct QuadrupedParams {
     pub knee_servo: ServoParams,
     /// Ground contact.
     pub contact: ContactParams,
-    /// g, m/s². Paper: 9.81. [0, 100].
+    /// g, m/s². Paper: 9.81.
+    #[schemars(range(min = 0.0, max = 100.0))]
     pub gravity_m_per_s2: f64,
     /// Semi-implicit Euler step, s (MuJoCo's default integrator; chosen 1e-4 for the stiff
-    /// joint limits and contacts, ωdt ≤ 0.1). (0, 1e-3].
+    /// joint limits and contacts, ωdt ≤ 0.1).
+    #[schemars(range(min = 1e-9, max = 1e-3))]
     pub time_step_s: f64,
 }
 

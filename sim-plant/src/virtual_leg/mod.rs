@@ -66,12 +66,14 @@ fn acos_checked(what: &'static str, arg: f64) -> Result<f64, VirtualLegError> {
 }
 
 /// Link lengths and fixed angles of the knee mechanism (Fig. 1b / 3b, Appendix 2).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct KneeGeometry {
     /// FG, thigh, m (= GI). 0.40 m (chosen).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub thigh_m: f64,
     /// GI, shank, m. 0.40 m (chosen; the Appendix needs FG = GI).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub shank_m: f64,
     /// AF, thigh extension above the hip, m. 0.15 m (chosen).
     pub af_m: f64,
@@ -80,14 +82,18 @@ pub struct KneeGeometry {
     /// BC, actuator length at x_d = 0, m. 0.09 m (chosen).
     pub actuator_base_m: f64,
     /// x_d stroke, m: 0 … 0.06 m (chosen).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = ">= actuator_start_m (virtual_leg_plant)"))]
     pub actuator_stroke_m: f64,
     /// DF, triangle arm to the actuator, m. 0.08 m (chosen).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub df_m: f64,
     /// EF, triangle arm to the VSEU, m. 0.12 m (chosen).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub ef_m: f64,
     /// ∠EFD, rad. 60° (chosen).
     pub angle_efd_rad: f64,
     /// HG, shank lever to the VSEU, m. 0.08 m (chosen).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub hg_m: f64,
     /// ∠HGI, rad. 60° (chosen).
     pub angle_hgi_rad: f64,
@@ -118,7 +124,7 @@ impl Default for KneeGeometry {
 /// of different stiffness; spring B (soft) takes compression (knee bending), spring A
 /// (stiff) extension. `F_sea = k (x_l0 − x_l)`, eq. (1), with k = k_B for x_l ≤ x_l0 and
 /// k_A above.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Vseu {
     /// x_l0, free length, m (Table 2: 345 mm).
@@ -128,8 +134,10 @@ pub struct Vseu {
     /// Longest length, m (Table 2: 380 mm).
     pub max_length_m: f64,
     /// k_B, spring B (compression), N/m (Table 2 range 35–100 N/mm: 35 N/mm).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub compression_stiffness_n_per_m: f64,
     /// k_A, spring A (extension), N/m (100 N/mm).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub extension_stiffness_n_per_m: f64,
 }
 
@@ -332,7 +340,7 @@ impl KneeGeometry {
 }
 
 /// Parameters of the standing body on two virtual legs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct VirtualLegParams {
     /// Knee mechanism.
@@ -340,15 +348,19 @@ pub struct VirtualLegParams {
     /// VSEU.
     pub vseu: Vseu,
     /// Body mass on the hip, kg (§3.1: ≈ 70 kg with the 60 kg payload).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub body_mass_kg: f64,
     /// Legs sharing the load (2: standing, §4.1).
+    #[schemars(range(min = 1))]
     pub legs: u32,
     /// Viscous damping of the vertical hip motion while the feet are on the ground, N s/m
     /// (bearing/hydraulic losses in the legs; the paper gives none; 1500 N s/m lets the stance
     /// settle in ~1 s). Zero in flight.
+    #[schemars(range(min = 0.0))]
     pub body_damping_n_s_per_m: f64,
     /// Time constant of the position-servoed hydraulic actuator, s (x_d' = (x_d* − x_d)/τ;
     /// 10 ms, a ~16 Hz servo).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub servo_time_constant_s: f64,
 }
 

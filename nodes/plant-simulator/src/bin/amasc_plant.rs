@@ -21,16 +21,20 @@ use tendon_msgs::{
 };
 use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum PlantModeName {
+    /// Motor torque input, nonlinear springs (Fig. 4(a)).
     Full,
+    /// Motor position imposed (`imposed`, Fig. 13(b) bench test), leg free.
     Bench,
+    /// Leg angle imposed (`imposed`, the impedance experiment of Fig. 14), motor torque input.
     LegImposed,
+    /// F_eff = K_eff(x3) Δx with `linear_k_eff` (Fig. 4(b)), motor torque input.
     Linear,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum Springs {
     /// a1 = 3000 N/m (bench; our choice, the rate is not published).
@@ -39,26 +43,48 @@ enum Springs {
     Running,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct AmascPlantParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     mode: Mode,
+    /// Integration rate, Hz (fixed step 1/plant_rate_hz).
+    #[schemars(
+        range(max = tendon_runtime::lockstep::MAX_RATE_HZ),
+        extend("exclusiveMinimum" = 0.0, "x-constraints" = "a multiple of publish_rate_hz")
+    )]
     plant_rate_hz: f64,
+    /// State publication rate, Hz: a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     publish_rate_hz: f64,
+    /// Rate of the command input, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     command_rate_hz: f64,
+    /// /clock rate, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s. 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     sim_duration_s: f64,
     lockstep: LockstepParams,
+    /// Joint name, stamped into every state (frame_id).
     joint: String,
+    /// Which model runs (sim_plant::amasc::PlantMode).
     plant_mode: PlantModeName,
+    /// Fiberglass plate rate a1 of the spring law.
     springs: Springs,
     /// `K_eff(x3) = a0 + a1 x3 + a2 x3²` of the linear model (default: `ThreeTermFit::BENCH`).
     linear_k_eff: ThreeTermFit,
     /// `x3` at t = 0, m (inside `pretension_range_m`).
+    #[schemars(extend("x-constraints" = "inside pretension_range_m"))]
     initial_pretension_m: f64,
     /// `[min, max]` pretension, m (default [0, 0.12]).
+    #[schemars(extend("x-constraints" = "0 <= min < max, 2 max below the spiral pulley’s cable domain"))]
     pretension_range_m: [f64; 2],
     /// Constant velocity of the pretension drive (§4.2), m/s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pretension_rate_limit_m_per_s: f64,
     /// Optional "measured robot" effects, all off by default.
     effects: AmascEffects,

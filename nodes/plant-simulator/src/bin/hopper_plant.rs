@@ -31,7 +31,7 @@ use tendon_msgs::{
 };
 use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum Knee {
     /// AMASC rotational model, §4.3 running springs (a1 = 30 000 N/m).
@@ -41,16 +41,20 @@ enum Knee {
 }
 
 /// Ground segments as parallel arrays (ROS 2 parameters cannot hold a list of structs).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct TerrainArrays {
     /// Start of each segment, m (entry 0 ignored: the first segment extends to −∞); increasing.
+    #[schemars(extend("x-constraints" = "increasing, same length as the other terrain arrays"))]
     x_start_m: Vec<f64>,
     /// `k_g`, N/m (> 0; rigid ≥ 1e6, soft ≈ 3e4).
+    #[schemars(extend("x-constraints" = "each > 0, same length as x_start_m"))]
     stiffness_n_per_m: Vec<f64>,
     /// `b_g`, N s/m (≥ 0).
+    #[schemars(inner(range(min = 0.0)), extend("x-constraints" = "same length as x_start_m"))]
     damping_n_s_per_m: Vec<f64>,
     /// Coulomb `μ` (≥ 0).
+    #[schemars(inner(range(min = 0.0)), extend("x-constraints" = "same length as x_start_m"))]
     friction: Vec<f64>,
 }
 
@@ -93,15 +97,26 @@ impl TerrainArrays {
 }
 
 /// Body and leg (defaults: `sim_plant::hopper` module table — 29 kg body + 1 kg foot, 1 m leg).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct Body {
+    /// Body (torso) mass, kg. Hip at its centre of mass.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     body_mass_kg: f64,
+    /// Body pitch inertia about its centre of mass, kg m².
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     body_pitch_inertia_kg_m2: f64,
+    /// Unsprung foot point mass, kg (the leg itself is massless).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     foot_mass_kg: f64,
+    /// Leg length at zero knee deflection l0, m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "> leg_min_length_m"))]
     leg_rest_length_m: f64,
+    /// Smallest leg length before the step is refused, m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "< leg_rest_length_m"))]
     leg_min_length_m: f64,
     /// `b2` along the leg, N s/m (Table 3: 38).
+    #[schemars(range(min = 0.0))]
     leg_damping_n_s_per_m: f64,
 }
 
@@ -120,16 +135,19 @@ impl Default for Body {
 }
 
 /// State at t = 0: standing still in the air, leg vertical at rest length.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct Initial {
     /// Foot height above the ground, m (≥ 0).
+    #[schemars(range(min = 0.0))]
     drop_height_m: f64,
     /// Forward speed of body and foot, m/s.
     forward_speed_m_per_s: f64,
     /// AMASC `x3(0)`, m (inside [0, 0.12]).
+    #[schemars(extend("x-constraints" = "knee amasc: inside the AMASC pretension range [0, 0.12] m"))]
     pretension_m: f64,
     /// Ideal knee `k(0)`, N/m.
+    #[schemars(range(min = 0.0))]
     ideal_stiffness_n_per_m: f64,
 }
 
@@ -139,23 +157,42 @@ impl Default for Initial {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct HopperPlantParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     mode: Mode,
     /// Integration rate, Hz (10 kHz: foot on rigid ground `sqrt(k_g/m_f)` = 1000 rad/s).
+    #[schemars(
+        range(max = tendon_runtime::lockstep::MAX_RATE_HZ),
+        extend("exclusiveMinimum" = 0.0, "x-constraints" = "a multiple of publish_rate_hz")
+    )]
     plant_rate_hz: f64,
+    /// State publication rate, Hz: a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     publish_rate_hz: f64,
+    /// Rate of the command input, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     command_rate_hz: f64,
+    /// /clock rate, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s. 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     sim_duration_s: f64,
     lockstep: LockstepParams,
     /// `amasc` | `ideal`.
     knee: Knee,
+    /// Ground along x, as segments (parallel arrays).
     terrain: TerrainArrays,
+    /// Body and leg.
     body: Body,
+    /// State at t = 0.
     initial: Initial,
     /// The run ends when |pitch| exceeds this, rad.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     fall_pitch_rad: f64,
     /// The run ends when the body is below this height, m.
     fall_height_m: f64,

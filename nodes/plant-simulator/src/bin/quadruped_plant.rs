@@ -32,10 +32,13 @@ use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
 /// Joint names accepted in `JointState.name`, in command order.
 const JOINT_NAMES: [&str; 8] = ["fl_hip", "fr_hip", "rl_hip", "rr_hip", "fl_knee", "fr_knee", "rl_knee", "rr_knee"];
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 enum Variant {
+    /// Baseline springs (seed 002 §V-A).
     S1,
+    /// Half-width series and parallel springs.
     S2,
+    /// Full-thickness series spring, no parallel spring.
     S3,
     /// Use `quadruped.springs` as given.
     #[serde(rename = "custom")]
@@ -43,7 +46,7 @@ enum Variant {
 }
 
 /// Where the leg variant comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum VariantSource {
     /// `leg_variant` for the whole run.
@@ -52,29 +55,45 @@ enum VariantSource {
     Upstream,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct QuadrupedPlantParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     mode: Mode,
-    /// Integration rate, Hz; sets `quadruped.time_step_s` (10 kHz: the plant's stiff contacts).
+    /// Integration rate, Hz; sets `quadruped.time_step_s` (10 kHz: the plant's stiff contacts), so
+    /// its range is that of the step, [1e-9, 1e-3] s.
+    #[schemars(range(min = 1e3, max = 1e9))]
     plant_rate_hz: f64,
+    /// State publication rate, Hz: a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     publish_rate_hz: f64,
     /// The CPG's rate (seed 002: 100 Hz).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     command_rate_hz: f64,
+    /// /clock rate, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s. 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     sim_duration_s: f64,
     lockstep: LockstepParams,
     /// S1 | S2 | S3 (seed 002 §V-A springs, `sim_plant::quadruped::LegVariant`) | custom.
     leg_variant: Variant,
     /// fixed | upstream (run-time changes from `leg_variant_command`).
     leg_variant_source: VariantSource,
-    /// Upstream: a leg still in contact this long after a change was asked gets it anyway, s. [0, 10].
+    /// Upstream: a leg still in contact this long after a change was asked gets it anyway, s.
+    #[schemars(range(min = 0.0, max = 10.0))]
     leg_change_timeout_s: f64,
     /// Simulated settling time before t = 0, s, on `initial_joint_commands_rad`.
+    #[schemars(range(min = 0.0, max = 60.0))]
     settle_s: f64,
     /// 8 servo angles, rad, held while settling (default: Table I trot offsets, knees 0).
+    #[schemars(extend("x-constraints" = "8 values: hips FL FR RL RR, then knees"))]
     initial_joint_commands_rad: Vec<f64>,
-    /// Body, legs, springs (overwritten by `leg_variant` unless `custom`), servos, contact.
+    /// Body, legs, springs (overwritten by `leg_variant` unless `custom`), servos, contact
+    /// (`time_step_s` is overwritten by 1/plant_rate_hz).
     quadruped: QuadrupedParams,
 }
 

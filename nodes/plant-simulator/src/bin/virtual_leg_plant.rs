@@ -18,28 +18,50 @@ use tendon_msgs::{
 };
 use tendon_runtime::{ns_to_time, NodeParams, Pub, Runtime};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum Scenario {
+    /// Static equilibrium at `actuator_start_m`, feet on the ground (§4.1).
     Standing,
+    /// At rest with the feet `drop_clearance_m` above the ground (§4.2).
     Drop,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct LegPlantParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     mode: Mode,
+    /// Integration rate, Hz (fixed step 1/plant_rate_hz).
+    #[schemars(
+        range(max = tendon_runtime::lockstep::MAX_RATE_HZ),
+        extend("exclusiveMinimum" = 0.0, "x-constraints" = "a multiple of publish_rate_hz")
+    )]
     plant_rate_hz: f64,
+    /// State publication rate, Hz: a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     publish_rate_hz: f64,
+    /// Rate of the command input, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     command_rate_hz: f64,
+    /// /clock rate, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s. 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     sim_duration_s: f64,
     lockstep: LockstepParams,
+    /// Leg name, stamped into every state (frame_id).
     leg_name: String,
+    /// How the run starts.
     scenario: Scenario,
     /// x_d at t = 0, m (inside the stroke, 0–0.06 m).
+    #[schemars(range(min = 0.0), extend("x-constraints" = "<= leg.geometry.actuator_stroke_m"))]
     actuator_start_m: f64,
     /// `drop`: foot height above the ground at t = 0, m.
+    #[schemars(range(min = 0.0))]
     drop_clearance_m: f64,
     /// Body, legs, knee geometry, VSEU, servo (seed 004 Table 2; `sim_plant::virtual_leg`).
     leg: VirtualLegParams,

@@ -13,12 +13,20 @@ use tendon_msgs::{
 };
 use tendon_runtime::{lockstep::{period_ns, Stamped, TickGrid}, qos, NodeParams, Runtime};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The node reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 struct RefParams {
+    /// Tick rate, Hz: one force_command per period, counted from the first state.
+    #[schemars(range(max = tendon_runtime::lockstep::MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0))]
     rate_hz: f64,
+    /// Joint name written into each force_command.
     joint: String,
+    /// Wait this long (wall) for the plant and a reader of force_command before giving up, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     startup_timeout_s: f64,
+    /// F_ref(t), N (sea_control::ReferenceProfile: constant, step, sine or a sequence of them, t counted from the first state).
     reference: ReferenceProfile,
 }
 

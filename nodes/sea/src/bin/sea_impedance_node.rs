@@ -24,46 +24,60 @@ use tendon_msgs::{
 };
 use tendon_runtime::{lockstep::{period_ns, Due, Inbox, Stamped, TickGrid, Upstream}, qos, NodeParams, Runtime};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct SeaNodeParams {
     /// Control rate, Hz (1 kHz default, seed 003 ran its loop at 1 kHz... its DAQ at 5 kHz).
+    #[schemars(range(max = tendon_runtime::lockstep::MAX_RATE_HZ), extend("exclusiveMinimum" = 0.0, "readOnly" = true))]
     rate_hz: f64,
+    /// Joint name, stamped into every command (frame_id).
     joint: String,
     /// `realtime` state QoS is best-effort; `lockstep` is reliable (must match the plant).
+    #[schemars(extend("readOnly" = true))]
     lockstep: bool,
     /// |F_ref| above this is clamped with a warning, N: 30 N m peak torque (seed 003 §3) on the 0.047 m disk.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     max_force_n: f64,
     /// Wait this long (wall) for the plant before giving up, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "readOnly" = true))]
     startup_timeout_s: f64,
     /// `force` | `stiffness` | `zero_force` | `open_loop` (see the module doc). A set to another name is refused.
+    #[schemars(extend("enum" = ["force", "stiffness", "zero_force", "open_loop"]))]
     mode: String,
     /// The stiffness mode's rendered impedance and the ranges commands are clamped to.
     impedance: ImpedanceParams,
+    /// The §4.3.2 spring-length PID: gains and limits (sea_control::ForceLoopParams).
     force_loop: ForceLoopParams,
+    /// F_ref(t) in force mode, N (sea_control::ReferenceProfile: constant, step, sine or a sequence of them).
     reference: ReferenceProfile,
     /// Identification signal: F_ref in force mode (`target: force_reference`) or u in open_loop
     /// (`target: motor_command`); `kind: none` = off.
     excitation: ExcitationParams,
     /// Where F_ref comes from: `profile` (the `reference` parameter; a `force_command` overrides it) or
     /// `upstream` (a chained lockstep node: wait for the `force_command` stamped with the state's t_k).
+    #[schemars(extend("readOnly" = true))]
     reference_source: ReferenceSource,
     /// In `upstream` mode: give up waiting for the t_k reference after this long (wall), hold the last, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     upstream_timeout_s: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct ImpedanceParams {
     /// K_d, N/m, in [0, max_stiffness_n_per_m].
+    #[schemars(range(min = 0.0), extend("x-constraints" = "<= max_stiffness_n_per_m"))]
     stiffness_n_per_m: f64,
     /// B_d, N s/m, in [0, max_damping_n_s_per_m].
+    #[schemars(range(min = 0.0), extend("x-constraints" = "<= max_damping_n_s_per_m"))]
     damping_n_s_per_m: f64,
     /// x3_0, m.
     rest_position_m: f64,
     /// Topic commands above this are clamped, N/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = ">= stiffness_n_per_m"))]
     max_stiffness_n_per_m: f64,
     /// Topic commands above this are clamped, N s/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = ">= damping_n_s_per_m"))]
     max_damping_n_s_per_m: f64,
     /// In stiffness/zero_force, feed the D term x1' − x3' (see `sea_control::impedance`).
     d_term_on_spring_rate: bool,
@@ -83,10 +97,12 @@ impl Default for ImpedanceParams {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum ReferenceSource {
+    /// The `reference` parameter; a `force_command` overrides it.
     Profile,
+    /// A chained lockstep node: wait for the `force_command` stamped with the state's t_k.
     Upstream,
 }
 
