@@ -260,7 +260,7 @@ fn bad_parameters_are_refused_naming_the_node_and_the_parameter() -> Result<()> 
         ("plant:sea.no_such_thing=1.0", "unknown parameter 'sea.no_such_thing'"),
         ("plant:sea.mass_kg=-3.0", "mass"),
         ("plant:plant_rate_hz=.nan", "plant_rate_hz': NaN is not a finite number"),
-        ("sea_controller:rate_hz=0.0", "rate_hz must be finite and > 0"),
+        ("sea_controller:rate_hz=0.0", "rate_hz = 0 Hz is outside its range (0, 2000000000] Hz"),
     ]
     .into_iter()
     .enumerate()

@@ -371,10 +371,13 @@ pub fn declarations_from(schema: &Json, value: &Json) -> Result<Vec<ParamDecl>, 
             let found = walker
                 .leaf(schema, value, &path)
                 .ok_or_else(|| format!("{name}: not in the schema"))?;
+            // A number's unit: `x-unit`, else its name's suffix, else its group's
+            // (`hip_amplitude_rad.front_left` is in rad).
             let unit = match found.unit {
                 Some(u) if u.is_empty() => None,
                 Some(u) => Some(u),
-                None => unit_from_name(path.last().copied().unwrap_or_default()),
+                None if kind.is_numeric() => path.iter().rev().find_map(|seg| unit_from_name(seg)),
+                None => None,
             };
             Ok(ParamDecl {
                 kind,

@@ -244,10 +244,13 @@ fn mean_abs_error(data: &[LoadCellSample], f: impl Fn(f64, f64) -> f64) -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct ThreeTermFit {
     /// `a0`, N/m.
+    #[schemars(extend("x-constraints" = "K_eff = a0 + a1 x3 + a2 x3² > 0 and increasing over the pretension range"))]
     pub a0_n_per_m: f64,
     /// `a1`, N/m².
+    #[schemars(extend("x-constraints" = "K_eff = a0 + a1 x3 + a2 x3² > 0 and increasing over the pretension range"))]
     pub a1_n_per_m2: f64,
     /// `a2`, N/m³.
+    #[schemars(extend("x-constraints" = "K_eff = a0 + a1 x3 + a2 x3² > 0 and increasing over the pretension range"))]
     pub a2_n_per_m3: f64,
 }
 

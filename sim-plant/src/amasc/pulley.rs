@@ -39,15 +39,16 @@ pub struct PulleyGeometry {
     #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "> scale_a_m"))]
     pub center_distance_c_m: f64,
     /// `r`, radius of the round pulley the cable wraps, m (Table 2: 0.05).
-    #[schemars(extend("exclusiveMinimum" = 0.0))]
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "the cable domain covers 2 × the largest pretension"))]
     pub round_radius_r_m: f64,
     /// `k`, "steepness" of the spiral, 1/rad (Table 2: 0.2446489).
-    #[schemars(extend("exclusiveMinimum" = 0.0, "x-unit" = "1/rad"))]
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-unit" = "1/rad", "x-constraints" = "the cable domain covers 2 × the largest pretension"))]
     pub steepness_k: f64,
     /// `A`, scale of the spiral, m (Table 2: 0.017696).
     #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "< center_distance_c_m"))]
     pub scale_a_m: f64,
     /// `φ0`, pulley position at `z = 0`, rad (Table 2: −10.2078).
+    #[schemars(extend("x-constraints" = "the eq. (11) stiffness increases over the pretension range"))]
     pub phi0_rad: f64,
 }
 
