@@ -213,8 +213,7 @@ fn is_field_name(s: &str) -> bool {
 
 fn is_constant_name(s: &str) -> bool {
     let mut chars = s.chars();
-    matches!(chars.next(), Some(c) if c.is_ascii_uppercase())
-        && s.chars().all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
+    matches!(chars.next(), Some(c) if c.is_ascii_uppercase()) && s.chars().all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
 }
 
 fn is_type_name(s: &str) -> bool {
@@ -224,8 +223,7 @@ fn is_type_name(s: &str) -> bool {
 
 fn is_package_name(s: &str) -> bool {
     let mut chars = s.chars();
-    matches!(chars.next(), Some(c) if c.is_ascii_lowercase())
-        && s.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+    matches!(chars.next(), Some(c) if c.is_ascii_lowercase()) && s.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
 }
 
 fn parse_usize(s: &str) -> Result<usize, String> {
@@ -346,11 +344,8 @@ fn scalar_value(base: &Base, raw: &str) -> Result<String, String> {
 
 /// Splits `[a, "b,c", d]` into its elements.
 fn split_list(raw: &str) -> Result<Vec<String>, String> {
-    let inner = raw
-        .trim()
-        .strip_prefix('[')
-        .and_then(|s| s.strip_suffix(']'))
-        .ok_or_else(|| format!("array default must be [..], got {raw:?}"))?;
+    let inner =
+        raw.trim().strip_prefix('[').and_then(|s| s.strip_suffix(']')).ok_or_else(|| format!("array default must be [..], got {raw:?}"))?;
     if inner.trim().is_empty() {
         return Ok(Vec::new());
     }
@@ -393,12 +388,8 @@ fn check_default(base: &Base, array: Array, raw: &str) -> Result<(), String> {
         Array::Fixed(_) | Array::Bounded(_) | Array::Unbounded => {
             let items = split_list(raw)?;
             match array {
-                Array::Fixed(n) if items.len() != n => {
-                    return Err(format!("{} values for a fixed array of {n}", items.len()))
-                }
-                Array::Bounded(n) if items.len() > n => {
-                    return Err(format!("{} values for a sequence bounded by {n}", items.len()))
-                }
+                Array::Fixed(n) if items.len() != n => return Err(format!("{} values for a fixed array of {n}", items.len())),
+                Array::Bounded(n) if items.len() > n => return Err(format!("{} values for a sequence bounded by {n}", items.len())),
                 _ => {}
             }
             items.iter().try_for_each(|v| scalar_value(base, v).map(drop))
@@ -499,18 +490,12 @@ struct PackageSet {
 }
 
 fn read_package_dir(package: &str, dir: &Path) -> Result<Vec<MsgSpec>, BoxError> {
-    let mut files: Vec<PathBuf> = fs::read_dir(dir)?
-        .map(|e| e.map(|e| e.path()))
-        .collect::<Result<_, _>>()?;
+    let mut files: Vec<PathBuf> = fs::read_dir(dir)?.map(|e| e.map(|e| e.path())).collect::<Result<_, _>>()?;
     files.retain(|p| p.extension().is_some_and(|e| e == "msg"));
     files.sort();
     let mut out = Vec::new();
     for path in files {
-        let name = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .ok_or_else(|| format!("bad file name {}", path.display()))?
-            .to_string();
+        let name = path.file_stem().and_then(|s| s.to_str()).ok_or_else(|| format!("bad file name {}", path.display()))?.to_string();
         if !is_type_name(&name) {
             return Err(format!("{}: message names are CamelCase", path.display()).into());
         }
@@ -533,11 +518,8 @@ fn read_tree(root: &Path, module_root: &str) -> Result<Vec<PackageSet>, BoxError
         if !msg_dir.is_dir() {
             continue;
         }
-        let package = pkg_dir
-            .file_name()
-            .and_then(|s| s.to_str())
-            .ok_or_else(|| format!("bad package dir {}", pkg_dir.display()))?
-            .to_string();
+        let package =
+            pkg_dir.file_name().and_then(|s| s.to_str()).ok_or_else(|| format!("bad package dir {}", pkg_dir.display()))?.to_string();
         if !is_package_name(&package) {
             return Err(format!("{}: bad package name", pkg_dir.display()).into());
         }
@@ -553,10 +535,10 @@ fn read_tree(root: &Path, module_root: &str) -> Result<Vec<PackageSet>, BoxError
 
 fn rust_ident(name: &str) -> String {
     const KEYWORDS: &[&str] = &[
-        "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in",
-        "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "static", "struct", "super", "trait",
-        "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do",
-        "final", "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+        "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop",
+        "match", "mod", "move", "mut", "pub", "ref", "return", "static", "struct", "super", "trait", "true", "type", "unsafe", "use",
+        "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro", "override", "priv", "typeof",
+        "unsized", "virtual", "yield", "try", "gen",
     ];
     if KEYWORDS.contains(&name) {
         format!("r#{name}")
@@ -572,10 +554,7 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn msg_path(&self, package: &str, name: &str) -> Option<String> {
-        self.known
-            .iter()
-            .find(|(p, _, names)| *p == package && names.contains(name))
-            .map(|(_, path, _)| format!("{path}::{name}"))
+        self.known.iter().find(|(p, _, names)| *p == package && names.contains(name)).map(|(_, path, _)| format!("{path}::{name}"))
     }
     fn base_rust(&self, base: &Base) -> Option<String> {
         Some(match base {
@@ -613,7 +592,11 @@ fn gen_msg(out: &mut String, ctx: &Ctx, spec: &MsgSpec, indent: &str) -> Result<
 
     doc_attrs(out, indent, &spec.doc);
     let _ = writeln!(out, "{indent}#[doc = \"\"]");
-    let _ = writeln!(out, "{indent}#[doc = {:?}]", format!("ROS 2 type `{type_name}`, generated from `{}`.", spec.path.file_name().and_then(|s| s.to_str()).unwrap_or("")));
+    let _ = writeln!(
+        out,
+        "{indent}#[doc = {:?}]",
+        format!("ROS 2 type `{type_name}`, generated from `{}`.", spec.path.file_name().and_then(|s| s.to_str()).unwrap_or(""))
+    );
     let derives = if needs_manual_default { "Debug, Clone, PartialEq" } else { "Debug, Clone, PartialEq, Default" };
     let _ = writeln!(out, "{indent}#[derive({derives}, ::serde::Serialize, ::serde::Deserialize)]");
     let _ = writeln!(out, "{indent}pub struct {} {{", spec.name);
@@ -741,7 +724,8 @@ fn gen_msg(out: &mut String, ctx: &Ctx, spec: &MsgSpec, indent: &str) -> Result<
             let _ = writeln!(out, "{indent}}}\n");
             let _ = writeln!(out, "{indent}impl ::tendon_msgs::Headed for {} {{", spec.name);
             let _ = writeln!(out, "{indent}    fn header(&self) -> &::tendon_msgs::std_msgs::msg::Header {{ &self.header }}");
-            let _ = writeln!(out, "{indent}    fn header_mut(&mut self) -> &mut ::tendon_msgs::std_msgs::msg::Header {{ &mut self.header }}");
+            let _ =
+                writeln!(out, "{indent}    fn header_mut(&mut self) -> &mut ::tendon_msgs::std_msgs::msg::Header {{ &mut self.header }}");
             let _ = writeln!(out, "{indent}}}\n");
         }
     }

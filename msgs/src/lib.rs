@@ -56,9 +56,7 @@ impl Stamped for rosgraph_msgs::msg::Clock {
 }
 
 /// Implemented by every generated message type.
-pub trait RosMessage:
-    serde::Serialize + serde::de::DeserializeOwned + Clone + Default + std::fmt::Debug + Send + 'static
-{
+pub trait RosMessage: serde::Serialize + serde::de::DeserializeOwned + Clone + Default + std::fmt::Debug + Send + 'static {
     /// "pkg/msg/Type"
     const TYPE_NAME: &'static str;
     /// package and bare type name, e.g. ("tendon_msgs", "SeaState")
@@ -180,8 +178,8 @@ impl<'de> serde::Deserialize<'de> for WString {
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<WString, A::Error> {
                 let mut units: Vec<u16> = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(4096));
                 while let Some(wide) = seq.next_element::<u32>()? {
-                    let unit = u16::try_from(wide)
-                        .map_err(|_| serde::de::Error::custom(format!("wchar {wide:#x} is not a UTF-16 unit")))?;
+                    let unit =
+                        u16::try_from(wide).map_err(|_| serde::de::Error::custom(format!("wchar {wide:#x} is not a UTF-16 unit")))?;
                     units.push(unit);
                 }
                 String::from_utf16(&units).map(WString).map_err(serde::de::Error::custom)

@@ -169,8 +169,8 @@ fn big_fixed_arrays_have_no_length_prefix_and_keyword_fields_work() {
 
 #[test]
 fn check_bounds_reports_the_field_and_lengths() {
-    use test_msgs::msg::{BoundedSequences, MultiNested, Strings};
     use tendon_test_msgs::msg::Edge;
+    use test_msgs::msg::{BoundedSequences, MultiNested, Strings};
     let mut e = Edge { short_names: vec!["12345678".into(), "ok".into()], ..Default::default() };
     assert_eq!(e.check_bounds(), Ok(()));
     e.short_names[0].push('9');

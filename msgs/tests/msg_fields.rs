@@ -123,10 +123,10 @@ fn ros2msg_schema_appends_each_dependency_once() {
     let parts: Vec<&str> = schema.split(&sep).collect();
     let heads: Vec<&str> = parts[1..].iter().map(|p| p.lines().next().unwrap()).collect();
     // Depth first, each dependency's own dependencies right after it, each type once.
-    assert_eq!(
-        heads,
-        ["diagnostic_msgs/DiagnosticStatus", "diagnostic_msgs/KeyValue", "std_msgs/Header", "builtin_interfaces/Time"]
-    );
+    assert_eq!(heads, ["diagnostic_msgs/DiagnosticStatus", "diagnostic_msgs/KeyValue", "std_msgs/Header", "builtin_interfaces/Time"]);
     assert!(schema.starts_with(tendon_msgs::definition("diagnostic_msgs/DiagnosticArray").unwrap()));
-    assert_eq!(tendon_msgs::ros2msg_schema("builtin_interfaces/Time").unwrap(), tendon_msgs::definition("builtin_interfaces/Time").unwrap());
+    assert_eq!(
+        tendon_msgs::ros2msg_schema("builtin_interfaces/Time").unwrap(),
+        tendon_msgs::definition("builtin_interfaces/Time").unwrap()
+    );
 }

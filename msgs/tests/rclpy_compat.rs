@@ -217,10 +217,7 @@ fn rclpy_reads_our_bytes_and_writes_the_same_data() {
             bounded_sequence_of_wstrings: vec![WString::from("b")],
             ..Default::default()
         }),
-        case(test_msgs::msg::Builtins {
-            duration_value: Duration::from_nanos(-1),
-            time_value: Time::from_nanos(5_000_000_001),
-        }),
+        case(test_msgs::msg::Builtins { duration_value: Duration::from_nanos(-1), time_value: Time::from_nanos(5_000_000_001) }),
         case(test_msgs::msg::MultiNested {
             array_of_unbounded_sequences: [
                 test_msgs::msg::UnboundedSequences { int8_values: vec![1], ..Default::default() },
@@ -271,10 +268,7 @@ fn messages_built_by_rclpy_decode_to_the_msg_defaults() {
     assert_eq!((h.stamp.sec, h.stamp.nanosec, h.frame_id.as_str()), (7, 8, "odom"));
 
     let d: test_msgs::msg::Defaults = from_cdr(&replies[1]);
-    assert_eq!(
-        (d.bool_value, d.byte_value, d.char_value, d.float32_value, d.float64_value),
-        (true, 50, 100, 1.125, 1.125)
-    );
+    assert_eq!((d.bool_value, d.byte_value, d.char_value, d.float32_value, d.float64_value), (true, 50, 100, 1.125, 1.125));
     assert_eq!((d.int8_value, d.uint8_value, d.int16_value, d.uint16_value), (-50, 200, -1000, 2000));
     assert_eq!((d.int32_value, d.uint32_value, d.int64_value, d.uint64_value), (-30000, 60000, -40_000_000, 50_000_000));
 

@@ -1,23 +1,14 @@
 //! ns per AMASC plant step (one RK4 step at 1 ms; Full and Bench modes) and per eq. (11) F_eff.
 use criterion::{criterion_group, criterion_main, Criterion};
-use sim_plant::amasc::{
-    AmascInput, AmascParams, AmascPlant, AmascState, PlantMode, PulleyFit, PulleyGeometry,
-};
+use sim_plant::amasc::{AmascInput, AmascParams, AmascPlant, AmascState, PlantMode, PulleyFit, PulleyGeometry};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     for (name, mode) in [("full", PlantMode::Full), ("bench", PlantMode::Bench), ("leg_imposed", PlantMode::LegImposed)] {
-        let Ok(mut plant) = AmascPlant::new(AmascParams {
-            mode,
-            ..AmascParams::default()
-        }) else {
+        let Ok(mut plant) = AmascPlant::new(AmascParams { mode, ..AmascParams::default() }) else {
             return;
         };
-        let start = AmascState {
-            leg_angle_rad: 0.2,
-            pretension_m: 0.06,
-            ..AmascState::default()
-        };
+        let start = AmascState { leg_angle_rad: 0.2, pretension_m: 0.06, ..AmascState::default() };
         if plant.set_state(start).is_err() {
             return;
         }
@@ -42,10 +33,7 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
-    let fit = PulleyFit {
-        pulley: PulleyGeometry::TABLE_2,
-        coefficients: vec![0.0, 3000.0],
-    };
+    let fit = PulleyFit { pulley: PulleyGeometry::TABLE_2, coefficients: vec![0.0, 3000.0] };
     let mut k = 0u64;
     c.bench_function("amasc_f_eff_eq11", |b| {
         b.iter(|| {

@@ -6,20 +6,10 @@ use std::hint::black_box;
 fn bench(c: &mut Criterion) {
     let loads = [
         ("clamped", SeaLoad::Clamped),
-        (
-            "second_order",
-            SeaLoad::SecondOrder {
-                mass_kg: 2.0,
-                damping_n_s_per_m: 20.0,
-                stiffness_n_per_m: 5e3,
-            },
-        ),
+        ("second_order", SeaLoad::SecondOrder { mass_kg: 2.0, damping_n_s_per_m: 20.0, stiffness_n_per_m: 5e3 }),
     ];
     for (name, load) in loads {
-        let Ok(mut plant) = SeaPlant::new(SeaParams {
-            load,
-            ..SeaParams::default()
-        }) else {
+        let Ok(mut plant) = SeaPlant::new(SeaParams { load, ..SeaParams::default() }) else {
             return;
         };
         let mut k = 0u64;

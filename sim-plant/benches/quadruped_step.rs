@@ -31,9 +31,7 @@ fn bench(c: &mut Criterion) {
         return;
     };
     let hold = QuadrupedInput { joint_commands_rad: first, external_force_n: [0.0; 2] };
-    c.bench_function("quadruped_step_standing", |b| {
-        b.iter(|| black_box(standing.step(black_box(&hold)).is_ok()))
-    });
+    c.bench_function("quadruped_step_standing", |b| b.iter(|| black_box(standing.step(black_box(&hold)).is_ok())));
 
     // Real-time factor of the plant alone: 10 s of trot at 4 Hz, CPG included.
     let Ok(mut plant) = QuadrupedPlant::with_state(p, QuadrupedState::standing(&p, &first)) else {

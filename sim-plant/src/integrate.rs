@@ -15,12 +15,7 @@ use nalgebra::SVector;
 /// `f(t, x)` returns the derivative `dx/dt`. The arithmetic order is fixed so that two
 /// callers with the same inputs get bit-identical results.
 #[inline]
-pub fn rk4_step<const N: usize, F>(
-    mut f: F,
-    t_s: f64,
-    x: &SVector<f64, N>,
-    h_s: f64,
-) -> SVector<f64, N>
+pub fn rk4_step<const N: usize, F>(mut f: F, t_s: f64, x: &SVector<f64, N>, h_s: f64) -> SVector<f64, N>
 where
     F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
@@ -33,13 +28,7 @@ where
 }
 
 /// Integrate `n_steps` RK4 steps of size `h_s` from `(t0_s, x0)`; returns the final state.
-pub fn rk4_integrate<const N: usize, F>(
-    mut f: F,
-    t0_s: f64,
-    x0: &SVector<f64, N>,
-    h_s: f64,
-    n_steps: usize,
-) -> SVector<f64, N>
+pub fn rk4_integrate<const N: usize, F>(mut f: F, t0_s: f64, x0: &SVector<f64, N>, h_s: f64, n_steps: usize) -> SVector<f64, N>
 where
     F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
@@ -66,13 +55,7 @@ mod tests {
     #[test]
     fn rk4_is_exact_for_cubic_in_time() {
         // x' = 3t² → x = t³; RK4 integrates polynomials of degree ≤ 3 in t exactly.
-        let x = rk4_integrate(
-            |t, _: &Vector1<f64>| Vector1::new(3.0 * t * t),
-            0.0,
-            &Vector1::new(0.0),
-            0.25,
-            8,
-        );
+        let x = rk4_integrate(|t, _: &Vector1<f64>| Vector1::new(3.0 * t * t), 0.0, &Vector1::new(0.0), 0.25, 8);
         assert!((x[0] - 8.0).abs() < 1e-12, "x(2) = {}", x[0]);
     }
 }

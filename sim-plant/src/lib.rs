@@ -12,7 +12,4 @@ pub mod sea;
 pub mod virtual_leg;
 
 pub use integrate::{rk4_integrate, rk4_step};
-pub use sea::{
-    CableCourse, SeaEffects, SeaError, SeaLoad, SeaParams, SeaParamsError, SeaPlant, SeaPlantState,
-    SpringSet, SpringStiffness,
-};
+pub use sea::{CableCourse, SeaEffects, SeaError, SeaLoad, SeaParams, SeaParamsError, SeaPlant, SeaPlantState, SpringSet, SpringStiffness};

@@ -32,14 +32,7 @@ pub struct DeParams {
 
 impl Default for DeParams {
     fn default() -> Self {
-        Self {
-            population: 15,
-            differential_weight: 0.7,
-            crossover_rate: 0.7,
-            max_generations: 100,
-            tolerance: 1e-9,
-            seed: 1,
-        }
+        Self { population: 15, differential_weight: 0.7, crossover_rate: 0.7, max_generations: 100, tolerance: 1e-9, seed: 1 }
     }
 }
 
@@ -87,34 +80,19 @@ where
         }
     }
     if params.population < 4 {
-        return Err(DeError::BadSetting {
-            name: "population",
-            value: params.population as f64,
-        });
+        return Err(DeError::BadSetting { name: "population", value: params.population as f64 });
     }
     if !(params.differential_weight > 0.0 && params.differential_weight <= 2.0) {
-        return Err(DeError::BadSetting {
-            name: "differential_weight",
-            value: params.differential_weight,
-        });
+        return Err(DeError::BadSetting { name: "differential_weight", value: params.differential_weight });
     }
     if !(0.0..=1.0).contains(&params.crossover_rate) {
-        return Err(DeError::BadSetting {
-            name: "crossover_rate",
-            value: params.crossover_rate,
-        });
+        return Err(DeError::BadSetting { name: "crossover_rate", value: params.crossover_rate });
     }
     if params.max_generations == 0 {
-        return Err(DeError::BadSetting {
-            name: "max_generations",
-            value: 0.0,
-        });
+        return Err(DeError::BadSetting { name: "max_generations", value: 0.0 });
     }
     if params.tolerance.is_nan() || params.tolerance < 0.0 {
-        return Err(DeError::BadSetting {
-            name: "tolerance",
-            value: params.tolerance,
-        });
+        return Err(DeError::BadSetting { name: "tolerance", value: params.tolerance });
     }
     let dim = bounds.len();
     let np = params.population;
@@ -156,8 +134,7 @@ where
     let mut generations = 0;
     let mut trial = vec![0.0; dim];
     while generations < params.max_generations {
-        let spread = costs.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-            - costs.iter().cloned().fold(f64::INFINITY, f64::min);
+        let spread = costs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - costs.iter().cloned().fold(f64::INFINITY, f64::min);
         if spread.is_finite() && spread <= params.tolerance {
             break;
         }
@@ -192,13 +169,7 @@ where
         history.push(costs[best_of(&costs)]);
     }
     let b = best_of(&costs);
-    Ok(DeResult {
-        best: pop[b].clone(),
-        best_cost: costs[b],
-        generations,
-        evaluations,
-        history,
-    })
+    Ok(DeResult { best: pop[b].clone(), best_cost: costs[b], generations, evaluations, history })
 }
 
 /// Reflects `v` into [lo, hi] (then clamps, for mutants far outside).
@@ -220,18 +191,10 @@ mod tests {
     #[test]
     fn finds_rosenbrock_minimum_and_is_deterministic() {
         let rosen = |x: &[f64]| 100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2);
-        let p = DeParams {
-            population: 20,
-            max_generations: 300,
-            ..DeParams::default()
-        };
+        let p = DeParams { population: 20, max_generations: 300, ..DeParams::default() };
         let bounds = [(-2.0, 2.0), (-1.0, 3.0)];
-        let Ok(a) = minimize(rosen, &bounds, &p) else {
-            panic!("valid setup refused")
-        };
-        let Ok(b) = minimize(rosen, &bounds, &p) else {
-            panic!("valid setup refused")
-        };
+        let Ok(a) = minimize(rosen, &bounds, &p) else { panic!("valid setup refused") };
+        let Ok(b) = minimize(rosen, &bounds, &p) else { panic!("valid setup refused") };
         assert_eq!(a, b);
         assert!((a.best[0] - 1.0).abs() < 1e-3 && (a.best[1] - 1.0).abs() < 2e-3, "{:?}", a.best);
         // Best cost never increases (greedy selection).
@@ -240,19 +203,9 @@ mod tests {
 
     #[test]
     fn refuses_bad_setups_and_survives_nan_costs() {
-        assert_eq!(
-            minimize(|_| 0.0, &[], &DeParams::default()),
-            Err(DeError::NoDimensions)
-        );
-        assert!(matches!(
-            minimize(|_| 0.0, &[(1.0, 1.0)], &DeParams::default()),
-            Err(DeError::BadBounds { index: 0, .. })
-        ));
-        let r = minimize(
-            |x| if x[0] < 0.5 { f64::NAN } else { (x[0] - 0.7).powi(2) },
-            &[(0.0, 1.0)],
-            &DeParams::default(),
-        );
+        assert_eq!(minimize(|_| 0.0, &[], &DeParams::default()), Err(DeError::NoDimensions));
+        assert!(matches!(minimize(|_| 0.0, &[(1.0, 1.0)], &DeParams::default()), Err(DeError::BadBounds { index: 0, .. })));
+        let r = minimize(|x| if x[0] < 0.5 { f64::NAN } else { (x[0] - 0.7).powi(2) }, &[(0.0, 1.0)], &DeParams::default());
         assert!(matches!(r, Ok(ref res) if (res.best[0] - 0.7).abs() < 1e-3));
     }
 }

@@ -254,15 +254,9 @@ pub struct CableCourse {
 
 impl CableCourse {
     /// The standard course of §4.3: 90° over a 0.8 m radius.
-    pub const STANDARD: CableCourse = CableCourse {
-        bend_angle_rad: std::f64::consts::FRAC_PI_2,
-        bend_radius_m: 0.8,
-    };
+    pub const STANDARD: CableCourse = CableCourse { bend_angle_rad: std::f64::consts::FRAC_PI_2, bend_radius_m: 0.8 };
     /// The excessive course of §4.3.2 / Table 3: 180° over a 0.4 m radius.
-    pub const EXCESSIVE: CableCourse = CableCourse {
-        bend_angle_rad: std::f64::consts::PI,
-        bend_radius_m: 0.4,
-    };
+    pub const EXCESSIVE: CableCourse = CableCourse { bend_angle_rad: std::f64::consts::PI, bend_radius_m: 0.4 };
 }
 
 impl Default for SeaEffects {
@@ -308,18 +302,12 @@ impl SeaEffects {
 
     /// The same effects with the motor power limited to `p_max_w` (e.g. [`JOINT_POWER_LIMIT_W`]).
     pub fn with_power_limit(self, p_max_w: f64) -> Self {
-        SeaEffects {
-            motor_power_limit_w: p_max_w,
-            ..self
-        }
+        SeaEffects { motor_power_limit_w: p_max_w, ..self }
     }
 
     /// The same effects with the first-order current loop of time constant `tau_s`.
     pub fn with_current_loop(self, tau_s: f64) -> Self {
-        SeaEffects {
-            current_loop_time_constant_s: tau_s,
-            ..self
-        }
+        SeaEffects { current_loop_time_constant_s: tau_s, ..self }
     }
 
     /// e^{μθ} − 1 (0 when the capstan term is off).
@@ -485,10 +473,7 @@ fn non_negative(name: &'static str, value: f64) -> Result<(), SeaParamsError> {
 impl SeaParams {
     /// Defaults with another Table 1 spring set.
     pub fn with_spring(spring: SpringSet) -> Self {
-        SeaParams {
-            spring_stiffness_n_per_m: SpringStiffness::Set(spring),
-            ..SeaParams::default()
-        }
+        SeaParams { spring_stiffness_n_per_m: SpringStiffness::Set(spring), ..SeaParams::default() }
     }
 
     /// Check every field: finite, masses/stiffnesses/gains/limits > 0, dampings ≥ 0.
@@ -499,12 +484,7 @@ impl SeaParams {
         non_negative("damping_n_s_per_m", self.damping_n_s_per_m)?;
         positive("motor_gain_n_per_v", self.motor_gain_n_per_v)?;
         positive("motor_force_limit_n", self.motor_force_limit_n)?;
-        if let SeaLoad::SecondOrder {
-            mass_kg,
-            damping_n_s_per_m,
-            stiffness_n_per_m,
-        } = self.load
-        {
+        if let SeaLoad::SecondOrder { mass_kg, damping_n_s_per_m, stiffness_n_per_m } = self.load {
             positive("load.mass_kg", mass_kg)?;
             non_negative("load.damping_n_s_per_m", damping_n_s_per_m)?;
             non_negative("load.stiffness_n_per_m", stiffness_n_per_m)?;
@@ -512,35 +492,20 @@ impl SeaParams {
         let e = &self.effects;
         non_negative("effects.coulomb_friction_n", e.coulomb_friction_n)?;
         non_negative("effects.cable_bend_angle_rad", e.cable_bend_angle_rad)?;
-        non_negative(
-            "effects.cable_friction_coefficient",
-            e.cable_friction_coefficient,
-        )?;
+        non_negative("effects.cable_friction_coefficient", e.cable_friction_coefficient)?;
         non_negative("effects.cable_pretension_n", e.cable_pretension_n)?;
         finite("effects.static_friction_ratio", e.static_friction_ratio)?;
         if e.static_friction_ratio < 1.0 {
-            return Err(SeaParamsError::BelowOne {
-                name: "effects.static_friction_ratio",
-                value: e.static_friction_ratio,
-            });
+            return Err(SeaParamsError::BelowOne { name: "effects.static_friction_ratio", value: e.static_friction_ratio });
         }
         if e.friction_on() {
-            positive(
-                "effects.coulomb_velocity_scale_m_per_s",
-                e.coulomb_velocity_scale_m_per_s,
-            )?;
+            positive("effects.coulomb_velocity_scale_m_per_s", e.coulomb_velocity_scale_m_per_s)?;
             if e.static_friction_ratio > 1.0 {
-                positive(
-                    "effects.stribeck_velocity_m_per_s",
-                    e.stribeck_velocity_m_per_s,
-                )?;
+                positive("effects.stribeck_velocity_m_per_s", e.stribeck_velocity_m_per_s)?;
             }
         }
         non_negative("effects.motor_power_limit_w", e.motor_power_limit_w)?;
-        non_negative(
-            "effects.current_loop_time_constant_s",
-            e.current_loop_time_constant_s,
-        )?;
+        non_negative("effects.current_loop_time_constant_s", e.current_loop_time_constant_s)?;
         Ok(())
     }
 
@@ -667,21 +632,9 @@ fn rhs(p: &SeaParams, c_tot: f64, f_cmd: f64, x: &X) -> X {
         SeaLoad::Clamped => X::from([v1, a1, 0.0, 0.0, f_m * v1, motor_diss, 0.0]),
         // x3' is constant over the step, so x3 = x3(t_k) + x3' τ exactly under RK4.
         SeaLoad::Imposed => X::from([v1, a1, v3, 0.0, f_m * v1 - fa * v3, motor_diss, 0.0]),
-        SeaLoad::SecondOrder {
-            mass_kg,
-            damping_n_s_per_m,
-            stiffness_n_per_m,
-        } => {
+        SeaLoad::SecondOrder { mass_kg, damping_n_s_per_m, stiffness_n_per_m } => {
             let a3 = (fa - damping_n_s_per_m * v3 - stiffness_n_per_m * x3) / mass_kg;
-            X::from([
-                v1,
-                a1,
-                v3,
-                a3,
-                f_m * v1,
-                motor_diss + damping_n_s_per_m * v3 * v3,
-                0.0,
-            ])
+            X::from([v1, a1, v3, a3, f_m * v1, motor_diss + damping_n_s_per_m * v3 * v3, 0.0])
         }
     };
     dx[6] = df_m;
@@ -692,15 +645,7 @@ impl SeaPlant {
     /// A plant at rest (all positions and velocities 0, t = 0) after validating `params`.
     pub fn new(params: SeaParams) -> Result<Self, SeaError> {
         params.validate()?;
-        Ok(SeaPlant {
-            c_tot: params.c_tot(),
-            c_s: params.c_s(),
-            params,
-            x: X::zeros(),
-            motor_force_n: 0.0,
-            f_cmd_n: 0.0,
-            t_s: 0.0,
-        })
+        Ok(SeaPlant { c_tot: params.c_tot(), c_s: params.c_s(), params, x: X::zeros(), motor_force_n: 0.0, f_cmd_n: 0.0, t_s: 0.0 })
     }
 
     /// The parameters the plant runs with.
@@ -755,12 +700,7 @@ impl SeaPlant {
     /// [`SeaPlantState::motor_force_n`].
     /// `imposed` = (x3, x3') at the step start for the `Imposed` load, ignored otherwise.
     /// On any error the state is unchanged.
-    pub fn step(
-        &mut self,
-        u_v: f64,
-        imposed: Option<(f64, f64)>,
-        dt_s: f64,
-    ) -> Result<(), SeaError> {
+    pub fn step(&mut self, u_v: f64, imposed: Option<(f64, f64)>, dt_s: f64) -> Result<(), SeaError> {
         if !u_v.is_finite() {
             return Err(SeaError::NonFiniteCommand { u_v });
         }
@@ -780,10 +720,7 @@ impl SeaPlant {
         if let SeaLoad::Imposed = self.params.load {
             let (x3, v3) = imposed.ok_or(SeaError::MissingImposedMotion)?;
             if !(x3.is_finite() && v3.is_finite()) {
-                return Err(SeaError::NonFiniteImposedMotion {
-                    x3_m: x3,
-                    v3_m_per_s: v3,
-                });
+                return Err(SeaError::NonFiniteImposedMotion { x3_m: x3, v3_m_per_s: v3 });
             }
             // A jump of x3 between steps is work done by the outside on the spring at once.
             let c = self.c_tot;
@@ -800,10 +737,7 @@ impl SeaPlant {
         let (p, c_tot) = (&self.params, self.c_tot);
         let x1 = rk4_step(|_, x| rhs(p, c_tot, f_cmd, x), self.t_s, &x0, dt_s);
         if !x1.iter().all(|v| v.is_finite()) {
-            return Err(SeaError::Diverged {
-                t_s: self.t_s,
-                dt_s,
-            });
+            return Err(SeaError::Diverged { t_s: self.t_s, dt_s });
         }
         self.x = x1;
         self.motor_force_n = applied_motor_force(&self.params, &x1);
@@ -818,12 +752,7 @@ impl SeaPlant {
         let (x1, v1, x3, v3) = (self.x[0], self.x[1], self.x[2], self.x[3]);
         let dx = x1 - x3;
         let mut e = 0.5 * self.params.mass_kg * v1 * v1 + 0.5 * self.c_tot * dx * dx;
-        if let SeaLoad::SecondOrder {
-            mass_kg,
-            stiffness_n_per_m,
-            ..
-        } = self.params.load
-        {
+        if let SeaLoad::SecondOrder { mass_kg, stiffness_n_per_m, .. } = self.params.load {
             e += 0.5 * mass_kg * v3 * v3 + 0.5 * stiffness_n_per_m * x3 * x3;
         }
         e
@@ -851,11 +780,7 @@ mod tests {
         for s in SpringSet::ALL {
             let k = s.stiffness_n_per_m() * DISK_RADIUS_M * DISK_RADIUS_M;
             let rel = k / s.angular_stiffness_n_m_per_rad() - 1.0;
-            assert!(
-                rel.abs() < 0.005,
-                "{s:?}: c_s r² = {k} vs Table 1 {}",
-                s.angular_stiffness_n_m_per_rad()
-            );
+            assert!(rel.abs() < 0.005, "{s:?}: c_s r² = {k} vs Table 1 {}", s.angular_stiffness_n_m_per_rad());
         }
     }
 
@@ -870,98 +795,45 @@ mod tests {
 
     #[test]
     fn validate_rejects_bad_numbers_with_the_value() {
-        let p = SeaParams {
-            mass_kg: -1.0,
-            ..SeaParams::default()
-        };
-        assert_eq!(
-            p.validate(),
-            Err(SeaParamsError::NotPositive {
-                name: "mass_kg",
-                value: -1.0
-            })
-        );
-        let p = SeaParams {
-            damping_n_s_per_m: -3.0,
-            ..SeaParams::default()
-        };
-        assert_eq!(
-            p.validate(),
-            Err(SeaParamsError::Negative {
-                name: "damping_n_s_per_m",
-                value: -3.0
-            })
-        );
-        let p = SeaParams {
-            cable_stiffness_n_per_m: f64::INFINITY,
-            ..SeaParams::default()
-        };
-        assert!(matches!(
-            p.validate(),
-            Err(SeaParamsError::NonFinite { .. })
-        ));
-        let p = SeaParams {
-            spring_stiffness_n_per_m: SpringStiffness::NPerM(0.0),
-            ..SeaParams::default()
-        };
-        assert!(matches!(
-            p.validate(),
-            Err(SeaParamsError::NotPositive {
-                name: "spring_stiffness_n_per_m",
-                ..
-            })
-        ));
+        let p = SeaParams { mass_kg: -1.0, ..SeaParams::default() };
+        assert_eq!(p.validate(), Err(SeaParamsError::NotPositive { name: "mass_kg", value: -1.0 }));
+        let p = SeaParams { damping_n_s_per_m: -3.0, ..SeaParams::default() };
+        assert_eq!(p.validate(), Err(SeaParamsError::Negative { name: "damping_n_s_per_m", value: -3.0 }));
+        let p = SeaParams { cable_stiffness_n_per_m: f64::INFINITY, ..SeaParams::default() };
+        assert!(matches!(p.validate(), Err(SeaParamsError::NonFinite { .. })));
+        let p = SeaParams { spring_stiffness_n_per_m: SpringStiffness::NPerM(0.0), ..SeaParams::default() };
+        assert!(matches!(p.validate(), Err(SeaParamsError::NotPositive { name: "spring_stiffness_n_per_m", .. })));
         assert_eq!(SeaParams::default().validate(), Ok(()));
     }
 
     #[test]
     fn non_finite_command_is_rejected_and_state_untouched() {
         let mut plant = SeaPlant::new(SeaParams::default()).unwrap_or_else(|e| panic!("{e}"));
-        plant
-            .step(1.0, None, 1e-3)
-            .unwrap_or_else(|e| panic!("{e}"));
+        plant.step(1.0, None, 1e-3).unwrap_or_else(|e| panic!("{e}"));
         let before = plant.state();
         for u in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            assert!(matches!(
-                plant.step(u, None, 1e-3),
-                Err(SeaError::NonFiniteCommand { .. })
-            ));
+            assert!(matches!(plant.step(u, None, 1e-3), Err(SeaError::NonFiniteCommand { .. })));
             assert_eq!(plant.state(), before);
         }
     }
 
     #[test]
     fn imposed_load_requires_motion() {
-        let p = SeaParams {
-            load: SeaLoad::Imposed,
-            ..SeaParams::default()
-        };
+        let p = SeaParams { load: SeaLoad::Imposed, ..SeaParams::default() };
         let mut plant = SeaPlant::new(p).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(
-            plant.step(0.0, None, 1e-3),
-            Err(SeaError::MissingImposedMotion)
-        );
-        plant
-            .step(0.0, Some((0.01, 0.1)), 1e-3)
-            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(plant.step(0.0, None, 1e-3), Err(SeaError::MissingImposedMotion));
+        plant.step(0.0, Some((0.01, 0.1)), 1e-3).unwrap_or_else(|e| panic!("{e}"));
         let s = plant.state();
-        assert!(
-            (s.x3_m - 0.0101).abs() < 1e-15 && s.v3_m_per_s == 0.1,
-            "{s:?}"
-        );
+        assert!((s.x3_m - 0.0101).abs() < 1e-15 && s.v3_m_per_s == 0.1, "{s:?}");
     }
 
     #[test]
     fn config_picks_spring_by_name_or_number() {
-        let p: SeaParams = serde_json::from_str(r#"{"spring_stiffness_n_per_m": "low"}"#)
-            .unwrap_or_else(|e| panic!("{e}"));
+        let p: SeaParams = serde_json::from_str(r#"{"spring_stiffness_n_per_m": "low"}"#).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(p.c_s(), 178.2e3);
         let p: SeaParams = serde_json::from_str(r#"{"spring_stiffness_n_per_m": 50000.0, "load": {"kind": "second_order", "mass_kg": 2.0, "damping_n_s_per_m": 1.0, "stiffness_n_per_m": 0.0}}"#)
             .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(p.c_s(), 50e3);
-        assert!(
-            serde_json::from_str::<SeaParams>(r#"{"mass": 3.0}"#).is_err(),
-            "unknown field accepted"
-        );
+        assert!(serde_json::from_str::<SeaParams>(r#"{"mass": 3.0}"#).is_err(), "unknown field accepted");
     }
 }

@@ -2,33 +2,18 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use proptest::prelude::*;
-use sim_plant::amasc::{
-    AmascError, AmascInput, AmascParams, AmascPlant, AmascState, PlantMode, ThreeTermFit,
-};
+use sim_plant::amasc::{AmascError, AmascInput, AmascParams, AmascPlant, AmascState, PlantMode, ThreeTermFit};
 
 fn undamped() -> AmascParams {
-    AmascParams {
-        motor_damping_n_m_s_per_rad: 0.0,
-        leg_damping_n_m_s_per_rad: 0.0,
-        ..AmascParams::default()
-    }
+    AmascParams { motor_damping_n_m_s_per_rad: 0.0, leg_damping_n_m_s_per_rad: 0.0, ..AmascParams::default() }
 }
 
 /// Energy drift over 10 s of free oscillation, Full mode, B1 = B2 = 0, no effects.
 fn energy_drift(params: AmascParams, dt_s: f64, x3_m: f64, leg_angle_rad: f64) -> (f64, f64) {
     let mut plant = AmascPlant::new(params).unwrap();
-    plant
-        .set_state(AmascState {
-            leg_angle_rad,
-            pretension_m: x3_m,
-            ..AmascState::default()
-        })
-        .unwrap();
+    plant.set_state(AmascState { leg_angle_rad, pretension_m: x3_m, ..AmascState::default() }).unwrap();
     let e0 = plant.energy_j();
-    let input = AmascInput {
-        pretension_command_m: x3_m,
-        ..AmascInput::default()
-    };
+    let input = AmascInput { pretension_command_m: x3_m, ..AmascInput::default() };
     let steps = (10.0 / dt_s).round() as usize;
     let mut worst: f64 = 0.0;
     for _ in 0..steps {
@@ -42,9 +27,7 @@ fn energy_drift(params: AmascParams, dt_s: f64, x3_m: f64, leg_angle_rad: f64) -
 fn energy_is_conserved_to_1e6_over_10_s_without_damping() {
     // dt = 1 ms: the fastest mode is ≈ 10 rad/s (M1 = 59.6 kg, M2 = 8.5 kg, K_eff ≈ 770 N/m), ω dt = 0.01.
     let (e0, drift) = energy_drift(undamped(), 1e-3, 0.06, 0.2);
-    println!(
-        "bench springs: E0 = {e0:.6} J, max relative drift over 10 s = {drift:.3e} (dt = 1 ms)"
-    );
+    println!("bench springs: E0 = {e0:.6} J, max relative drift over 10 s = {drift:.3e} (dt = 1 ms)");
     assert!(e0 > 0.1, "initial deflection must store energy: {e0}");
     assert!(drift < 1e-6, "relative energy drift {drift}");
     // Running springs (10×, ω ≈ 32 rad/s): still 1e-6 at dt = 1 ms.
@@ -61,10 +44,7 @@ fn energy_drift_shows_rk4_order() {
     // RK4: halving dt cuts the drift by ~2⁴ (a check that the test above can fail for a bad integrator).
     let (_, d1) = energy_drift(undamped(), 8e-3, 0.06, 0.2);
     let (_, d2) = energy_drift(undamped(), 4e-3, 0.06, 0.2);
-    println!(
-        "drift dt=8ms {d1:.3e}, dt=4ms {d2:.3e}, ratio {:.1}",
-        d1 / d2
-    );
+    println!("drift dt=8ms {d1:.3e}, dt=4ms {d2:.3e}, ratio {:.1}", d1 / d2);
     assert!(d1 / d2 > 10.0, "ratio {}", d1 / d2);
 }
 
@@ -73,23 +53,13 @@ fn damping_removes_energy_at_the_viscous_rate() {
     // With B1, B2 on, dE/dt = −B1 ω1² − B2 ω2² exactly; compare over 2 s.
     let p = AmascParams::default();
     let mut plant = AmascPlant::new(p).unwrap();
-    plant
-        .set_state(AmascState {
-            leg_angle_rad: 0.2,
-            pretension_m: 0.06,
-            ..AmascState::default()
-        })
-        .unwrap();
-    let input = AmascInput {
-        pretension_command_m: 0.06,
-        ..AmascInput::default()
-    };
+    plant.set_state(AmascState { leg_angle_rad: 0.2, pretension_m: 0.06, ..AmascState::default() }).unwrap();
+    let input = AmascInput { pretension_command_m: 0.06, ..AmascInput::default() };
     let dt = 1e-3;
     let e0 = plant.energy_j();
     let mut dissipated = 0.0;
     let power = |s: &AmascState| {
-        p.motor_damping_n_m_s_per_rad * s.motor_velocity_rad_per_s.powi(2)
-            + p.leg_damping_n_m_s_per_rad * s.leg_velocity_rad_per_s.powi(2)
+        p.motor_damping_n_m_s_per_rad * s.motor_velocity_rad_per_s.powi(2) + p.leg_damping_n_m_s_per_rad * s.leg_velocity_rad_per_s.powi(2)
     };
     for _ in 0..2000 {
         let before = power(plant.state());
@@ -103,18 +73,10 @@ fn damping_removes_energy_at_the_viscous_rate() {
 
 /// Steady-state amplitude ratio |x2| / |x1| at `freq_hz`, Bench mode, x1 amplitude 1 mm.
 fn bench_gain(x3_m: f64, freq_hz: f64) -> f64 {
-    let params = AmascParams {
-        mode: PlantMode::Bench,
-        ..AmascParams::default()
-    };
+    let params = AmascParams { mode: PlantMode::Bench, ..AmascParams::default() };
     let (r1, r2) = (params.motor_radius_m, params.leg_radius_m);
     let mut plant = AmascPlant::new(params).unwrap();
-    plant
-        .set_state(AmascState {
-            pretension_m: x3_m,
-            ..AmascState::default()
-        })
-        .unwrap();
+    plant.set_state(AmascState { pretension_m: x3_m, ..AmascState::default() }).unwrap();
     let w = std::f64::consts::TAU * freq_hz;
     let amp_rad = 0.001 / r1;
     let dt = 1e-3;
@@ -161,18 +123,10 @@ fn bench_leg_resonance_is_sqrt_keff_over_m2() {
         let zeta = b / (2.0 * (k * m2).sqrt());
         let f_peak_lin = fn_hz * (1.0 - 2.0 * zeta * zeta).sqrt();
         // sweep 0.80 … 1.10 f_n in 2% steps, parabolic interpolation around the maximum
-        let fs: Vec<f64> = (0..16)
-            .map(|i| fn_hz * (0.80 + 0.02 * f64::from(i)))
-            .collect();
+        let fs: Vec<f64> = (0..16).map(|i| fn_hz * (0.80 + 0.02 * f64::from(i))).collect();
         let gains: Vec<f64> = fs.iter().map(|&f| bench_gain(x3, f)).collect();
-        let (imax, _) = gains
-            .iter()
-            .enumerate()
-            .fold((0, 0.0), |a, (i, &g)| if g > a.1 { (i, g) } else { a });
-        assert!(
-            imax > 0 && imax < fs.len() - 1,
-            "peak at the sweep edge: {gains:?}"
-        );
+        let (imax, _) = gains.iter().enumerate().fold((0, 0.0), |a, (i, &g)| if g > a.1 { (i, g) } else { a });
+        assert!(imax > 0 && imax < fs.len() - 1, "peak at the sweep edge: {gains:?}");
         let (g0, g1, g2) = (gains[imax - 1], gains[imax], gains[imax + 1]);
         let shift = 0.5 * (g0 - g2) / (g0 - 2.0 * g1 + g2);
         let f_peak = fs[imax] + shift * (fs[1] - fs[0]);
@@ -184,20 +138,11 @@ fn bench_leg_resonance_is_sqrt_keff_over_m2() {
             100.0 * err_n,
             100.0 * err_lin
         );
-        assert!(
-            x3 < 0.07 || err_n < 0.05,
-            "peak {f_peak} Hz vs sqrt(K_eff/M2) {fn_hz} Hz"
-        );
-        assert!(
-            err_lin < 0.01,
-            "peak {f_peak} Hz vs linear damped peak {f_peak_lin} Hz"
-        );
+        assert!(x3 < 0.07 || err_n < 0.05, "peak {f_peak} Hz vs sqrt(K_eff/M2) {fn_hz} Hz");
+        assert!(err_lin < 0.01, "peak {f_peak} Hz vs linear damped peak {f_peak_lin} Hz");
         // peak gain of the linear model, 1 / (2ζ sqrt(1−ζ²))
         let g_lin = 1.0 / (2.0 * zeta * (1.0 - zeta * zeta).sqrt());
-        assert!(
-            (g1 - g_lin).abs() / g_lin < 0.03,
-            "peak gain {g1} vs {g_lin}"
-        );
+        assert!((g1 - g_lin).abs() / g_lin < 0.03, "peak gain {g1} vs {g_lin}");
     }
 }
 
@@ -207,22 +152,9 @@ fn linear_mode_matches_full_mode_for_small_deflections() {
     // tangent stiffness of the pulley law at that x3 (the default 3-term fit is a secant over ±6 cm
     // and is ~10% stiffer at x3 = 0.09 m, so it is not used here).
     let run = |mode| {
-        let mut plant = AmascPlant::new(AmascParams {
-            mode,
-            ..AmascParams::default()
-        })
-        .unwrap();
-        plant
-            .set_state(AmascState {
-                leg_angle_rad: 0.01,
-                pretension_m: 0.09,
-                ..AmascState::default()
-            })
-            .unwrap();
-        let input = AmascInput {
-            pretension_command_m: 0.09,
-            ..AmascInput::default()
-        };
+        let mut plant = AmascPlant::new(AmascParams { mode, ..AmascParams::default() }).unwrap();
+        plant.set_state(AmascState { leg_angle_rad: 0.01, pretension_m: 0.09, ..AmascState::default() }).unwrap();
+        let input = AmascInput { pretension_command_m: 0.09, ..AmascInput::default() };
         let mut peak: f64 = 0.0;
         let mut trace = vec![];
         for _ in 0..1500 {
@@ -233,20 +165,10 @@ fn linear_mode_matches_full_mode_for_small_deflections() {
         (trace, peak)
     };
     let (full, _) = run(PlantMode::Full);
-    let k = AmascParams::default()
-        .cable_spring()
-        .k_eff_n_per_m(0.09, 0.0);
-    let k_eff = ThreeTermFit {
-        a0_n_per_m: k,
-        a1_n_per_m2: 0.0,
-        a2_n_per_m3: 0.0,
-    };
+    let k = AmascParams::default().cable_spring().k_eff_n_per_m(0.09, 0.0);
+    let k_eff = ThreeTermFit { a0_n_per_m: k, a1_n_per_m2: 0.0, a2_n_per_m3: 0.0 };
     let (lin, peak) = run(PlantMode::Linear { k_eff });
-    let worst = full
-        .iter()
-        .zip(&lin)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let worst = full.iter().zip(&lin).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("max |θ2 full − θ2 linear| = {worst:.2e} rad over 1.5 s (peak {peak:.3} rad)");
     assert!(worst < 0.05 * peak, "{worst}");
 }
@@ -292,17 +214,8 @@ proptest! {
 /// on the way down, N.
 fn load_cell_loop_width_n(params: AmascParams, x3_m: f64) -> f64 {
     let (r1, r2) = (params.motor_radius_m, params.leg_radius_m);
-    let mut plant = AmascPlant::new(AmascParams {
-        mode: PlantMode::Bench,
-        ..params
-    })
-    .unwrap();
-    plant
-        .set_state(AmascState {
-            pretension_m: x3_m,
-            ..AmascState::default()
-        })
-        .unwrap();
+    let mut plant = AmascPlant::new(AmascParams { mode: PlantMode::Bench, ..params }).unwrap();
+    plant.set_state(AmascState { pretension_m: x3_m, ..AmascState::default() }).unwrap();
     // load cell: 1e5 N/m at x2, critically damped against M2 = 8.5 kg
     let k_rot = 1.0e5 * r2 * r2;
     let c_rot = 2.0 * (1.0e5 * plant.params().leg_mass_kg()).sqrt() * r2 * r2;
@@ -368,25 +281,12 @@ fn pretension_friction_gives_the_fig11_loop_width() {
 /// motor feels `+r1 F_eff`; energy flows only through the imposed leg.
 #[test]
 fn leg_imposed_mode_moves_the_leg_as_commanded() {
-    let params = AmascParams {
-        mode: PlantMode::LegImposed,
-        ..AmascParams::default()
-    };
+    let params = AmascParams { mode: PlantMode::LegImposed, ..AmascParams::default() };
     let mut plant = AmascPlant::new(params).unwrap();
-    plant
-        .set_state(AmascState {
-            pretension_m: 0.08,
-            ..AmascState::default()
-        })
-        .unwrap();
+    plant.set_state(AmascState { pretension_m: 0.08, ..AmascState::default() }).unwrap();
     let dt = 2e-4;
     let (th, w) = (0.05, 0.3);
-    let input = AmascInput {
-        leg_angle_rad: th,
-        leg_velocity_rad_per_s: w,
-        pretension_command_m: 0.08,
-        ..AmascInput::default()
-    };
+    let input = AmascInput { leg_angle_rad: th, leg_velocity_rad_per_s: w, pretension_command_m: 0.08, ..AmascInput::default() };
     plant.step(&input, dt).unwrap();
     let s = *plant.state();
     assert!((s.leg_angle_rad - (th + w * dt)).abs() < 1e-15, "{}", s.leg_angle_rad);

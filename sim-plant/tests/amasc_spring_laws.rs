@@ -74,10 +74,7 @@ fn quadratic_law_breaks_4_k_x3_dx_once_slack() {
 
 #[test]
 fn pulley_force_derivative_matches_finite_difference_over_the_range() {
-    let s = CableSpring {
-        cubic_n_per_m3: 3.0e4,
-        ..bench()
-    };
+    let s = CableSpring { cubic_n_per_m3: 3.0e4, ..bench() };
     let zmax = PulleyGeometry::TABLE_2.max_cable_extension_m();
     let mut worst: f64 = 0.0;
     for i in 1..100 {

@@ -2,15 +2,10 @@
 #![allow(clippy::unwrap_used)]
 
 use sim_plant::amasc::AmascParams;
-use sim_plant::hopper::{
-    HopperInput, HopperParams, HopperPlant, HopperState, KneeModel, Terrain, TerrainSegment,
-};
+use sim_plant::hopper::{HopperInput, HopperParams, HopperPlant, HopperState, KneeModel, Terrain, TerrainSegment};
 
 fn ideal_params() -> HopperParams {
-    HopperParams {
-        knee: KneeModel::Ideal,
-        ..HopperParams::default()
-    }
+    HopperParams { knee: KneeModel::Ideal, ..HopperParams::default() }
 }
 
 fn balance_error(plant: &HopperPlant, e0: f64) -> f64 {
@@ -24,10 +19,7 @@ fn balance_error(plant: &HopperPlant, e0: f64) -> f64 {
 fn touchdown_time_is_located_by_bisection() {
     for dt in [1e-3, 1e-4] {
         let mut plant = HopperPlant::new(ideal_params()).unwrap();
-        let input = HopperInput {
-            ideal_stiffness_n_per_m: 1.0e4,
-            ..HopperInput::default()
-        };
+        let input = HopperInput { ideal_stiffness_n_per_m: 1.0e4, ..HopperInput::default() };
         let mut t_td = None;
         for _ in 0..(0.3 / dt) as usize {
             let before = plant.state().touchdowns;
@@ -61,22 +53,10 @@ fn energy_balance_closes() {
     for (name, knee, seg) in [
         ("ideal/rigid", KneeModel::Ideal, TerrainSegment::RIGID),
         ("ideal/soft", KneeModel::Ideal, TerrainSegment::SOFT),
-        (
-            "amasc/rigid",
-            KneeModel::Amasc(AmascParams::running()),
-            TerrainSegment::RIGID,
-        ),
-        (
-            "amasc/soft",
-            KneeModel::Amasc(AmascParams::running()),
-            TerrainSegment::SOFT,
-        ),
+        ("amasc/rigid", KneeModel::Amasc(AmascParams::running()), TerrainSegment::RIGID),
+        ("amasc/soft", KneeModel::Amasc(AmascParams::running()), TerrainSegment::SOFT),
     ] {
-        let params = HopperParams {
-            knee,
-            terrain: Terrain::uniform(seg),
-            ..HopperParams::default()
-        };
+        let params = HopperParams { knee, terrain: Terrain::uniform(seg), ..HopperParams::default() };
         let mut plant = HopperPlant::new(params).unwrap();
         let e0 = plant.energy().total_j();
         let dt = 1e-4;
@@ -115,20 +95,12 @@ fn stance_duration_matches_series_spring() {
     let params = HopperParams {
         knee: KneeModel::Ideal,
         leg_damping_n_s_per_m: 0.0,
-        terrain: Terrain::uniform(TerrainSegment {
-            damping_n_s_per_m: 0.0,
-            ..TerrainSegment::SOFT
-        }),
+        terrain: Terrain::uniform(TerrainSegment { damping_n_s_per_m: 0.0, ..TerrainSegment::SOFT }),
         ..HopperParams::default()
     };
     let mut plant = HopperPlant::new(params.clone()).unwrap();
-    plant
-        .set_state(HopperState::dropped(&params, 0.05, 0.0))
-        .unwrap();
-    let input = HopperInput {
-        ideal_stiffness_n_per_m: 1.0e4,
-        ..HopperInput::default()
-    };
+    plant.set_state(HopperState::dropped(&params, 0.05, 0.0)).unwrap();
+    let input = HopperInput { ideal_stiffness_n_per_m: 1.0e4, ..HopperInput::default() };
     let dt = 1e-4;
     let (mut t_td, mut t_lo) = (None, None);
     for _ in 0..10_000 {
@@ -157,16 +129,9 @@ fn stance_duration_matches_series_spring() {
 fn bad_input_leaves_state_untouched() {
     let mut plant = HopperPlant::new(HopperParams::default()).unwrap();
     let before = *plant.state();
-    let bad = HopperInput {
-        hip_torque_n_m: f64::NAN,
-        pretension_command_m: 0.08,
-        ..HopperInput::default()
-    };
+    let bad = HopperInput { hip_torque_n_m: f64::NAN, pretension_command_m: 0.08, ..HopperInput::default() };
     assert!(plant.step(&bad, 1e-4).is_err());
-    let far = HopperInput {
-        pretension_command_m: 0.5,
-        ..HopperInput::default()
-    };
+    let far = HopperInput { pretension_command_m: 0.5, ..HopperInput::default() };
     assert!(plant.step(&far, 1e-4).is_err());
     assert!(plant.step(&HopperInput::default(), -1.0).is_err());
     assert_eq!(*plant.state(), before);

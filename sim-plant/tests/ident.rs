@@ -33,16 +33,7 @@ fn run(p: SeaParams, ms: &Multisine, periods: usize) -> (Vec<f64>, Vec<f64>) {
 fn identify(p: SeaParams, rms_v: f64) -> (FitReport, f64, f64) {
     let ms = multisine(&MultisineSpec::band_0p1_to_20_hz(rms_v)).unwrap();
     let (u, y) = run(p, &ms, 4);
-    let frf = frf_h1(
-        &u,
-        &y,
-        FS,
-        ms.samples.len(),
-        0,
-        Window::Rectangular,
-        Some(&ms.excited_bins),
-    )
-    .unwrap();
+    let frf = frf_h1(&u, &y, FS, ms.samples.len(), 0, Window::Rectangular, Some(&ms.excited_bins)).unwrap();
     let fit = fit_second_order_frf(&frf, 0.0, 0.5 / FS).unwrap();
     let yh = simulate_second_order(&fit.model, &u, 1.0 / FS);
     let skip = ms.samples.len();
@@ -53,10 +44,7 @@ fn identify(p: SeaParams, rms_v: f64) -> (FitReport, f64, f64) {
 
 #[test]
 fn multisine_is_crest_optimised_and_excites_the_band() {
-    for spec in [
-        MultisineSpec::band_0p1_to_20_hz(1.0),
-        MultisineSpec::band_0p1_to_30_hz(1.0),
-    ] {
+    for spec in [MultisineSpec::band_0p1_to_20_hz(1.0), MultisineSpec::band_0p1_to_30_hz(1.0)] {
         let ms = multisine(&spec).unwrap();
         let f = ms.frequencies_hz();
         let rms = (ms.samples.iter().map(|v| v * v).sum::<f64>() / ms.samples.len() as f64).sqrt();
@@ -119,16 +107,10 @@ fn fitted_eigenfrequency_within_2_percent_of_model_and_rises_with_spring_stiffne
 #[test]
 fn stick_friction_raises_fitted_damping_at_small_amplitude_and_with_180_degree_course() {
     let mut z90 = Vec::new();
-    for (name, eff) in [
-        ("90°/0.8 m", SeaEffects::bowden_standard_course()),
-        ("180°/0.4 m", SeaEffects::bowden_excessive_course()),
-    ] {
+    for (name, eff) in [("90°/0.8 m", SeaEffects::bowden_standard_course()), ("180°/0.4 m", SeaEffects::bowden_excessive_course())] {
         let mut zs = Vec::new();
         for rms in [1.0, 1.5, 2.0] {
-            let p = SeaParams {
-                effects: eff,
-                ..SeaParams::default()
-            };
+            let p = SeaParams { effects: eff, ..SeaParams::default() };
             let (fit, vaf, coh) = identify(p, rms);
             eprintln!(
                 "{name}, RMS u {rms}: K̂_H {:.2} N/V, ω̂_e {:.1} rad/s, ζ̂ {:.3}, VAF {:.1} %, min γ² {:.3}",
@@ -136,10 +118,7 @@ fn stick_friction_raises_fitted_damping_at_small_amplitude_and_with_180_degree_c
             );
             zs.push(fit.model.damping_ratio);
         }
-        assert!(
-            zs[0] > zs[1] && zs[1] > zs[2],
-            "{name}: ζ̂ not falling with amplitude: {zs:?}"
-        );
+        assert!(zs[0] > zs[1] && zs[1] > zs[2], "{name}: ζ̂ not falling with amplitude: {zs:?}");
         if z90.is_empty() {
             z90 = zs;
         } else {
@@ -158,16 +137,9 @@ fn vaf_and_fidelity_follow_eqs_5_and_6() {
     // Perfect sine: fidelity 100 % whatever its gain/phase/offset.
     assert!((fidelity_percent(&t, &y, 2.0).unwrap() - 100.0).abs() < 1e-9);
     // Add a 3rd harmonic of amplitude 0.3: var ratio = 0.045/4.5 → fidelity 99 %.
-    let yd: Vec<f64> = t
-        .iter()
-        .zip(&y)
-        .map(|(&t, &v)| v + 0.3 * (3.0 * w * t).sin())
-        .collect();
+    let yd: Vec<f64> = t.iter().zip(&y).map(|(&t, &v)| v + 0.3 * (3.0 * w * t).sin()).collect();
     let fid = fidelity_percent(&t, &yd, 2.0).unwrap();
-    assert!(
-        (fid - (1.0 - 0.045 / (4.5 + 0.045)) * 100.0).abs() < 1e-6,
-        "{fid}"
-    );
+    assert!((fid - (1.0 - 0.045 / (4.5 + 0.045)) * 100.0).abs() < 1e-6, "{fid}");
     // VAF of y against 0.5·y: var(0.5 y)/var(y) = 0.25 → 75 %.
     let half: Vec<f64> = y.iter().map(|v| 0.5 * v).collect();
     assert!((vaf_percent(&y, &half).unwrap() - 75.0).abs() < 1e-9);
@@ -176,23 +148,11 @@ fn vaf_and_fidelity_follow_eqs_5_and_6() {
 
 #[test]
 fn time_domain_fit_recovers_the_model_from_its_own_output() {
-    let truth = SecondOrderModel {
-        gain: 60.0,
-        eigenfrequency_rad_per_s: 54.4,
-        damping_ratio: 0.45,
-    };
-    let ms = multisine(&MultisineSpec {
-        period_s: 4.0,
-        ..MultisineSpec::band_0p1_to_20_hz(1.0)
-    })
-    .unwrap();
+    let truth = SecondOrderModel { gain: 60.0, eigenfrequency_rad_per_s: 54.4, damping_ratio: 0.45 };
+    let ms = multisine(&MultisineSpec { period_s: 4.0, ..MultisineSpec::band_0p1_to_20_hz(1.0) }).unwrap();
     let u: Vec<f64> = (0..8000).map(|k| ms.at(k)).collect();
     let y = simulate_second_order(&truth, &u, 1e-3);
-    let start = SecondOrderModel {
-        gain: 40.0,
-        eigenfrequency_rad_per_s: 40.0,
-        damping_ratio: 0.8,
-    };
+    let start = SecondOrderModel { gain: 40.0, eigenfrequency_rad_per_s: 40.0, damping_ratio: 0.8 };
     let fit = fit_second_order_time(&u, &y, 1e-3, start, 0).unwrap();
     eprintln!("time fit: {fit:?}");
     assert!((fit.model.eigenfrequency_rad_per_s / 54.4 - 1.0).abs() < 1e-4);
@@ -211,30 +171,10 @@ fn coherence_flags_noisy_lines_and_the_fit_survives_noise() {
     let (u, y) = run(p, &ms, 7);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     // Sum of 12 uniforms − 6: unit-variance, near-Gaussian, no extra dependency.
-    let y: Vec<f64> = y
-        .iter()
-        .map(|v| v + 5.0 * ((0..12).map(|_| rng.gen::<f64>()).sum::<f64>() - 6.0))
-        .collect();
-    let frf = frf_h1(
-        &u,
-        &y,
-        FS,
-        ms.samples.len(),
-        0,
-        Window::Rectangular,
-        Some(&ms.excited_bins),
-    )
-    .unwrap();
-    let lo: f64 = frf
-        .iter()
-        .filter(|q| q.frequency_hz < 5.0)
-        .map(|q| q.coherence)
-        .fold(1.0, f64::min);
-    let hi: f64 = frf
-        .iter()
-        .filter(|q| q.frequency_hz > 25.0)
-        .map(|q| q.coherence)
-        .fold(1.0, f64::min);
+    let y: Vec<f64> = y.iter().map(|v| v + 5.0 * ((0..12).map(|_| rng.gen::<f64>()).sum::<f64>() - 6.0)).collect();
+    let frf = frf_h1(&u, &y, FS, ms.samples.len(), 0, Window::Rectangular, Some(&ms.excited_bins)).unwrap();
+    let lo: f64 = frf.iter().filter(|q| q.frequency_hz < 5.0).map(|q| q.coherence).fold(1.0, f64::min);
+    let hi: f64 = frf.iter().filter(|q| q.frequency_hz > 25.0).map(|q| q.coherence).fold(1.0, f64::min);
     let fit = fit_second_order_frf(&frf, 0.8, 0.5 / FS).unwrap();
     let rel = fit.model.eigenfrequency_rad_per_s / p.eigenfrequency_rad_per_s() - 1.0;
     eprintln!(
@@ -245,9 +185,6 @@ fn coherence_flags_noisy_lines_and_the_fit_survives_noise() {
         100.0 * rel,
         fit.model.damping_ratio
     );
-    assert!(
-        hi < lo && hi < 0.99,
-        "coherence does not see the noise: {hi}"
-    );
+    assert!(hi < lo && hi < 0.99, "coherence does not see the noise: {hi}");
     assert!(rel.abs() < 0.02);
 }

@@ -23,9 +23,7 @@ fn run(variant: LegVariant, gait: Gait, f: f64) -> (RunMetrics, f64) {
     // As the plant node starts: settle 0.5 s on the stance pose.
     let knee = if gait == Gait::Pronk { -0.5 } else { 0.0 };
     let init = [0.1, 0.1, -0.1, -0.1, knee, knee, knee, knee];
-    let Ok(mut plant) = QuadrupedPlant::settled(QuadrupedParams::with_variant(variant), &init, 0.5) else {
-        panic!("plant refused")
-    };
+    let Ok(mut plant) = QuadrupedPlant::settled(QuadrupedParams::with_variant(variant), &init, 0.5) else { panic!("plant refused") };
     let mut input = QuadrupedInput { joint_commands_rad: init, external_force_n: [0.0; 2] };
     let sample = |p: &QuadrupedPlant| {
         let s = p.state();

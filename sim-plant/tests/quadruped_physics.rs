@@ -47,12 +47,9 @@ fn passive(variant: LegVariant) -> QuadrupedParams {
 fn passive_drop_conserves_energy() {
     // Semi-implicit Euler is symplectic for the smooth parts; the error comes from the contact
     // and joint-limit switches and shrinks with the step (first order).
-    for (variant, dt, bound) in [
-        (LegVariant::S1, 1e-4, 0.02),
-        (LegVariant::S2, 1e-4, 0.02),
-        (LegVariant::S3, 1e-4, 0.02),
-        (LegVariant::S1, 2.5e-5, 0.005),
-    ] {
+    for (variant, dt, bound) in
+        [(LegVariant::S1, 1e-4, 0.02), (LegVariant::S2, 1e-4, 0.02), (LegVariant::S3, 1e-4, 0.02), (LegVariant::S1, 2.5e-5, 0.005)]
+    {
         let mut p = passive(variant);
         p.time_step_s = dt;
         let cmd = [0.0, 0.0, 0.0, 0.0, -0.5, -0.5, -0.5, -0.5];
@@ -107,10 +104,7 @@ fn standing_sag_matches_the_series_spring() {
         let expected_defl = f * r / p.springs.series_stiffness_nm_per_rad;
         for i in 0..4 {
             let defl = s.crank_rad[i] - s.knee_input_rad[i];
-            assert!(
-                (defl - expected_defl).abs() <= 0.03 * expected_defl,
-                "{variant:?} leg {i}: {defl} vs {expected_defl}"
-            );
+            assert!((defl - expected_defl).abs() <= 0.03 * expected_defl, "{variant:?} leg {i}: {defl} vs {expected_defl}");
             assert!((s.foot_force_n[i][1] - f).abs() <= 0.01 * f);
         }
         let z_expected = p.leg.leg_length_m(s.crank_rad[0]) - f / p.contact.normal_stiffness_n_per_m;

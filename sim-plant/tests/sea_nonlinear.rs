@@ -2,10 +2,7 @@
 //! regularised Stribeck stiction, motor power saturation and the current-loop lag.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use sim_plant::sea::{
-    BOWDEN_FRICTION_COEFFICIENT, BOWDEN_PRETENSION_N, CURRENT_LOOP_TIME_CONSTANT_S,
-    JOINT_POWER_LIMIT_W,
-};
+use sim_plant::sea::{BOWDEN_FRICTION_COEFFICIENT, BOWDEN_PRETENSION_N, CURRENT_LOOP_TIME_CONSTANT_S, JOINT_POWER_LIMIT_W};
 use sim_plant::{CableCourse, SeaEffects, SeaError, SeaLoad, SeaParams, SeaParamsError, SeaPlant};
 
 const DT: f64 = 2e-4;
@@ -43,27 +40,16 @@ fn capstan_friction_grows_with_bend_angle_and_tension() {
 fn stiction_exceeds_coulomb_at_low_speed_and_decays_to_it() {
     let e = SeaEffects::bowden_standard_course();
     let fc = e.coulomb_level_n(0.0);
-    let peak = (1..2000)
-        .map(|k| e.friction_force_n(k as f64 * 1e-5, 0.0))
-        .fold(0.0, f64::max);
+    let peak = (1..2000).map(|k| e.friction_force_n(k as f64 * 1e-5, 0.0)).fold(0.0, f64::max);
     let fast = e.friction_force_n(10.0 * e.stribeck_velocity_m_per_s, 0.0);
-    eprintln!(
-        "F_C = {fc:.2} N, peak F_f = {peak:.2} N ({:.2} F_C), F_f(10 v_s) = {fast:.3} N",
-        peak / fc
-    );
+    eprintln!("F_C = {fc:.2} N, peak F_f = {peak:.2} N ({:.2} F_C), F_f(10 v_s) = {fast:.3} N", peak / fc);
     assert!(peak > 1.2 * fc && peak < 1.3 * fc, "peak {peak}");
     assert!((fast / fc - 1.0).abs() < 1e-3);
-    assert_eq!(
-        e.friction_force_n(-0.003, 0.0),
-        -e.friction_force_n(0.003, 0.0)
-    );
+    assert_eq!(e.friction_force_n(-0.003, 0.0), -e.friction_force_n(0.003, 0.0));
 }
 
 fn step_response(effects: SeaEffects, f_n: f64, t_end: f64) -> Vec<f64> {
-    let p = SeaParams {
-        effects,
-        ..SeaParams::default()
-    };
+    let p = SeaParams { effects, ..SeaParams::default() };
     let mut pl = SeaPlant::new(p).unwrap();
     let u = f_n / p.motor_gain_n_per_v;
     let n = (t_end / DT).round() as usize;
@@ -105,11 +91,7 @@ fn motor_power_never_exceeds_the_limit_and_binds() {
     let run = |effects: SeaEffects| {
         let p = SeaParams {
             effects,
-            load: SeaLoad::SecondOrder {
-                mass_kg: 2.0,
-                damping_n_s_per_m: 5.0,
-                stiffness_n_per_m: 0.0,
-            },
+            load: SeaLoad::SecondOrder { mass_kg: 2.0, damping_n_s_per_m: 5.0, stiffness_n_per_m: 0.0 },
             ..SeaParams::default()
         };
         let mut pl = SeaPlant::new(p).unwrap();
@@ -136,10 +118,7 @@ fn motor_power_never_exceeds_the_limit_and_binds() {
 #[test]
 fn current_loop_lag_is_first_order_with_its_time_constant() {
     let tau = CURRENT_LOOP_TIME_CONSTANT_S;
-    let p = SeaParams {
-        effects: SeaEffects::default().with_current_loop(tau),
-        ..SeaParams::default()
-    };
+    let p = SeaParams { effects: SeaEffects::default().with_current_loop(tau), ..SeaParams::default() };
     let mut pl = SeaPlant::new(p).unwrap();
     let h = tau / 50.0;
     let mut at_tau = 0.0;
@@ -158,10 +137,7 @@ fn current_loop_lag_is_first_order_with_its_time_constant() {
     let mut pure = SeaPlant::new(SeaParams::default()).unwrap();
     pure.step(5.0, None, h).unwrap();
     assert_eq!(pure.state().motor_force_n, cmd);
-    assert!(matches!(
-        pl.step(1.0, None, 3.0 * tau),
-        Err(SeaError::CurrentLoopTooFastForStep { .. })
-    ));
+    assert!(matches!(pl.step(1.0, None, 3.0 * tau), Err(SeaError::CurrentLoopTooFastForStep { .. })));
 }
 
 /// E(T) − E(0) = W_in − D with every effect on (friction, stiction, power limit, lag),
@@ -170,35 +146,20 @@ fn current_loop_lag_is_first_order_with_its_time_constant() {
 fn energy_balance_holds_with_every_effect_on() {
     for effects in [
         SeaEffects::bowden_standard_course(),
-        SeaEffects::bowden_excessive_course()
-            .with_power_limit(JOINT_POWER_LIMIT_W)
-            .with_current_loop(CURRENT_LOOP_TIME_CONSTANT_S),
+        SeaEffects::bowden_excessive_course().with_power_limit(JOINT_POWER_LIMIT_W).with_current_loop(CURRENT_LOOP_TIME_CONSTANT_S),
     ] {
-        let p = SeaParams {
-            effects,
-            load: SeaLoad::Imposed,
-            ..SeaParams::default()
-        };
+        let p = SeaParams { effects, load: SeaLoad::Imposed, ..SeaParams::default() };
         let mut pl = SeaPlant::new(p).unwrap();
         let e0 = pl.energy_j();
         let w = 2.0 * std::f64::consts::PI * 3.0;
         for k in 0..10_000 {
             let t = k as f64 * DT;
             let u = 3.0 * (2.0 * std::f64::consts::PI * 5.0 * t).sin();
-            pl.step(
-                u,
-                Some((0.004 * (w * t).sin(), 0.004 * w * (w * t).cos())),
-                DT,
-            )
-            .unwrap();
+            pl.step(u, Some((0.004 * (w * t).sin(), 0.004 * w * (w * t).cos())), DT).unwrap();
         }
         let lhs = pl.energy_j() - e0;
         let rhs = pl.input_work_j() - pl.dissipated_energy_j();
-        eprintln!(
-            "ΔE {lhs:.6} J, W − D {rhs:.6} J (W {:.3}, D {:.3})",
-            pl.input_work_j(),
-            pl.dissipated_energy_j()
-        );
+        eprintln!("ΔE {lhs:.6} J, W − D {rhs:.6} J (W {:.3}, D {:.3})", pl.input_work_j(), pl.dissipated_energy_j());
         assert!((lhs - rhs).abs() < 1e-6 * pl.dissipated_energy_j().max(1.0));
         assert!(pl.dissipated_energy_j() > 0.0);
     }
@@ -206,47 +167,20 @@ fn energy_balance_holds_with_every_effect_on() {
 
 #[test]
 fn effects_config_defaults_missing_fields_and_rejects_bad_ones() {
-    let p: SeaParams = serde_json::from_str(
-        r#"{"effects": {"cable_bend_angle_rad": 3.14159, "static_friction_ratio": 1.5}}"#,
-    )
-    .unwrap();
+    let p: SeaParams = serde_json::from_str(r#"{"effects": {"cable_bend_angle_rad": 3.14159, "static_friction_ratio": 1.5}}"#).unwrap();
     assert_eq!(p.effects.cable_pretension_n, BOWDEN_PRETENSION_N);
     assert_eq!(p.effects.motor_power_limit_w, 0.0);
     assert!(p.validate().is_ok());
     assert!(serde_json::from_str::<SeaParams>(r#"{"effects": {"capstan": 1.0}}"#).is_err());
-    let bad = SeaParams {
-        effects: SeaEffects {
-            static_friction_ratio: 0.5,
-            ..SeaEffects::default()
-        },
-        ..SeaParams::default()
-    };
-    assert_eq!(
-        bad.validate(),
-        Err(SeaParamsError::BelowOne {
-            name: "effects.static_friction_ratio",
-            value: 0.5
-        })
-    );
-    let bad = SeaParams {
-        effects: SeaEffects::default().with_power_limit(-1.0),
-        ..SeaParams::default()
-    };
-    assert!(matches!(
-        bad.validate(),
-        Err(SeaParamsError::Negative { .. })
-    ));
+    let bad = SeaParams { effects: SeaEffects { static_friction_ratio: 0.5, ..SeaEffects::default() }, ..SeaParams::default() };
+    assert_eq!(bad.validate(), Err(SeaParamsError::BelowOne { name: "effects.static_friction_ratio", value: 0.5 }));
+    let bad = SeaParams { effects: SeaEffects::default().with_power_limit(-1.0), ..SeaParams::default() };
+    assert!(matches!(bad.validate(), Err(SeaParamsError::Negative { .. })));
     // A stiff friction level is refused per step at the current load, not silently run.
-    let p = SeaParams {
-        effects: SeaEffects::bowden_excessive_course(),
-        ..SeaParams::default()
-    };
+    let p = SeaParams { effects: SeaEffects::bowden_excessive_course(), ..SeaParams::default() };
     let mut pl = SeaPlant::new(p).unwrap();
     let max = p.max_friction_step_s();
-    assert!(matches!(
-        pl.step(0.0, None, 1.01 * max),
-        Err(SeaError::FrictionTooStiffForStep { .. })
-    ));
+    assert!(matches!(pl.step(0.0, None, 1.01 * max), Err(SeaError::FrictionTooStiffForStep { .. })));
 }
 
 proptest::proptest! {

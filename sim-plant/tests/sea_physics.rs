@@ -10,10 +10,7 @@ fn plant(p: SeaParams) -> SeaPlant {
 
 fn displaced(p: SeaParams, x1_m: f64) -> SeaPlant {
     let mut pl = plant(p);
-    pl.set_state(SeaPlantState {
-        x1_m,
-        ..SeaPlantState::default()
-    });
+    pl.set_state(SeaPlantState { x1_m, ..SeaPlantState::default() });
     pl
 }
 
@@ -23,10 +20,7 @@ fn displaced(p: SeaParams, x1_m: f64) -> SeaPlant {
 fn clamped_free_response_frequency_equals_sqrt_ctot_over_m_for_each_spring() {
     let dt = 2e-4;
     for s in SpringSet::ALL {
-        let p = SeaParams {
-            damping_n_s_per_m: 0.0,
-            ..SeaParams::with_spring(s)
-        };
+        let p = SeaParams { damping_n_s_per_m: 0.0, ..SeaParams::with_spring(s) };
         let w = p.eigenfrequency_rad_per_s();
         let mut pl = displaced(p, 1e-3);
         let n = ((40.0 * 2.0 * std::f64::consts::PI / w) / dt).ceil() as usize + 10;
@@ -41,11 +35,7 @@ fn clamped_free_response_frequency_equals_sqrt_ctot_over_m_for_each_spring() {
             }
             prev = x;
         }
-        assert!(
-            crossings.len() >= 80,
-            "{s:?}: only {} crossings",
-            crossings.len()
-        );
+        assert!(crossings.len() >= 80, "{s:?}: only {} crossings", crossings.len());
         let (first, last) = (crossings[0], crossings[crossings.len() - 1]);
         let periods = (crossings.len() - 1) as f64 / 2.0;
         let f_meas = periods / (last - first);
@@ -59,10 +49,7 @@ fn clamped_free_response_frequency_equals_sqrt_ctot_over_m_for_each_spring() {
             f_meas,
             s.table2_model_eigenfrequency_rad_per_s()
         );
-        assert!(
-            (f_meas / f_model - 1.0).abs() < 0.01,
-            "{s:?}: {f_meas} Hz vs {f_model} Hz"
-        );
+        assert!((f_meas / f_model - 1.0).abs() < 0.01, "{s:?}: {f_meas} Hz vs {f_model} Hz");
     }
 }
 
@@ -71,10 +58,7 @@ fn clamped_free_response_frequency_equals_sqrt_ctot_over_m_for_each_spring() {
 fn undamped_energy_is_conserved_over_10_s() {
     let dt = 2e-4;
     for s in SpringSet::ALL {
-        let p = SeaParams {
-            damping_n_s_per_m: 0.0,
-            ..SeaParams::with_spring(s)
-        };
+        let p = SeaParams { damping_n_s_per_m: 0.0, ..SeaParams::with_spring(s) };
         let mut pl = displaced(p, 2e-3);
         let e0 = pl.energy_j();
         let mut worst: f64 = 0.0;
@@ -108,10 +92,7 @@ fn damped_energy_loss_equals_integral_of_d_v_squared() {
     let rel = (lost / diss - 1.0).abs();
     let rel_own = (lost / pl.dissipated_energy_j() - 1.0).abs();
     eprintln!("energy lost {lost:.6e} J, ∫dv²dt trapezoid {diss:.6e} J (rel {rel:.1e}), plant account rel {rel_own:.1e}");
-    assert!(
-        lost > 0.99 * e0,
-        "2 s at ζ = 0.45 should dissipate nearly all: lost {lost} of {e0}"
-    );
+    assert!(lost > 0.99 * e0, "2 s at ζ = 0.45 should dissipate nearly all: lost {lost} of {e0}");
     assert!(rel < 1e-4, "trapezoid balance off by {rel}");
     assert!(rel_own < 1e-6, "plant account off by {rel_own}");
 }
@@ -123,32 +104,16 @@ fn energy_balance_holds_for_every_load_and_friction() {
     let cases = [
         (
             "clamped+friction",
-            SeaParams {
-                effects: SeaEffects {
-                    coulomb_friction_n: 15.0,
-                    ..SeaEffects::default()
-                },
-                ..SeaParams::default()
-            },
+            SeaParams { effects: SeaEffects { coulomb_friction_n: 15.0, ..SeaEffects::default() }, ..SeaParams::default() },
         ),
         (
             "second_order",
             SeaParams {
-                load: SeaLoad::SecondOrder {
-                    mass_kg: 3.0,
-                    damping_n_s_per_m: 30.0,
-                    stiffness_n_per_m: 8e3,
-                },
+                load: SeaLoad::SecondOrder { mass_kg: 3.0, damping_n_s_per_m: 30.0, stiffness_n_per_m: 8e3 },
                 ..SeaParams::default()
             },
         ),
-        (
-            "imposed",
-            SeaParams {
-                load: SeaLoad::Imposed,
-                ..SeaParams::default()
-            },
-        ),
+        ("imposed", SeaParams { load: SeaLoad::Imposed, ..SeaParams::default() }),
     ];
     for (name, p) in cases {
         let mut pl = plant(p);
@@ -160,17 +125,12 @@ fn energy_balance_holds_for_every_load_and_friction() {
             let w = 2.0 * std::f64::consts::PI * 1.5;
             let imposed = Some((0.01 * (w * t).sin(), 0.01 * w * (w * t).cos()));
             pl.step(u, imposed, dt).unwrap();
-            scale = scale
-                .max(pl.input_work_j().abs())
-                .max(pl.dissipated_energy_j());
+            scale = scale.max(pl.input_work_j().abs()).max(pl.dissipated_energy_j());
         }
         let residual = pl.energy_j() - e0 - (pl.input_work_j() - pl.dissipated_energy_j());
         eprintln!("{name}: residual {residual:.2e} J of scale {scale:.3e} J");
         assert!(scale > 1e-3, "{name}: trivial run");
-        assert!(
-            residual.abs() < 1e-6 * scale,
-            "{name}: residual {residual} J"
-        );
+        assert!(residual.abs() < 1e-6 * scale, "{name}: residual {residual} J");
     }
 }
 
@@ -199,10 +159,7 @@ fn rk4_convergence_order_is_four_against_closed_form() {
     for w in errs.windows(2) {
         let ratio = w[0].1 / w[1].1;
         let order = ratio.log2();
-        eprintln!(
-            "dt {:.1e} → {:.1e}: err {:.3e} → {:.3e}, ratio {ratio:.2}, order {order:.3}",
-            w[0].0, w[1].0, w[0].1, w[1].1
-        );
+        eprintln!("dt {:.1e} → {:.1e}: err {:.3e} → {:.3e}, ratio {ratio:.2}, order {order:.3}", w[0].0, w[1].0, w[0].1, w[1].1);
         assert!((order - 4.0).abs() < 0.15, "observed order {order}");
     }
 }
@@ -218,10 +175,7 @@ fn constant_command_settles_at_dc_gain() {
     let s = pl.state();
     assert!((s.force_n - 120.0).abs() < 1e-6, "F_a = {}", s.force_n);
     assert!((s.spring_deflection_m - 120.0 / p.c_s()).abs() < 1e-10);
-    assert!(
-        (s.x1_m - s.x2_m - 120.0 / p.cable_stiffness_n_per_m).abs() < 1e-12,
-        "cable stretch"
-    );
+    assert!((s.x1_m - s.x2_m - 120.0 / p.cable_stiffness_n_per_m).abs() < 1e-12, "cable stretch");
 }
 
 #[test]

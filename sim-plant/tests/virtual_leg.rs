@@ -16,12 +16,7 @@ fn x_d_for(p: &VirtualLegParams, k: f64) -> (f64, f64, f64) {
     let t_des = g.desired_torque_n_m(a, k);
     let (mut lo, mut hi) = (0.0, g.actuator_stroke_m);
     let h = |x: f64| g.sea_torque_n_m(&p.vseu, a, x).unwrap() - t_des;
-    assert!(
-        h(lo).signum() != h(hi).signum(),
-        "K {k}: T_sea − T_des {} .. {}",
-        h(lo),
-        h(hi)
-    );
+    assert!(h(lo).signum() != h(hi).signum(), "K {k}: T_sea − T_des {} .. {}", h(lo), h(hi));
     for _ in 0..80 {
         let m = 0.5 * (lo + hi);
         if h(m).signum() == h(lo).signum() {
@@ -78,15 +73,10 @@ fn knee_torques_equal_the_virtual_work_of_the_forces() {
     let h = 1e-6;
     for a in [15.0, 30.0, 45.0, 60.0].map(deg) {
         let xd = 0.025;
-        let dxl =
-            (g.vseu_length_m(a + h, xd).unwrap() - g.vseu_length_m(a - h, xd).unwrap()) / (2.0 * h);
+        let dxl = (g.vseu_length_m(a + h, xd).unwrap() - g.vseu_length_m(a - h, xd).unwrap()) / (2.0 * h);
         let xl = g.vseu_length_m(a, xd).unwrap();
         let t = g.sea_torque_n_m(&v, a, xd).unwrap();
-        assert!(
-            (t - v.force_n(xl) * -dxl).abs() < 1e-6 * t.abs().max(1.0),
-            "{t} vs {}",
-            v.force_n(xl) * -dxl
-        );
+        assert!((t - v.force_n(xl) * -dxl).abs() < 1e-6 * t.abs().max(1.0), "{t} vs {}", v.force_n(xl) * -dxl);
         let dl = (g.leg_length_m(a + h) - g.leg_length_m(a - h)) / (2.0 * h);
         let f = 300.0;
         assert!((f * g.shank_m * (0.5 * a).sin() - f * -dl).abs() < 1e-6);

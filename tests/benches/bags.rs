@@ -40,7 +40,13 @@ fn record_once(ns: &Netns, dir: &TestDir, tag: &str, topics: usize, hz: f64, sec
     let bag_s = bag.display().to_string();
     let mut rec = spawn(ns, dir, "bag_recorder", &format!("{tag}_rec"), &["--regex", "/blast/.*", "-o", &bag_s])?;
     let (t, r, d) = (topics.to_string(), hz.to_string(), secs.to_string());
-    let mut bl = spawn(ns, dir, "tendon_blaster", &format!("{tag}_bl"), &["--topics", &t, "--rate-hz", &r, "--duration-s", &d, "--settle-s", "1.0", "--depth", "1000"])?;
+    let mut bl = spawn(
+        ns,
+        dir,
+        "tendon_blaster",
+        &format!("{tag}_bl"),
+        &["--topics", &t, "--rate-hz", &r, "--duration-s", &d, "--settle-s", "1.0", "--depth", "1000"],
+    )?;
     bl.wait_success(Duration::from_secs(120))?;
     let s = summary_of(&bl)?;
     let published = s["published"].as_object().context("published")?.iter().map(|(k, v)| (k.clone(), v.as_u64().unwrap_or(0))).collect();
@@ -103,7 +109,8 @@ fn main() -> Result<()> {
     let bag1 = dir.path().join("timing1");
     let b1 = bag1.display().to_string();
     let mut rec = spawn(&ns, &dir, "bag_recorder", "t_rec1", &["--regex", "/blast/.*", "-o", &b1])?;
-    let mut bl = spawn(&ns, &dir, "tendon_blaster", "t_bl", &["--topics", "2", "--rate-hz", "500", "--duration-s", "3", "--settle-s", "1.0"])?;
+    let mut bl =
+        spawn(&ns, &dir, "tendon_blaster", "t_bl", &["--topics", "2", "--rate-hz", "500", "--duration-s", "3", "--settle-s", "1.0"])?;
     bl.wait_success(Duration::from_secs(60))?;
     rec.interrupt()?;
     rec.wait_success(Duration::from_secs(30))?;

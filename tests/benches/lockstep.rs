@@ -25,9 +25,8 @@ fn main() -> anyhow::Result<()> {
     let mut l = Proc::spawn(&dir, "launch", cmd)?;
     l.wait_success(Duration::from_secs_f64(60.0 + sim_s * 2.0))?;
     let out = l.stdout()?;
-    let get = |k: &str| -> f64 {
-        out.lines().find_map(|x| x.strip_prefix(&format!("plant: {k} = "))?.trim().parse().ok()).unwrap_or(f64::NAN)
-    };
+    let get =
+        |k: &str| -> f64 { out.lines().find_map(|x| x.strip_prefix(&format!("plant: {k} = "))?.trim().parse().ok()).unwrap_or(f64::NAN) };
     let (p50, p99, speed, ticks, timeouts) = (
         get("round_trip_p50_us"),
         get("round_trip_p99_us"),

@@ -43,10 +43,7 @@ mod tests {
 
     fn netns_names() -> Result<Vec<String>> {
         let out = std::process::Command::new("ip").args(["netns", "list"]).output()?;
-        Ok(String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .filter_map(|l| l.split_whitespace().next().map(str::to_owned))
-            .collect())
+        Ok(String::from_utf8_lossy(&out.stdout).lines().filter_map(|l| l.split_whitespace().next().map(str::to_owned)).collect())
     }
 
     #[test]
@@ -127,9 +124,7 @@ mod tests {
         let mut p = Proc::spawn(&dir, "sleeper", cmd)?;
         p.set_kill_on_drop(false); // prove the namespace's Drop does it
         let pid = i32::try_from(p.pid())?;
-        wait_until(Duration::from_secs(5), Duration::from_millis(10), || {
-            ns.pids().map(|v| v.contains(&pid)).unwrap_or(false)
-        })?;
+        wait_until(Duration::from_secs(5), Duration::from_millis(10), || ns.pids().map(|v| v.contains(&pid)).unwrap_or(false))?;
         ensure!(netns_names()?.contains(&name));
         let t = Instant::now();
         drop(ns);
@@ -233,11 +228,7 @@ mod tests {
     #[test]
     fn venv_python_runs_inside_namespace() -> Result<()> {
         if venv_python().is_none() {
-            ensure!(
-                std::env::var_os("TENDON_REQUIRE_VENV").is_none(),
-                "TENDON_REQUIRE_VENV=1 but no venv at {}",
-                venv_dir().display()
-            );
+            ensure!(std::env::var_os("TENDON_REQUIRE_VENV").is_none(), "TENDON_REQUIRE_VENV=1 but no venv at {}", venv_dir().display());
             eprintln!("skipped: no venv (scripts/setup-venv.sh)");
             return Ok(());
         }

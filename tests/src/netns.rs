@@ -57,12 +57,7 @@ fn run_checked(program: &str, args: &[&str]) -> Result<String> {
         .output()
         .with_context(|| format!("cannot run `{program}` (is iproute2 installed? are we root?)"))?;
     if !out.status.success() {
-        bail!(
-            "`{program} {}` failed ({}): {}",
-            args.join(" "),
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        );
+        bail!("`{program} {}` failed ({}): {}", args.join(" "), out.status, String::from_utf8_lossy(&out.stderr).trim());
     }
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
@@ -82,11 +77,7 @@ pub fn parse_link_names(ip_o_link: &str) -> Vec<String> {
 }
 
 fn sanitize_tag(tag: &str) -> String {
-    let s: String = tag
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
-        .take(40)
-        .collect();
+    let s: String = tag.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).take(40).collect();
     if s.is_empty() {
         "t".to_owned()
     } else {
@@ -178,10 +169,7 @@ impl Netns {
 
     /// Pids of the processes currently inside the namespace.
     pub fn pids(&self) -> Result<Vec<i32>> {
-        Ok(ip(&["netns", "pids", &self.name])?
-            .split_whitespace()
-            .filter_map(|p| p.parse().ok())
-            .collect())
+        Ok(ip(&["netns", "pids", &self.name])?.split_whitespace().filter_map(|p| p.parse().ok()).collect())
     }
 
     /// Joins two of our namespaces with a veth pair: `a` gets `10.200.<subnet>.1/24`, `b` gets
@@ -195,11 +183,8 @@ impl Netns {
             b_addr: Ipv4Addr::new(10, 200, subnet, 2),
         };
         // Created directly inside the two namespaces: the ends never appear in the host's.
-        ip(&[
-            "link", "add", &link.a_if, "netns", &a.name, "type", "veth", "peer", "name", &link.b_if,
-            "netns", &b.name,
-        ])
-        .context("creating the veth pair")?;
+        ip(&["link", "add", &link.a_if, "netns", &a.name, "type", "veth", "peer", "name", &link.b_if, "netns", &b.name])
+            .context("creating the veth pair")?;
         a.ip(&["addr", "add", &format!("{}/24", link.a_addr), "dev", &link.a_if])?;
         b.ip(&["addr", "add", &format!("{}/24", link.b_addr), "dev", &link.b_if])?;
         a.ip(&["link", "set", &link.a_if, "up"])?;
@@ -219,9 +204,7 @@ impl Drop for Netns {
             for pid in pids {
                 let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
             }
-            let _ = wait_until(Duration::from_secs(1), Duration::from_millis(20), || {
-                self.pids().map(|p| p.is_empty()).unwrap_or(true)
-            });
+            let _ = wait_until(Duration::from_secs(1), Duration::from_millis(20), || self.pids().map(|p| p.is_empty()).unwrap_or(true));
         }
         if let Err(e) = ip(&["netns", "del", &self.name]) {
             eprintln!("tendon-tests: could not delete namespace {}: {e:#}", self.name);

@@ -44,12 +44,10 @@ pub struct TestDir {
 impl TestDir {
     /// Creates `<target>/tendon-test-logs/<name>-<pid>-<n>/`.
     pub fn new(name: &str) -> Result<TestDir> {
-        let base = crate::bins::target_dir()
-            .map(|t| t.join("tendon-test-logs"))
-            .unwrap_or_else(|_| std::env::temp_dir().join("tendon-test-logs"));
+        let base =
+            crate::bins::target_dir().map(|t| t.join("tendon-test-logs")).unwrap_or_else(|_| std::env::temp_dir().join("tendon-test-logs"));
         let n = NEXT_DIR.fetch_add(1, Ordering::Relaxed);
-        let safe: String =
-            name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '-' }).collect();
+        let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '-' }).collect();
         let path = base.join(format!("{safe}-{}-{n}", std::process::id()));
         if path.exists() {
             fs::remove_dir_all(&path).with_context(|| format!("clearing {}", path.display()))?;
@@ -109,12 +107,7 @@ impl Proc {
         let out = File::create(&stdout_path).with_context(|| format!("creating {}", stdout_path.display()))?;
         let err = File::create(&stderr_path).with_context(|| format!("creating {}", stderr_path.display()))?;
         fs::write(dir.path().join(format!("{name}.cmd")), format!("{cmd:?}\n"))?;
-        let child = cmd
-            .stdin(Stdio::null())
-            .stdout(out)
-            .stderr(err)
-            .spawn()
-            .with_context(|| format!("spawning {name}: {cmd:?}"))?;
+        let child = cmd.stdin(Stdio::null()).stdout(out).stderr(err).spawn().with_context(|| format!("spawning {name}: {cmd:?}"))?;
         Ok(Proc { name: name.to_owned(), child, stdout_path, stderr_path, status: None, kill_on_drop: true })
     }
 
@@ -209,8 +202,7 @@ impl Proc {
         let start = Instant::now();
         loop {
             let found = |p: &Proc| {
-                p.stdout().map(|s| s.contains(needle)).unwrap_or(false)
-                    || p.stderr().map(|s| s.contains(needle)).unwrap_or(false)
+                p.stdout().map(|s| s.contains(needle)).unwrap_or(false) || p.stderr().map(|s| s.contains(needle)).unwrap_or(false)
             };
             if found(self) {
                 return Ok(());

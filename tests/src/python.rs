@@ -21,9 +21,7 @@ pub fn venv_python() -> Option<PathBuf> {
 
 /// Like [`venv_python`], with an error saying how to make the venv.
 pub fn require_venv_python() -> Result<PathBuf> {
-    venv_python().with_context(|| {
-        format!("no test venv at {} (run scripts/setup-venv.sh)", venv_dir().display())
-    })
+    venv_python().with_context(|| format!("no test venv at {} (run scripts/setup-venv.sh)", venv_dir().display()))
 }
 
 /// Spawns `<venv python> -u <script> <args>` inside `netns` (so rclpy's participant stays inside),

@@ -34,7 +34,14 @@ fn experiment(name: &str) -> Result<Value> {
     ensure!(!figures.is_empty(), "{name}: no figures");
     let mut failing = Vec::new();
     for f in figures {
-        println!("{name}: {} = {} {} (target {}) holds {}", f["name"], f["value"], f["unit"].as_str().unwrap_or(""), f["target"], f["holds"]);
+        println!(
+            "{name}: {} = {} {} (target {}) holds {}",
+            f["name"],
+            f["value"],
+            f["unit"].as_str().unwrap_or(""),
+            f["target"],
+            f["holds"]
+        );
         if f["holds"] != Value::Bool(true) {
             failing.push(format!("{} = {} (target {})", f["name"], f["value"], f["target"]));
         }

@@ -30,7 +30,11 @@ fn shared_bags() -> PathBuf {
 /// The `TENDON_SUMMARY` JSON a process printed (the last one).
 fn summary_of(p: &Proc) -> Result<Value> {
     let out = p.stdout()?;
-    let line = out.lines().rev().find_map(|l| l.strip_prefix("TENDON_SUMMARY ")).with_context(|| format!("{} printed no summary:\n{}", p.name(), p.tails()))?;
+    let line = out
+        .lines()
+        .rev()
+        .find_map(|l| l.strip_prefix("TENDON_SUMMARY "))
+        .with_context(|| format!("{} printed no summary:\n{}", p.name(), p.tails()))?;
     Ok(serde_json::from_str(line)?)
 }
 
@@ -105,21 +109,30 @@ fn probe_lines(out: &Path, topic: &str) -> Result<Vec<Value>> {
 }
 
 /// Records `topics` × `rate` Hz × `secs` from the blaster; returns (bag, published counts, recorder summary).
-fn record_blast(ns: &Netns, dir: &TestDir, tag: &str, topics: usize, rate: f64, secs: f64, rec_extra: &[&str]) -> Result<(PathBuf, BTreeMap<String, u64>, Value)> {
+fn record_blast(
+    ns: &Netns,
+    dir: &TestDir,
+    tag: &str,
+    topics: usize,
+    rate: f64,
+    secs: f64,
+    rec_extra: &[&str],
+) -> Result<(PathBuf, BTreeMap<String, u64>, Value)> {
     let bag = dir.path().join(format!("{tag}_bag"));
     let bag_s = bag.display().to_string();
     let mut args = vec!["--regex", "/blast/.*", "-o", &bag_s];
     args.extend_from_slice(rec_extra);
     let mut rec = recorder(ns, dir, &format!("{tag}_rec"), &args)?;
     let (t, r, d) = (topics.to_string(), rate.to_string(), secs.to_string());
-    let mut bl = blaster(ns, dir, &format!("{tag}_blaster"), &["--topics", &t, "--rate-hz", &r, "--duration-s", &d, "--subscribers", "1", "--settle-s", "1.0"])?;
+    let mut bl = blaster(
+        ns,
+        dir,
+        &format!("{tag}_blaster"),
+        &["--topics", &t, "--rate-hz", &r, "--duration-s", &d, "--subscribers", "1", "--settle-s", "1.0"],
+    )?;
     bl.wait_success(TIMEOUT)?;
-    let published: BTreeMap<String, u64> = summary_of(&bl)?["published"]
-        .as_object()
-        .context("published")?
-        .iter()
-        .map(|(k, v)| (k.clone(), v.as_u64().unwrap_or(0)))
-        .collect();
+    let published: BTreeMap<String, u64> =
+        summary_of(&bl)?["published"].as_object().context("published")?.iter().map(|(k, v)| (k.clone(), v.as_u64().unwrap_or(0))).collect();
     rec.interrupt()?;
     rec.wait_success(Duration::from_secs(30))?;
     let s = summary_of(&rec)?;
@@ -139,11 +152,13 @@ fn default_launch_records_exactly_what_was_published() -> Result<()> {
     ensure!(out.contains(&format!("bag_recorder: bag = {}", bag_dir.display())), "summary names the bag:\n{out}");
     ensure!(out.contains("bag_recorder: drops = 0"), "no drops:\n{out}");
     let ticks: u64 = out.lines().find_map(|l| l.strip_prefix("plant: control_ticks = ")).context("control_ticks")?.trim().parse()?;
-    let sent: u64 = out.lines().find_map(|l| l.strip_prefix("sea_controller: commands_sent = ")).context("commands_sent")?.trim().parse()?;
+    let sent: u64 =
+        out.lines().find_map(|l| l.strip_prefix("sea_controller: commands_sent = ")).context("commands_sent")?.trim().parse()?;
 
     let bag = Bag::open(&bag_dir)?;
     let md = bag.metadata().context("metadata.yaml")?.clone();
-    let counts: BTreeMap<String, u64> = md.topics_with_message_count.iter().map(|t| (t.topic_metadata.name.clone(), t.message_count)).collect();
+    let counts: BTreeMap<String, u64> =
+        md.topics_with_message_count.iter().map(|t| (t.topic_metadata.name.clone(), t.message_count)).collect();
     eprintln!("ticks {ticks}, commands {sent}, bag counts {counts:?}");
     // States at t_0..t_N (N = ticks), one command per state, /clock at 100 Hz of sim time.
     ensure!(counts.get("/sea/state") == Some(&(ticks + 1)), "/sea/state {:?} vs {} ticks", counts.get("/sea/state"), ticks);
@@ -154,10 +169,19 @@ fn default_launch_records_exactly_what_was_published() -> Result<()> {
     for t in &bag.info().topics {
         let (schema, enc) = bag.schema_for(&t.name).context("schema")?;
         ensure!(enc == "ros2msg" && t.serialization_format == "cdr", "{}: {enc} / {}", t.name, t.serialization_format);
-        ensure!(t.type_description_hash.starts_with("RIHS01_") && t.type_description_hash.len() == 71, "{}: hash {}", t.name, t.type_description_hash);
+        ensure!(
+            t.type_description_hash.starts_with("RIHS01_") && t.type_description_hash.len() == 71,
+            "{}: hash {}",
+            t.name,
+            t.type_description_hash
+        );
         ensure!(!t.offered_qos_profiles.is_empty(), "{}: no offered QoS", t.name);
         if t.name.starts_with("/sea/") {
-            ensure!(schema.contains("MSG: std_msgs/Header") && schema.contains("MSG: builtin_interfaces/Time"), "{}: closure missing", t.name);
+            ensure!(
+                schema.contains("MSG: std_msgs/Header") && schema.contains("MSG: builtin_interfaces/Time"),
+                "{}: closure missing",
+                t.name
+            );
             let q = t.offered_qos_profiles[0];
             ensure!(q.reliability == 1 && q.durability == 1, "{}: lockstep QoS is reliable transient-local, got {q:?}", t.name);
         }
@@ -167,7 +191,8 @@ fn default_launch_records_exactly_what_was_published() -> Result<()> {
     let dec = tendon_bag::dynamic::MessageType::from_schema("tendon_msgs/msg/SeaState", schema)?;
     for (k, p) in payloads(&bag, "/sea/state")?.iter().enumerate().take(50) {
         let v = dec.decode(p)?.to_json();
-        let ns = v["header"]["stamp"]["sec"].as_i64().unwrap_or(-1) * 1_000_000_000 + v["header"]["stamp"]["nanosec"].as_i64().unwrap_or(-1);
+        let ns =
+            v["header"]["stamp"]["sec"].as_i64().unwrap_or(-1) * 1_000_000_000 + v["header"]["stamp"]["nanosec"].as_i64().unwrap_or(-1);
         ensure!(ns == k as i64 * 1_000_000, "state {k} stamped {ns}");
     }
     Ok(())
@@ -199,7 +224,13 @@ fn ten_topics_at_1khz_are_recorded_without_a_drop() -> Result<()> {
 /// writers into a 1-deep reader: what the resumed recorder could not take in time is lost, and the
 /// count it reports is exactly what is missing. (Before the rustdds EINTR patch, third_party/rustdds,
 /// the participant's event loop died at SIGCONT and the recorder silently received nothing more.)
-fn freeze_recorder(ns: &Netns, dir: &TestDir, tag: &str, blast_extra: &[&str], rec_extra: &[&str]) -> Result<(Bag, BTreeMap<String, u64>, Value)> {
+fn freeze_recorder(
+    ns: &Netns,
+    dir: &TestDir,
+    tag: &str,
+    blast_extra: &[&str],
+    rec_extra: &[&str],
+) -> Result<(Bag, BTreeMap<String, u64>, Value)> {
     let bag_dir = dir.path().join(format!("{tag}_bag"));
     let bag_s = bag_dir.display().to_string();
     let mut args = vec!["--regex", "/blast/.*", "-o", &bag_s];
@@ -273,7 +304,12 @@ fn sigkill_loses_at_most_the_last_100_ms() -> Result<()> {
     let bag_dir = dir.path().join("killed");
     let bag_s = bag_dir.display().to_string();
     let mut rec = recorder(&ns, &dir, "rec", &["--regex", "/blast/.*", "-o", &bag_s])?;
-    let mut bl = blaster(&ns, &dir, "blaster", &["--topics", "10", "--rate-hz", "1000", "--duration-s", "4", "--subscribers", "1", "--settle-s", "0.5"])?;
+    let mut bl = blaster(
+        &ns,
+        &dir,
+        "blaster",
+        &["--topics", "10", "--rate-hz", "1000", "--duration-s", "4", "--subscribers", "1", "--settle-s", "0.5"],
+    )?;
     rec.wait_for_output("ready: recording 10 topic(s)", Duration::from_secs(30))?;
     std::thread::sleep(Duration::from_millis(2500));
     let kill_ns = SystemTime::now().duration_since(UNIX_EPOCH)?.as_nanos() as u64;
@@ -372,7 +408,8 @@ fn bag_info_lists_real_rosbag2_bags() -> Result<()> {
         let want = format!("Duration:          {}.{:09}s", dur / 1_000_000_000, dur % 1_000_000_000);
         // rosbag2's metadata duration can be stale; info recomputes it from the files' summaries.
         let bag = Bag::open(&path)?;
-        let want_files = format!("Duration:          {}.{:09}s", bag.info().duration_ns / 1_000_000_000, bag.info().duration_ns % 1_000_000_000);
+        let want_files =
+            format!("Duration:          {}.{:09}s", bag.info().duration_ns / 1_000_000_000, bag.info().duration_ns % 1_000_000_000);
         ensure!(out.contains(&want) || out.contains(&want_files), "{name}: {want}:\n{out}");
         checked += 1;
     }
@@ -397,7 +434,12 @@ fn play_reproduces_count_order_payload_and_timing() -> Result<()> {
     // 2. Replay /sea/state into a fresh probe: same count, order and payloads.
     let (mut p1, out1) = probe(&ns, &dir, "probe1", 1001, &["/sea/state:SeaState"])?;
     // Rate 0.25: the lockstep run went ~4x real time; the probe's keep-last-10 reader keeps up at 1 kHz.
-    let mut play = tendon(&ns, &dir, "play", &["bag", "play", &bag_s, "--topics", "/sea/state", "--wait-for-subscribers", "1", "--delay-s", "0.3", "--rate", "0.25"])?;
+    let mut play = tendon(
+        &ns,
+        &dir,
+        "play",
+        &["bag", "play", &bag_s, "--topics", "/sea/state", "--wait-for-subscribers", "1", "--delay-s", "0.3", "--rate", "0.25"],
+    )?;
     play.wait_success(TIMEOUT)?;
     p1.wait_success(Duration::from_secs(30))?;
     let (a, b) = (probe_lines(&out0, "/sea/state")?, probe_lines(&out1, "/sea/state")?);
@@ -461,7 +503,12 @@ fn replayed_states_drive_the_controller_to_the_recorded_commands() -> Result<()>
     let mut ctl = Proc::spawn(&dir, "controller", ctl_cmd)?;
     rec.wait_for_output("ready: recording 1 topic(s)", Duration::from_secs(30))?;
     let b1 = bag1.display().to_string();
-    let mut play = tendon(&ns, &dir, "play", &["bag", "play", &b1, "--clock", "--topics", "/sea/state", "--wait-for-subscribers", "1", "--delay-s", "0.5"])?;
+    let mut play = tendon(
+        &ns,
+        &dir,
+        "play",
+        &["bag", "play", &b1, "--clock", "--topics", "/sea/state", "--wait-for-subscribers", "1", "--delay-s", "0.5"],
+    )?;
     play.wait_success(TIMEOUT)?;
     std::thread::sleep(Duration::from_millis(500));
     ctl.interrupt()?;
@@ -542,7 +589,8 @@ fn bad_input_fails_cleanly() -> Result<()> {
     let bag_s = bag.display().to_string();
     let mut rec = recorder(&ns, &dir, "rec", &["--regex", "/blast/.*", "-o", &bag_s, "--discovery-settle-s", "0.5"])?;
     let mut bl = blaster(&ns, &dir, "raw", &["--raw-type", "nope_msgs/msg/Nope", "--rate-hz", "50", "--duration-s", "2"])?;
-    let mut ok = blaster(&ns, &dir, "ok", &["--topics", "1", "--rate-hz", "50", "--duration-s", "1", "--subscribers", "1", "--settle-s", "0.5"])?;
+    let mut ok =
+        blaster(&ns, &dir, "ok", &["--topics", "1", "--rate-hz", "50", "--duration-s", "1", "--subscribers", "1", "--settle-s", "0.5"])?;
     ok.wait_success(TIMEOUT)?;
     bl.wait_success(TIMEOUT)?;
     rec.interrupt()?;
@@ -569,7 +617,8 @@ fn player_pauses_steps_and_resumes_over_trigger_services_from_rclpy() -> Result<
     let b2 = bag2.display().to_string();
     let mut rec = recorder(&ns, &dir, "rec", &["--topics", "/blast/t0", "-o", &b2])?;
     let b1 = bag1.display().to_string();
-    let mut play = tendon(&ns, &dir, "play", &["bag", "play", &b1, "--start-paused", "--wait-for-subscribers", "1", "--disable-keyboard-controls"])?;
+    let mut play =
+        tendon(&ns, &dir, "play", &["bag", "play", &b1, "--start-paused", "--wait-for-subscribers", "1", "--disable-keyboard-controls"])?;
     play.wait_for_output("paused: resume with", Duration::from_secs(30))?;
     // The recorder must see the player's writer from its own side before the first step.
     rec.wait_for_output("ready: recording 1 topic(s)", Duration::from_secs(30))?;

@@ -74,7 +74,8 @@ fn an_absent_graph_gives_exit_1_after_the_bounded_wait() -> Result<()> {
     expect(&r, 1, &["no publisher on /nobody"], "hz")?;
     let r = tendon(&ns, &dir, "get", &["param", "get", "/no_such_node", "x", "--timeout", "1"], t)?;
     expect(&r, 1, &["/no_such_node", "no get_parameters service"], "param get")?;
-    let r = tendon(&ns, &dir, "pub", &["topic", "pub", "/nobody", "std_msgs/msg/String", "{data: x}", "--once", "--max-wait-time-s", "1"], t)?;
+    let r =
+        tendon(&ns, &dir, "pub", &["topic", "pub", "/nobody", "std_msgs/msg/String", "{data: x}", "--once", "--max-wait-time-s", "1"], t)?;
     expect(&r, 1, &["0 of 1 subscriptions matched"], "pub")?;
     // Four 1 s waits plus four participant start-ups; a wait that ignored its bound would take ≥ 10 s.
     ensure!(start.elapsed() < Duration::from_secs(20), "took {:?}", start.elapsed());

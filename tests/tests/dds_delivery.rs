@@ -20,7 +20,17 @@ fn a_lagging_reader_keeps_what_it_received_after_the_writer_is_gone() -> Result<
     sub.arg("--out").arg(&out).args(["--hold-s", "3", "--min-count", "5", "--timeout-s", "20", &format!("{topic}:StiffnessCommand")]);
     let mut sub = Proc::spawn(&dir, "probe_sub", sub)?;
     let mut publ = ns.command(bin("tendon_probe"));
-    publ.args(["--pub", &format!("{topic}:StiffnessCommand"), "{stiffness_n_per_m: 1.0e4}", "--count", "5", "--interval-s", "0.05", "--linger-s", "0.3"]);
+    publ.args([
+        "--pub",
+        &format!("{topic}:StiffnessCommand"),
+        "{stiffness_n_per_m: 1.0e4}",
+        "--count",
+        "5",
+        "--interval-s",
+        "0.05",
+        "--linger-s",
+        "0.3",
+    ]);
     let mut publ = Proc::spawn(&dir, "probe_pub", publ)?;
     publ.wait_success(Duration::from_secs(40))?;
     sub.wait_success(Duration::from_secs(40))?;

@@ -141,7 +141,12 @@ fn clean_plant_gives_found_empty_and_a_bag_missing_a_mapped_topic_or_field_exits
     // The same bag with a model that maps a topic the bag does not have, then a misnamed field.
     let text = std::fs::read_to_string(nominal_model())?;
     for (label, from, to, want) in [
-        ("missing_topic", "topic: /sea/state, field: force_n", "topic: /sea/load_cell, field: force_n", "topic `/sea/load_cell` is not in the bag"),
+        (
+            "missing_topic",
+            "topic: /sea/state, field: force_n",
+            "topic: /sea/load_cell, field: force_n",
+            "topic `/sea/load_cell` is not in the bag",
+        ),
         ("missing_field", "field: motor_position_m", "field: motor_pos_m", "has no numeric field `motor_pos_m`"),
     ] {
         ensure!(text.contains(from), "sea_bench.yaml no longer contains {from:?}");

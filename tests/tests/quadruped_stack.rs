@@ -39,7 +39,14 @@ fn experiment(name: &str, env: &[(&str, &str)]) -> Result<(Value, bool)> {
     let figures = results["figures"].as_array().context("figures")?;
     ensure!(!figures.is_empty(), "{name}: no figures");
     for f in figures {
-        eprintln!("{name}: {} = {} {} (target {}) {}", f["name"], f["value"], f["unit"].as_str().unwrap_or(""), f["target"], if f["holds"] == true { "holds" } else { "FAILS" });
+        eprintln!(
+            "{name}: {} = {} {} (target {}) {}",
+            f["name"],
+            f["value"],
+            f["unit"].as_str().unwrap_or(""),
+            f["target"],
+            if f["holds"] == true { "holds" } else { "FAILS" }
+        );
     }
     for plot in results["plots"].as_array().context("plots")? {
         let path = out.join(plot.as_str().unwrap_or(""));
@@ -50,10 +57,7 @@ fn experiment(name: &str, env: &[(&str, &str)]) -> Result<(Value, bool)> {
 }
 
 fn fig(r: &Value, name: &str) -> Result<(f64, bool)> {
-    let f = r["figures"]
-        .as_array()
-        .and_then(|fs| fs.iter().find(|f| f["name"] == name))
-        .with_context(|| format!("no figure {name:?}"))?;
+    let f = r["figures"].as_array().and_then(|fs| fs.iter().find(|f| f["name"] == name)).with_context(|| format!("no figure {name:?}"))?;
     Ok((f["value"].as_f64().unwrap_or(f64::NAN), f["holds"] == true))
 }
 

@@ -29,13 +29,23 @@ fn experiment(name: &str) -> Result<Value> {
     cmd.args(["experiment", name, "--out"]).arg(&out);
     let mut p = Proc::spawn(&dir, name, cmd)?;
     let status = p.wait_timeout(EXPERIMENT_TIMEOUT)?;
-    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).with_context(|| format!("{name}: no results.json; {}", p.tails()))?)?;
+    let results: Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("results.json")).with_context(|| format!("{name}: no results.json; {}", p.tails()))?,
+    )?;
     let figures = results["figures"].as_array().context("figures")?;
     ensure!(!figures.is_empty(), "{name}: no figures");
     for f in figures {
-        eprintln!("{name}: {} = {} {} (target {}) {}", f["name"], f["value"], f["unit"].as_str().unwrap_or(""), f["target"], if f["holds"] == true { "holds" } else { "FAILS" });
+        eprintln!(
+            "{name}: {} = {} {} (target {}) {}",
+            f["name"],
+            f["value"],
+            f["unit"].as_str().unwrap_or(""),
+            f["target"],
+            if f["holds"] == true { "holds" } else { "FAILS" }
+        );
     }
-    let failing: Vec<String> = figures.iter().filter(|f| f["holds"] != true).map(|f| format!("{} = {} (target {})", f["name"], f["value"], f["target"])).collect();
+    let failing: Vec<String> =
+        figures.iter().filter(|f| f["holds"] != true).map(|f| format!("{} = {} (target {})", f["name"], f["value"], f["target"])).collect();
     ensure!(failing.is_empty(), "{name}: figures that do not hold: {failing:#?}");
     ensure!(status.success(), "{name}: exit {status:?} although every figure holds; {}", p.tails());
     for plot in results["plots"].as_array().context("plots")? {
@@ -108,7 +118,9 @@ fn virtual_leg_landing_holds() -> Result<()> {
     // Through stiffness_scheduler_node (profile phase) -> virtual_leg_node, every tick.
     ensure!(figure(&r, "ticks without a scheduler answer")? == 0.0, "a tick went without the scheduler's K");
     ensure!(figure(&r, "max |K in /leg/command − scheduler's K|")? <= 1e-9);
-    ensure!((figure(&r, "K at touchdown")? - 10e3).abs() < 1e-3 && (figure(&r, "stance stiffness reached after the ramp")? - 20e3).abs() < 1e-3);
+    ensure!(
+        (figure(&r, "K at touchdown")? - 10e3).abs() < 1e-3 && (figure(&r, "stance stiffness reached after the ramp")? - 20e3).abs() < 1e-3
+    );
     let peak = figure(&r, "peak GRF, variable stiffness")?;
     let peak_pos = figure(&r, "peak GRF, position-controlled leg")?;
     ensure!(peak < 0.95 * peak_pos, "peak GRF {peak} N vs position-held {peak_pos} N");
@@ -127,7 +139,14 @@ fn mode_command_by_topic_switches_force_to_zero_force_and_unknown_modes_are_refu
     let n_ticks = (sim_s * 1000.0) as usize + 1;
     let out = dir.path().join("probe.jsonl");
     let mut pc = ns.command(bin("tendon_probe"));
-    pc.arg("--out").arg(&out).args(["--timeout-s", "100", "--min-count", &n_ticks.to_string(), "/sea/state:SeaState", "/sea/command:SeaCommand"]);
+    pc.arg("--out").arg(&out).args([
+        "--timeout-s",
+        "100",
+        "--min-count",
+        &n_ticks.to_string(),
+        "/sea/state:SeaState",
+        "/sea/command:SeaCommand",
+    ]);
     pc.args(["--ros-args", "-r", "__node:=probe"]);
     let mut probe = Proc::spawn(&dir, "probe", pc)?;
     // Force mode, friction off, the default reference (100 N step at 0.5 s).
@@ -158,15 +177,24 @@ fn mode_command_by_topic_switches_force_to_zero_force_and_unknown_modes_are_refu
     launcher.wait_success(Duration::from_secs(120))?;
     probe.wait_success(Duration::from_secs(30))?;
     let lines: Vec<Value> = std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str(s).ok()).collect();
-    let t_of = |m: &Value| m["header"]["stamp"]["sec"].as_f64().unwrap_or(-1.0) + m["header"]["stamp"]["nanosec"].as_f64().unwrap_or(0.0) * 1e-9;
+    let t_of =
+        |m: &Value| m["header"]["stamp"]["sec"].as_f64().unwrap_or(-1.0) + m["header"]["stamp"]["nanosec"].as_f64().unwrap_or(0.0) * 1e-9;
     let mean = |topic: &str, key: &str, t0: f64, t1: f64| {
-        let v: Vec<f64> = lines.iter().filter(|l| l["topic"] == topic).map(|l| &l["msg"]).filter(|m| (t0..t1).contains(&t_of(m))).filter_map(|m| m[key].as_f64()).collect();
+        let v: Vec<f64> = lines
+            .iter()
+            .filter(|l| l["topic"] == topic)
+            .map(|l| &l["msg"])
+            .filter(|m| (t0..t1).contains(&t_of(m)))
+            .filter_map(|m| m[key].as_f64())
+            .collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
     let logs = format!("{}\n{}", launcher.stdout()?, launcher.stderr()?);
     let switch = logs
         .lines()
-        .find_map(|l| l.split("mode force -> zero_force at t = ").nth(1).and_then(|r| r.split_whitespace().next()).and_then(|x| x.parse::<f64>().ok()))
+        .find_map(|l| {
+            l.split("mode force -> zero_force at t = ").nth(1).and_then(|r| r.split_whitespace().next()).and_then(|x| x.parse::<f64>().ok())
+        })
         .with_context(|| format!("no mode switch logged:\n{}", &logs[logs.len().saturating_sub(4000)..]))?;
     ensure!(logs.contains("refused impedance command (mode \"position\")"), "unknown mode not refused with a reason");
     ensure!((20.0..sim_s - 2.0).contains(&switch), "switch at t = {switch} s");
@@ -175,7 +203,10 @@ fn mode_command_by_topic_switches_force_to_zero_force_and_unknown_modes_are_refu
     let after_ref = mean("/sea/command", "force_reference_n", switch + 1.0, sim_s);
     let after_f = mean("/sea/state", "force_n", switch + 1.0, sim_s);
     eprintln!("force mode: F_ref {before_ref:.3} N, F_a {before_f:.3} N; zero_force from t = {switch} s: F_ref {after_ref:.3} N, F_a {after_f:.3} N");
-    ensure!((before_ref - 100.0).abs() < 1e-9 && (before_f - 100.0).abs() < 1.0, "force mode tracks 100 N (the refused command changed nothing)");
+    ensure!(
+        (before_ref - 100.0).abs() < 1e-9 && (before_f - 100.0).abs() < 1.0,
+        "force mode tracks 100 N (the refused command changed nothing)"
+    );
     ensure!(after_ref == 0.0 && after_f.abs() < 1.0, "zero_force mode: F_ref 0, F_a → 0");
     Ok(())
 }

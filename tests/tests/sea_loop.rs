@@ -62,21 +62,14 @@ fn run_default(tag: &str, sim_s: &str, extra: &[&str]) -> Result<Run> {
     ns.assert_isolated()?;
     let n_ticks = (sim_s.parse::<f64>()? * 1000.0).round() as usize + 1;
     let (mut pr, out) = probe(&ns, &dir, "probe", n_ticks, &["/sea/state:SeaState", "/sea/command:SeaCommand"])?;
-    let mut args = vec![
-        format!("sim_duration_s:={sim_s}"),
-        "-p".into(),
-        "plant:lockstep.startup_min_ready=2".into(),
-    ];
+    let mut args = vec![format!("sim_duration_s:={sim_s}"), "-p".into(), "plant:lockstep.startup_min_ready=2".into()];
     args.extend(extra.iter().map(|s| s.to_string()));
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     let mut launcher = launch(&ns, &dir, "launch", "default.yaml", &refs)?;
     launcher.wait_success(LAUNCH_TIMEOUT)?;
     pr.wait_success(Duration::from_secs(30))?;
-    let lines = std::fs::read_to_string(&out)?
-        .lines()
-        .map(serde_json::from_str)
-        .collect::<Result<Vec<Value>, _>>()
-        .context("probe output")?;
+    let lines =
+        std::fs::read_to_string(&out)?.lines().map(serde_json::from_str).collect::<Result<Vec<Value>, _>>().context("probe output")?;
     Ok(Run { launcher, lines, _dir: dir })
 }
 
@@ -118,7 +111,6 @@ fn multi_process_loop_equals_the_library_loop_to_1e9() -> Result<()> {
     Ok(())
 }
 
-
 #[test]
 fn two_lockstep_runs_give_identical_messages() -> Result<()> {
     let _serial = serial();
@@ -150,12 +142,17 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
         "default.yaml",
         &[
             "sim_duration_s:=0.2",
-            "-p", "plant:lockstep.startup_min_ready=2",
-            "-p", "sea_controller:rate_hz=500.0",
-            "-p", "plant:lockstep.timeout_s=0.05",
-            "-p", "plant:lockstep.safe_command=zero",
+            "-p",
+            "plant:lockstep.startup_min_ready=2",
+            "-p",
+            "sea_controller:rate_hz=500.0",
+            "-p",
+            "plant:lockstep.timeout_s=0.05",
+            "-p",
+            "plant:lockstep.safe_command=zero",
             // A step at t = 0, so answered ticks carry a non-zero command.
-            "-p", "sea_controller:reference.segments.0.profile.at_s=0.0",
+            "-p",
+            "sea_controller:reference.segments.0.profile.at_s=0.0",
         ],
     )?;
     l.wait_success(LAUNCH_TIMEOUT)?;
@@ -165,7 +162,11 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
     let stdout = l.stdout()?;
     ensure!(stdout.contains("plant: command_timeouts = 100"), "summary:\n{stdout}");
     let stderr = l.stderr()?;
-    ensure!(stderr.contains("no command stamped t = 0.001000 s"), "the first missing answer is logged:\n{}", &stderr[..stderr.len().min(3000)]);
+    ensure!(
+        stderr.contains("no command stamped t = 0.001000 s"),
+        "the first missing answer is logged:\n{}",
+        &stderr[..stderr.len().min(3000)]
+    );
     // State at t_{k+1} carries the command applied over [t_k, t_{k+1}]: zero after every odd tick.
     let states: Vec<&Value> = lines.iter().filter(|l| l["topic"] == "/sea/state").map(|l| &l["msg"]).collect();
     ensure!(states.len() == 201, "{} states", states.len());
@@ -191,16 +192,27 @@ fn hold_last_repeats_the_previous_command() -> Result<()> {
     let dir = TestDir::new("holdlast")?;
     let ns = Netns::new("holdlast")?;
     let (mut pr, out) = probe(&ns, &dir, "probe", 201, &["/sea/state:SeaState"])?;
-    let mut l = launch(&ns, &dir, "launch", "default.yaml", &[
-        "sim_duration_s:=0.2",
-        "-p", "plant:lockstep.startup_min_ready=2",
-        "-p", "sea_controller:rate_hz=500.0",
-        "-p", "plant:lockstep.timeout_s=0.05",
-        "-p", "sea_controller:reference.segments.0.profile.at_s=0.0",
-    ])?;
+    let mut l = launch(
+        &ns,
+        &dir,
+        "launch",
+        "default.yaml",
+        &[
+            "sim_duration_s:=0.2",
+            "-p",
+            "plant:lockstep.startup_min_ready=2",
+            "-p",
+            "sea_controller:rate_hz=500.0",
+            "-p",
+            "plant:lockstep.timeout_s=0.05",
+            "-p",
+            "sea_controller:reference.segments.0.profile.at_s=0.0",
+        ],
+    )?;
     l.wait_success(LAUNCH_TIMEOUT)?;
     pr.wait_success(Duration::from_secs(20))?;
-    let states: Vec<Value> = std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str::<Value>(s).ok()).map(|l| l["msg"].clone()).collect();
+    let states: Vec<Value> =
+        std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str::<Value>(s).ok()).map(|l| l["msg"].clone()).collect();
     ensure!(states.len() == 201);
     for k in (1..200).step_by(2) {
         // u over [t_k, t_k+1] (k odd, unanswered) equals u over [t_{k-1}, t_k].
@@ -215,11 +227,13 @@ fn realtime_mode_tracks_and_survives_bad_force_commands() -> Result<()> {
     let _serial = serial();
     let dir = TestDir::new("realtime")?;
     let ns = Netns::new("realtime")?;
-    let mut l = launch(&ns, &dir, "launch", "default.yaml", &[
-        "sim_duration_s:=3.0",
-        "-p", "plant:mode=realtime",
-        "-p", "sea_controller:lockstep=false",
-    ])?;
+    let mut l = launch(
+        &ns,
+        &dir,
+        "launch",
+        "default.yaml",
+        &["sim_duration_s:=3.0", "-p", "plant:mode=realtime", "-p", "sea_controller:lockstep=false"],
+    )?;
     l.wait_for_output("started node 'sea_controller'", Duration::from_secs(20))?;
     // NaN is ignored, 1e9 N is clamped to max_force_n; the loop keeps running in real time.
     let mut nan = ns.command(bin("tendon_probe"));
@@ -227,7 +241,11 @@ fn realtime_mode_tracks_and_survives_bad_force_commands() -> Result<()> {
     let mut nan = Proc::spawn(&dir, "nan_pub", nan)?;
     nan.wait_success(Duration::from_secs(30))?;
     let mut big = ns.command(bin("tendon_probe"));
-    big.args(["--pub", "/sea/force_command:ForceCommand", "{force_n: 1.0e9}", "--count", "2"]).args(["--ros-args", "-r", "__node:=big_pub"]);
+    big.args(["--pub", "/sea/force_command:ForceCommand", "{force_n: 1.0e9}", "--count", "2"]).args([
+        "--ros-args",
+        "-r",
+        "__node:=big_pub",
+    ]);
     let mut big = Proc::spawn(&dir, "big_pub", big)?;
     big.wait_success(Duration::from_secs(30))?;
     // A NaN motor command straight to the plant is rejected, counted, and the loop goes on.
@@ -241,7 +259,8 @@ fn realtime_mode_tracks_and_survives_bad_force_commands() -> Result<()> {
     ensure!(err.contains("ignored force command NaN N"), "NaN force command is refused with a reason");
     ensure!(err.contains("clamped to 638 N"), "out-of-range force is clamped with a reason");
     let out = l.stdout()?;
-    let speed: f64 = out.lines().find_map(|x| x.strip_prefix("plant: lockstep_speed_x_realtime = ")?.trim().parse().ok()).context("speed")?;
+    let speed: f64 =
+        out.lines().find_map(|x| x.strip_prefix("plant: lockstep_speed_x_realtime = ")?.trim().parse().ok()).context("speed")?;
     ensure!((0.9..1.1).contains(&speed), "real-time mode runs at wall speed, got {speed}x");
     ensure!(out.contains("plant: rejected_commands = 2"), "both NaN commands counted:\n{out}");
     let rms: f64 = out.lines().find_map(|x| x.strip_prefix("plant: force_tracking_rms_error_n = ")?.trim().parse().ok()).context("rms")?;
@@ -339,20 +358,32 @@ fn plant_waits_for_a_slower_controller_only_at_its_ticks() -> Result<()> {
     let dir = TestDir::new("multirate")?;
     let ns = Netns::new("multirate")?;
     let (mut pr, out) = probe(&ns, &dir, "probe", 1001, &["/sea/state:SeaState"])?;
-    let mut l = launch(&ns, &dir, "launch", "default.yaml", &[
-        "sim_duration_s:=1.0",
-        "-p", "plant:lockstep.startup_min_ready=2",
-        "-p", "plant:command_rate_hz=250.0",
-        "-p", "sea_controller:rate_hz=250.0",
-        "-p", "plant:lockstep.timeout_s=5.0",
-        "-p", "sea_controller:reference.segments.0.profile.at_s=0.0",
-    ])?;
+    let mut l = launch(
+        &ns,
+        &dir,
+        "launch",
+        "default.yaml",
+        &[
+            "sim_duration_s:=1.0",
+            "-p",
+            "plant:lockstep.startup_min_ready=2",
+            "-p",
+            "plant:command_rate_hz=250.0",
+            "-p",
+            "sea_controller:rate_hz=250.0",
+            "-p",
+            "plant:lockstep.timeout_s=5.0",
+            "-p",
+            "sea_controller:reference.segments.0.profile.at_s=0.0",
+        ],
+    )?;
     l.wait_success(LAUNCH_TIMEOUT)?;
     pr.wait_success(Duration::from_secs(20))?;
     let out_s = l.stdout()?;
     ensure!(out_s.contains("plant: command_timeouts = 0") && out_s.contains("plant: control_ticks = 250"), "{out_s}");
     ensure!(out_s.contains("sea_controller: commands_sent = 251"), "{out_s}");
-    let states: Vec<Value> = std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str::<Value>(s).ok()).map(|l| l["msg"].clone()).collect();
+    let states: Vec<Value> =
+        std::fs::read_to_string(&out)?.lines().filter_map(|s| serde_json::from_str::<Value>(s).ok()).map(|l| l["msg"].clone()).collect();
     ensure!(states.len() == 1001);
     for k in 0..1000 {
         // u over [t_k, t_k+1] changes only after a controller tick (k multiple of 4).
@@ -370,7 +401,8 @@ fn a_chained_lockstep_graph_equals_the_direct_one_message_for_message() -> Resul
     let direct = run_default("chain-direct", "1.0", &["record:=false"])?;
     let dir = TestDir::new("chain")?;
     let ns = Netns::new("chain")?;
-    let (mut pr, out) = probe(&ns, &dir, "probe", 1001, &["/sea/state:SeaState", "/sea/command:SeaCommand", "/sea/force_command:ForceCommand"])?;
+    let (mut pr, out) =
+        probe(&ns, &dir, "probe", 1001, &["/sea/state:SeaState", "/sea/command:SeaCommand", "/sea/force_command:ForceCommand"])?;
     let mut l = launch(&ns, &dir, "launch", "sea_chain.yaml", &["sim_duration_s:=1.0", "-p", "plant:lockstep.startup_min_ready=3"])?;
     l.wait_success(LAUNCH_TIMEOUT)?;
     pr.wait_success(Duration::from_secs(30))?;

@@ -1,7 +1,7 @@
 //! ns per set-point control step (eqs. 7–9 + pretension loop) and per scheduler step.
 use amasc_control::{
-    AmascMeasurement, ImpedanceCommand, InversionMethod, SchedulerParams, SetpointController,
-    SetpointParams, StiffnessRequest, StiffnessScheduler,
+    AmascMeasurement, ImpedanceCommand, InversionMethod, SchedulerParams, SetpointController, SetpointParams, StiffnessRequest,
+    StiffnessScheduler,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -27,18 +27,11 @@ fn bench(c: &mut Criterion) {
                 pretension_m: 0.08,
                 ..AmascMeasurement::default()
             };
-            black_box(
-                ctrl.step(black_box(&m), black_box(&cmd), &p, 1e-3)
-                    .map(|o| o.motor_torque_n_m)
-                    .unwrap_or(0.0),
-            )
+            black_box(ctrl.step(black_box(&m), black_box(&cmd), &p, 1e-3).map(|o| o.motor_torque_n_m).unwrap_or(0.0))
         })
     });
     for inversion in [InversionMethod::ClosedForm, InversionMethod::Numerical] {
-        let sp = SchedulerParams {
-            inversion,
-            ..SchedulerParams::default()
-        };
+        let sp = SchedulerParams { inversion, ..SchedulerParams::default() };
         let mut s = StiffnessScheduler::new();
         let req = |k: f64| StiffnessRequest {
             joint: "knee".into(),
@@ -68,11 +61,7 @@ fn bench(c: &mut Criterion) {
                     n = 0;
                     let _ = s.restore(snap);
                 }
-                black_box(
-                    s.step(black_box(0.08), &sp, 1e-3)
-                        .map(|o| o.pretension_target_m)
-                        .unwrap_or(0.0),
-                )
+                black_box(s.step(black_box(0.08), &sp, 1e-3).map(|o| o.pretension_target_m).unwrap_or(0.0))
             })
         });
     }

@@ -11,9 +11,7 @@
 //! For the first two the eq. (11) fit is the exact linear plate `F_y = a1 y` with the plant's `a1`.
 
 use serde::{Deserialize, Serialize};
-use sim_plant::amasc::{
-    AmascParams, FitError, LoadCellExperiment, PulleyFit, PulleyGeometry, SpringLaw, ThreeTermFit,
-};
+use sim_plant::amasc::{AmascParams, FitError, LoadCellExperiment, PulleyFit, PulleyGeometry, SpringLaw, ThreeTermFit};
 
 /// Which fits the node uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
@@ -30,23 +28,13 @@ pub enum Calibration {
 
 /// Eq. (11) with the exact linear plate of rate `a1`, N/m.
 pub fn linear_plate_fit(fiberglass_rate_n_per_m: f64) -> PulleyFit {
-    PulleyFit {
-        pulley: PulleyGeometry::TABLE_2,
-        coefficients: vec![0.0, fiberglass_rate_n_per_m],
-    }
+    PulleyFit { pulley: PulleyGeometry::TABLE_2, coefficients: vec![0.0, fiberglass_rate_n_per_m] }
 }
 
 /// Small-deflection 3-term fit of the simulated load cell for plate rate `a1` over `range_m`.
-pub fn small_deflection_fit(
-    fiberglass_rate_n_per_m: f64,
-    range_m: [f64; 2],
-) -> Result<ThreeTermFit, FitError> {
+pub fn small_deflection_fit(fiberglass_rate_n_per_m: f64, range_m: [f64; 2]) -> Result<ThreeTermFit, FitError> {
     let mut params = AmascParams::default();
-    if let SpringLaw::Pulley {
-        fiberglass_rate_n_per_m: a1,
-        ..
-    } = &mut params.spring
-    {
+    if let SpringLaw::Pulley { fiberglass_rate_n_per_m: a1, .. } = &mut params.spring {
         *a1 = fiberglass_rate_n_per_m;
     }
     let data = LoadCellExperiment {
@@ -73,9 +61,6 @@ pub fn fits(
     match calibration {
         Calibration::Params => Ok(None),
         Calibration::BenchFit => Ok(Some((ThreeTermFit::BENCH, plate))),
-        Calibration::SmallDeflection => Ok(Some((
-            small_deflection_fit(fiberglass_rate_n_per_m, range_m)?,
-            plate,
-        ))),
+        Calibration::SmallDeflection => Ok(Some((small_deflection_fit(fiberglass_rate_n_per_m, range_m)?, plate))),
     }
 }

@@ -8,12 +8,11 @@ pub mod setpoint;
 pub mod spring;
 
 pub use scheduler::{
-    InversionMethod, RequestError, ScheduleStatus, ScheduledImpedance, SchedulerError,
-    SchedulerParams, SchedulerParamsError, SchedulerState, StiffnessRequest, StiffnessScheduler,
+    InversionMethod, RequestError, ScheduleStatus, ScheduledImpedance, SchedulerError, SchedulerParams, SchedulerParamsError,
+    SchedulerState, StiffnessRequest, StiffnessScheduler,
 };
 pub use setpoint::{
-    AcceptedCommand, AmascMeasurement, Correction, CorrectionReason, Corrections, ImpedanceCommand,
-    PretensionGains, PretensionOutput, SetpointController, SetpointError, SetpointOutput,
-    SetpointParams, SetpointParamsError, SetpointState, SetpointStatus,
+    AcceptedCommand, AmascMeasurement, Correction, CorrectionReason, Corrections, ImpedanceCommand, PretensionGains, PretensionOutput,
+    SetpointController, SetpointError, SetpointOutput, SetpointParams, SetpointParamsError, SetpointState, SetpointStatus,
 };
 pub use spring::{KEffModel, ModelError};

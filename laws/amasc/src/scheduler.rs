@@ -71,10 +71,7 @@ impl Default for SchedulerParams {
         Self {
             joint: "knee".to_owned(),
             k_eff_fit: ThreeTermFit::BENCH,
-            spring_fit: PulleyFit {
-                pulley: PulleyGeometry::TABLE_2,
-                coefficients: vec![0.0, BENCH_FIBERGLASS_RATE_N_PER_M],
-            },
+            spring_fit: PulleyFit { pulley: PulleyGeometry::TABLE_2, coefficients: vec![0.0, BENCH_FIBERGLASS_RATE_N_PER_M] },
             inversion: InversionMethod::ClosedForm,
             pretension_range_m: [0.04, 0.12],
             pretension_rate_limit_m_per_s: 0.1,
@@ -96,9 +93,7 @@ pub enum SchedulerParamsError {
     },
     /// The eq. (11) small-signal stiffness is not increasing over the range (numerical inversion
     /// needs it monotonic).
-    #[error(
-        "eq. (11) stiffness {k_lo_n_per_m} .. {k_hi_n_per_m} N/m is not increasing over the range"
-    )]
+    #[error("eq. (11) stiffness {k_lo_n_per_m} .. {k_hi_n_per_m} N/m is not increasing over the range")]
     SpringFitNotIncreasing {
         /// At the range minimum, N/m.
         k_lo_n_per_m: f64,
@@ -113,46 +108,31 @@ pub enum SchedulerParamsError {
 impl SchedulerParams {
     /// Check every field.
     pub fn validate(&self) -> Result<(), SchedulerParamsError> {
-        for (name, value) in [
-            (
-                "pretension_rate_limit_m_per_s",
-                self.pretension_rate_limit_m_per_s,
-            ),
-            ("settle_tolerance_m", self.settle_tolerance_m),
-        ] {
+        for (name, value) in
+            [("pretension_rate_limit_m_per_s", self.pretension_rate_limit_m_per_s), ("settle_tolerance_m", self.settle_tolerance_m)]
+        {
             if !(value.is_finite() && value > 0.0) {
                 return Err(SchedulerParamsError::NotPositive { name, value });
             }
         }
         spring::check_models(&self.k_eff_fit, &self.spring_fit, self.pretension_range_m)?;
         let [lo, hi] = self.pretension_range_m;
-        let (k_lo, k_hi) = (
-            self.spring_fit.k_eff_n_per_m(lo),
-            self.spring_fit.k_eff_n_per_m(hi),
-        );
+        let (k_lo, k_hi) = (self.spring_fit.k_eff_n_per_m(lo), self.spring_fit.k_eff_n_per_m(hi));
         if !(k_lo.is_finite() && k_hi.is_finite() && k_hi > k_lo) {
-            return Err(SchedulerParamsError::SpringFitNotIncreasing {
-                k_lo_n_per_m: k_lo,
-                k_hi_n_per_m: k_hi,
-            });
+            return Err(SchedulerParamsError::SpringFitNotIncreasing { k_lo_n_per_m: k_lo, k_hi_n_per_m: k_hi });
         }
         Ok(())
     }
 
     /// Stiffness the model of the chosen inversion gives at `x3`, N/m.
     pub fn model_stiffness_n_per_m(&self, x3_m: f64) -> f64 {
-        self.inversion
-            .k_eff_model()
-            .k_eff_n_per_m(&self.k_eff_fit, &self.spring_fit, x3_m)
+        self.inversion.k_eff_model().k_eff_n_per_m(&self.k_eff_fit, &self.spring_fit, x3_m)
     }
 
     /// `[K_min, K_max]` over the pretension range for the chosen model, N/m.
     pub fn stiffness_range_n_per_m(&self) -> [f64; 2] {
         let [lo, hi] = self.pretension_range_m;
-        [
-            self.model_stiffness_n_per_m(lo),
-            self.model_stiffness_n_per_m(hi),
-        ]
+        [self.model_stiffness_n_per_m(lo), self.model_stiffness_n_per_m(hi)]
     }
 
     /// `x3` for a reachable `K*` (clamped into the stiffness range first), m.
@@ -166,21 +146,12 @@ impl SchedulerParams {
             return hi;
         }
         let r = match self.inversion {
-            InversionMethod::ClosedForm => self
-                .k_eff_fit
-                .pretension_for_stiffness(k_n_per_m, self.pretension_range_m),
-            InversionMethod::Numerical => self
-                .spring_fit
-                .pretension_for_stiffness(k_n_per_m, self.pretension_range_m),
+            InversionMethod::ClosedForm => self.k_eff_fit.pretension_for_stiffness(k_n_per_m, self.pretension_range_m),
+            InversionMethod::Numerical => self.spring_fit.pretension_for_stiffness(k_n_per_m, self.pretension_range_m),
         };
         // Both inversions succeed inside [k_lo, k_hi] for monotonic models (validated); the
         // fallback keeps the target in range if a round-off lands just outside.
-        r.unwrap_or(if k_n_per_m - k_lo < k_hi - k_n_per_m {
-            lo
-        } else {
-            hi
-        })
-        .clamp(lo, hi)
+        r.unwrap_or(if k_n_per_m - k_lo < k_hi - k_n_per_m { lo } else { hi }).clamp(lo, hi)
     }
 }
 
@@ -352,11 +323,7 @@ impl SchedulerState {
 
     fn now(&self) -> [f64; 3] {
         let s = self.progress();
-        [
-            lerp(self.from[0], self.to[0], s),
-            lerp(self.from[1], self.to[1], s),
-            lerp(self.from[2], self.to[2], s),
-        ]
+        [lerp(self.from[0], self.to[0], s), lerp(self.from[1], self.to[1], s), lerp(self.from[2], self.to[2], s)]
     }
 }
 
@@ -399,16 +366,9 @@ impl StiffnessScheduler {
 
     /// Accept a new request; the ramp starts from what is scheduled now (or jumps, for the first).
     /// Returns the reachability of the requested end value.
-    pub fn request(
-        &mut self,
-        req: &StiffnessRequest,
-        p: &SchedulerParams,
-    ) -> Result<ScheduleStatus, RequestError> {
+    pub fn request(&mut self, req: &StiffnessRequest, p: &SchedulerParams) -> Result<ScheduleStatus, RequestError> {
         if req.joint != p.joint {
-            return Err(RequestError::WrongJoint {
-                expected: p.joint.clone(),
-                got: req.joint.clone(),
-            });
+            return Err(RequestError::WrongJoint { expected: p.joint.clone(), got: req.joint.clone() });
         }
         for (field, value) in [
             ("stiffness_n_per_m", req.stiffness_n_per_m),
@@ -421,49 +381,30 @@ impl StiffnessScheduler {
             }
         }
         if req.stiffness_n_per_m <= 0.0 {
-            return Err(RequestError::NonPositiveStiffness {
-                stiffness_n_per_m: req.stiffness_n_per_m,
-            });
+            return Err(RequestError::NonPositiveStiffness { stiffness_n_per_m: req.stiffness_n_per_m });
         }
         if req.damping_n_s_per_m < 0.0 {
-            return Err(RequestError::NegativeDamping {
-                damping_n_s_per_m: req.damping_n_s_per_m,
-            });
+            return Err(RequestError::NegativeDamping { damping_n_s_per_m: req.damping_n_s_per_m });
         }
         if req.ramp_time_s < 0.0 {
-            return Err(RequestError::NegativeRampTime {
-                ramp_time_s: req.ramp_time_s,
-            });
+            return Err(RequestError::NegativeRampTime { ramp_time_s: req.ramp_time_s });
         }
         let to = [req.stiffness_n_per_m, req.damping_n_s_per_m, req.setpoint_m];
         let (from, x3) = match &self.state {
             Some(s) => (s.now(), s.pretension_target_m),
             None => (to, None),
         };
-        self.state = Some(SchedulerState {
-            from,
-            to,
-            ramp_time_s: req.ramp_time_s,
-            elapsed_s: 0.0,
-            pretension_target_m: x3,
-        });
+        self.state = Some(SchedulerState { from, to, ramp_time_s: req.ramp_time_s, elapsed_s: 0.0, pretension_target_m: x3 });
         Ok(reachability(req.stiffness_n_per_m, p))
     }
 
     /// Advance by `dt_s` given the measured pretension.
-    pub fn step(
-        &mut self,
-        measured_pretension_m: f64,
-        p: &SchedulerParams,
-        dt_s: f64,
-    ) -> Result<ScheduledImpedance, SchedulerError> {
+    pub fn step(&mut self, measured_pretension_m: f64, p: &SchedulerParams, dt_s: f64) -> Result<ScheduledImpedance, SchedulerError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(SchedulerError::BadTimeStep { dt_s });
         }
         if !measured_pretension_m.is_finite() {
-            return Err(SchedulerError::NonFiniteMeasurement {
-                value: measured_pretension_m,
-            });
+            return Err(SchedulerError::NonFiniteMeasurement { value: measured_pretension_m });
         }
         let mut s = self.state.ok_or(SchedulerError::NoRequest)?;
         let [lo, hi] = p.pretension_range_m;
@@ -472,10 +413,7 @@ impl StiffnessScheduler {
         let [k, b, x2] = s.now();
         let v2 = (x2 - before[2]) / dt_s;
         let goal = p.invert(k);
-        let prev = s
-            .pretension_target_m
-            .unwrap_or(measured_pretension_m)
-            .clamp(lo, hi);
+        let prev = s.pretension_target_m.unwrap_or(measured_pretension_m).clamp(lo, hi);
         let max_move = p.pretension_rate_limit_m_per_s * dt_s;
         let target = (prev + (goal - prev).clamp(-max_move, max_move)).clamp(lo, hi);
         s.pretension_target_m = Some(target);
@@ -489,8 +427,7 @@ impl StiffnessScheduler {
             pretension_target_m: target,
             pretension_goal_m: goal,
             scheduled_stiffness_n_per_m: p.model_stiffness_n_per_m(target),
-            achieved_stiffness_n_per_m: p
-                .model_stiffness_n_per_m(measured_pretension_m.clamp(lo, hi)),
+            achieved_stiffness_n_per_m: p.model_stiffness_n_per_m(measured_pretension_m.clamp(lo, hi)),
             ramp_progress: progress,
             settled: progress >= 1.0 && (target - goal).abs() <= p.settle_tolerance_m,
             status: reachability(k, p),
@@ -501,15 +438,9 @@ impl StiffnessScheduler {
 fn reachability(k: f64, p: &SchedulerParams) -> ScheduleStatus {
     let [k_lo, k_hi] = p.stiffness_range_n_per_m();
     if k < k_lo {
-        ScheduleStatus::ClampedLow {
-            requested_n_per_m: k,
-            achievable_n_per_m: k_lo,
-        }
+        ScheduleStatus::ClampedLow { requested_n_per_m: k, achievable_n_per_m: k_lo }
     } else if k > k_hi {
-        ScheduleStatus::ClampedHigh {
-            requested_n_per_m: k,
-            achievable_n_per_m: k_hi,
-        }
+        ScheduleStatus::ClampedHigh { requested_n_per_m: k, achievable_n_per_m: k_hi }
     } else {
         ScheduleStatus::InRange
     }
@@ -521,13 +452,7 @@ mod tests {
     use super::*;
 
     fn req(k: f64, ramp: f64) -> StiffnessRequest {
-        StiffnessRequest {
-            joint: "knee".into(),
-            stiffness_n_per_m: k,
-            damping_n_s_per_m: 38.0,
-            setpoint_m: 0.0,
-            ramp_time_s: ramp,
-        }
+        StiffnessRequest { joint: "knee".into(), stiffness_n_per_m: k, damping_n_s_per_m: 38.0, setpoint_m: 0.0, ramp_time_s: ramp }
     }
 
     #[test]
@@ -536,10 +461,7 @@ mod tests {
         p.validate().unwrap();
         let mut s = StiffnessScheduler::new();
         assert_eq!(s.step(0.05, &p, 1e-3), Err(SchedulerError::NoRequest));
-        assert_eq!(
-            s.request(&req(1500.0, 0.0), &p).unwrap(),
-            ScheduleStatus::InRange
-        );
+        assert_eq!(s.request(&req(1500.0, 0.0), &p).unwrap(), ScheduleStatus::InRange);
         let mut prev = 0.04;
         let mut out = s.step(0.04, &p, 1e-3).unwrap();
         for _ in 0..2000 {
@@ -572,36 +494,19 @@ mod tests {
     fn bad_requests_are_refused_out_of_range_clamped() {
         let p = SchedulerParams::default();
         let mut s = StiffnessScheduler::new();
-        assert!(matches!(
-            s.request(&req(f64::NAN, 0.0), &p),
-            Err(RequestError::NonFinite { .. })
-        ));
-        assert!(matches!(
-            s.request(&req(-1.0, 0.0), &p),
-            Err(RequestError::NonPositiveStiffness { .. })
-        ));
-        assert!(matches!(
-            s.request(&req(1000.0, -1.0), &p),
-            Err(RequestError::NegativeRampTime { .. })
-        ));
+        assert!(matches!(s.request(&req(f64::NAN, 0.0), &p), Err(RequestError::NonFinite { .. })));
+        assert!(matches!(s.request(&req(-1.0, 0.0), &p), Err(RequestError::NonPositiveStiffness { .. })));
+        assert!(matches!(s.request(&req(1000.0, -1.0), &p), Err(RequestError::NegativeRampTime { .. })));
         let mut r = req(1000.0, 0.0);
         r.damping_n_s_per_m = -1.0;
-        assert!(matches!(
-            s.request(&r, &p),
-            Err(RequestError::NegativeDamping { .. })
-        ));
+        assert!(matches!(s.request(&r, &p), Err(RequestError::NegativeDamping { .. })));
         r = req(1000.0, 0.0);
         r.joint = "hip".into();
-        assert!(matches!(
-            s.request(&r, &p),
-            Err(RequestError::WrongJoint { .. })
-        ));
+        assert!(matches!(s.request(&r, &p), Err(RequestError::WrongJoint { .. })));
         assert!(s.snapshot().is_none());
         let [_, k_hi] = p.stiffness_range_n_per_m();
         let st = s.request(&req(3.0 * k_hi, 0.0), &p).unwrap();
-        assert!(
-            matches!(st, ScheduleStatus::ClampedHigh { achievable_n_per_m, .. } if achievable_n_per_m == k_hi)
-        );
+        assert!(matches!(st, ScheduleStatus::ClampedHigh { achievable_n_per_m, .. } if achievable_n_per_m == k_hi));
         let out = s.step(0.12, &p, 1e-3).unwrap();
         assert_eq!(out.pretension_target_m, 0.12);
         assert_eq!(out.stiffness_n_per_m, 3.0 * k_hi, "handed on unclamped");
@@ -621,9 +526,6 @@ mod tests {
         assert!((parsed.unwrap().elapsed_s - 0.1).abs() < 1e-12);
         let mut b = StiffnessScheduler::new();
         b.restore(a.snapshot()).unwrap();
-        assert_eq!(
-            a.step(0.04, &p, 1e-3).unwrap(),
-            b.step(0.04, &p, 1e-3).unwrap()
-        );
+        assert_eq!(a.step(0.04, &p, 1e-3).unwrap(), b.step(0.04, &p, 1e-3).unwrap());
     }
 }

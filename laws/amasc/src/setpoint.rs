@@ -123,10 +123,7 @@ impl Default for SetpointParams {
             leg_damping_n_m_s_per_rad: 0.38,
             k_eff_model: KEffModel::ThreeTerm,
             k_eff_fit: ThreeTermFit::BENCH,
-            spring_fit: PulleyFit {
-                pulley: PulleyGeometry::TABLE_2,
-                coefficients: vec![0.0, BENCH_FIBERGLASS_RATE_N_PER_M],
-            },
+            spring_fit: PulleyFit { pulley: PulleyGeometry::TABLE_2, coefficients: vec![0.0, BENCH_FIBERGLASS_RATE_N_PER_M] },
             // M1 = 59.6 kg: ω_n = sqrt(K_P/M1) ≈ 2π·10 Hz, ζ ≈ 0.7 with b1 = B1/r1² ≈ 2300 N s/m.
             position_gain_n_per_m: 2.35e5,
             velocity_gain_n_s_per_m: 2940.0,
@@ -177,8 +174,7 @@ impl SetpointParams {
     /// `K_eff(x3)` of the model in use, N/m.
     #[inline]
     pub fn k_eff_n_per_m(&self, x3_m: f64) -> f64 {
-        self.k_eff_model
-            .k_eff_n_per_m(&self.k_eff_fit, &self.spring_fit, x3_m)
+        self.k_eff_model.k_eff_n_per_m(&self.k_eff_fit, &self.spring_fit, x3_m)
     }
 
     /// `[K_eff(x3_min), K_eff(x3_max)]`: what the mechanism can be tuned to, N/m.
@@ -197,10 +193,7 @@ impl SetpointParams {
             ("motor_force_limit_n", self.motor_force_limit_n),
             ("min_stiffness_n_per_m", self.min_stiffness_n_per_m),
             ("tuned_tolerance", self.tuned_tolerance),
-            (
-                "leg_acceleration_cutoff_hz",
-                self.leg_acceleration_cutoff_hz,
-            ),
+            ("leg_acceleration_cutoff_hz", self.leg_acceleration_cutoff_hz),
             ("pretension.force_limit_n", g.force_limit_n),
         ] {
             if !(value.is_finite() && value > 0.0) {
@@ -211,14 +204,8 @@ impl SetpointParams {
             ("leg_damping_n_m_s_per_rad", self.leg_damping_n_m_s_per_rad),
             ("velocity_gain_n_s_per_m", self.velocity_gain_n_s_per_m),
             ("pretension.position_gain_n_per_m", g.position_gain_n_per_m),
-            (
-                "pretension.integral_gain_n_per_m_s",
-                g.integral_gain_n_per_m_s,
-            ),
-            (
-                "pretension.velocity_gain_n_s_per_m",
-                g.velocity_gain_n_s_per_m,
-            ),
+            ("pretension.integral_gain_n_per_m_s", g.integral_gain_n_per_m_s),
+            ("pretension.velocity_gain_n_s_per_m", g.velocity_gain_n_s_per_m),
             ("pretension.integral_limit_n", g.integral_limit_n),
         ] {
             if !(value.is_finite() && value >= 0.0) {
@@ -228,12 +215,7 @@ impl SetpointParams {
         if !(self.max_stiffness_ratio.is_finite() && self.max_stiffness_ratio >= 1.0) {
             return Err(SetpointParamsError::RatioBelowOne(self.max_stiffness_ratio));
         }
-        spring::check_model_in_use(
-            self.k_eff_model,
-            &self.k_eff_fit,
-            &self.spring_fit,
-            self.pretension_range_m,
-        )?;
+        spring::check_model_in_use(self.k_eff_model, &self.k_eff_fit, &self.spring_fit, self.pretension_range_m)?;
         Ok(())
     }
 }
@@ -494,11 +476,7 @@ fn sanitize(value: f64, fallback: f64, lo: f64, hi: f64, slot: &mut Option<Corre
         (value, None)
     };
     if let Some(reason) = reason {
-        *slot = Some(Correction {
-            requested: value,
-            applied,
-            reason,
-        });
+        *slot = Some(Correction { requested: value, applied, reason });
     }
     applied
 }
@@ -517,14 +495,8 @@ impl SetpointController {
     /// Replace the internal state (checked finite).
     pub fn restore(&mut self, state: SetpointState) -> Result<(), SetpointError> {
         let mut fields = vec![
-            (
-                "pretension_error_integral_m_s",
-                state.pretension_error_integral_m_s,
-            ),
-            (
-                "leg_acceleration_estimate_m_per_s2",
-                state.leg_acceleration_estimate_m_per_s2,
-            ),
+            ("pretension_error_integral_m_s", state.pretension_error_integral_m_s),
+            ("leg_acceleration_estimate_m_per_s2", state.leg_acceleration_estimate_m_per_s2),
         ];
         if let Some(v) = state.previous_leg_velocity_m_per_s {
             fields.push(("previous_leg_velocity_m_per_s", v));
@@ -562,10 +534,7 @@ impl SetpointController {
             ("motor_velocity_m_per_s", m.motor_velocity_m_per_s),
             ("leg_position_m", m.leg_position_m),
             ("leg_velocity_m_per_s", m.leg_velocity_m_per_s),
-            (
-                "leg_acceleration_m_per_s2",
-                m.leg_acceleration_m_per_s2.unwrap_or(0.0),
-            ),
+            ("leg_acceleration_m_per_s2", m.leg_acceleration_m_per_s2.unwrap_or(0.0)),
             ("pretension_m", m.pretension_m),
             ("pretension_velocity_m_per_s", m.pretension_velocity_m_per_s),
         ] {
@@ -592,18 +561,9 @@ impl SetpointController {
         let x3_fit = x3.clamp(x3_lo, x3_hi);
         let k_eff = p.k_eff_n_per_m(x3_fit);
         if !(k_eff.is_finite() && k_eff > 0.0) {
-            return Err(SetpointError::KEffNotPositive {
-                x3_m: x3,
-                k_eff_n_per_m: k_eff,
-            });
+            return Err(SetpointError::KEffNotPositive { x3_m: x3, k_eff_n_per_m: k_eff });
         }
-        let k_eff_dot = if x3 > x3_lo && x3 < x3_hi {
-            p.k_eff_model
-                .slope_n_per_m2(&p.k_eff_fit, &p.spring_fit, x3)
-                * v3
-        } else {
-            0.0
-        };
+        let k_eff_dot = if x3 > x3_lo && x3 < x3_hi { p.k_eff_model.slope_n_per_m2(&p.k_eff_fit, &p.spring_fit, x3) * v3 } else { 0.0 };
         let b2 = p.leg_damping_n_s_per_m();
 
         // Sanitise the command (fallback before any accepted command: tuned, no extra damping,
@@ -615,58 +575,19 @@ impl SetpointController {
             pretension_target_m: x3_fit,
         });
         let mut corr = Corrections::default();
-        let k_req = sanitize(
-            cmd.stiffness_n_per_m,
-            last.stiffness_n_per_m,
-            p.min_stiffness_n_per_m,
-            f64::INFINITY,
-            &mut corr.stiffness,
-        );
+        let k_req = sanitize(cmd.stiffness_n_per_m, last.stiffness_n_per_m, p.min_stiffness_n_per_m, f64::INFINITY, &mut corr.stiffness);
         // The ratio cap is relative to the stiffness the springs have now.
-        let k_star = sanitize(
-            k_req,
-            k_req,
-            f64::NEG_INFINITY,
-            p.max_stiffness_ratio * k_eff,
-            &mut corr.stiffness,
-        );
+        let k_star = sanitize(k_req, k_req, f64::NEG_INFINITY, p.max_stiffness_ratio * k_eff, &mut corr.stiffness);
         if let Some(c) = corr.stiffness.as_mut() {
             c.requested = cmd.stiffness_n_per_m;
         }
-        let b_star = sanitize(
-            cmd.damping_n_s_per_m,
-            last.damping_n_s_per_m,
-            0.0,
-            f64::INFINITY,
-            &mut corr.damping,
-        );
-        let x2_star = sanitize(
-            cmd.setpoint_m,
-            last.setpoint_m,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            &mut corr.setpoint,
-        );
-        let v2_star = sanitize(
-            cmd.setpoint_velocity_m_per_s,
-            0.0,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            &mut corr.setpoint_velocity,
-        );
-        let x3_star = sanitize(
-            cmd.pretension_target_m,
-            last.pretension_target_m,
-            x3_lo,
-            x3_hi,
-            &mut corr.pretension_target,
-        );
+        let b_star = sanitize(cmd.damping_n_s_per_m, last.damping_n_s_per_m, 0.0, f64::INFINITY, &mut corr.damping);
+        let x2_star = sanitize(cmd.setpoint_m, last.setpoint_m, f64::NEG_INFINITY, f64::INFINITY, &mut corr.setpoint);
+        let v2_star = sanitize(cmd.setpoint_velocity_m_per_s, 0.0, f64::NEG_INFINITY, f64::INFINITY, &mut corr.setpoint_velocity);
+        let x3_star = sanitize(cmd.pretension_target_m, last.pretension_target_m, x3_lo, x3_hi, &mut corr.pretension_target);
 
         // ẍ2: measured, or first-order filtered difference of ẋ2.
-        let a2 = match (
-            m.leg_acceleration_m_per_s2,
-            self.state.previous_leg_velocity_m_per_s,
-        ) {
+        let a2 = match (m.leg_acceleration_m_per_s2, self.state.previous_leg_velocity_m_per_s) {
             (Some(a), _) => a,
             (None, Some(prev)) => {
                 let tau_s = 1.0 / (std::f64::consts::TAU * p.leg_acceleration_cutoff_hz);
@@ -683,15 +604,12 @@ impl SetpointController {
         let db = b_star - b2;
         let e2 = x2_star - x2;
         let x1_star = ratio * e2 - db / k_eff * v2 + x2;
-        let v1_star = ratio * (v2_star - v2) - ratio * k_eff_dot / k_eff * e2 - db / k_eff * a2
-            + db * k_eff_dot / (k_eff * k_eff) * v2
-            + v2;
+        let v1_star =
+            ratio * (v2_star - v2) - ratio * k_eff_dot / k_eff * e2 - db / k_eff * a2 + db * k_eff_dot / (k_eff * k_eff) * v2 + v2;
 
         // Eq. (9) with the eq. (11) spring cancellation.
         let f_eff = p.spring_fit.force_n(x3, dx);
-        let f_raw = p.position_gain_n_per_m * (x1_star - x1)
-            + p.velocity_gain_n_s_per_m * (v1_star - v1)
-            - f_eff;
+        let f_raw = p.position_gain_n_per_m * (x1_star - x1) + p.velocity_gain_n_s_per_m * (v1_star - v1) - f_eff;
         let f_com = f_raw.clamp(-p.motor_force_limit_n, p.motor_force_limit_n);
 
         // Pretension PID + holding feed-forward.
@@ -703,22 +621,14 @@ impl SetpointController {
             integral = integral.clamp(-cap, cap);
         }
         let hold = spring::fitted_holding_force_n(&p.spring_fit, x3, dx);
-        let f3 = (g.position_gain_n_per_m * e3 + g.integral_gain_n_per_m_s * integral
-            - g.velocity_gain_n_s_per_m * v3
-            + hold)
+        let f3 = (g.position_gain_n_per_m * e3 + g.integral_gain_n_per_m_s * integral - g.velocity_gain_n_s_per_m * v3 + hold)
             .clamp(-g.force_limit_n, g.force_limit_n);
 
         let [k_lo, k_hi] = p.stiffness_range_n_per_m();
         let status = if k_req < k_lo || k_req > k_hi {
-            SetpointStatus::Emulating {
-                achievable_n_per_m: k_req.clamp(k_lo, k_hi),
-                requested_n_per_m: k_req,
-            }
+            SetpointStatus::Emulating { achievable_n_per_m: k_req.clamp(k_lo, k_hi), requested_n_per_m: k_req }
         } else if (ratio - 1.0).abs() > p.tuned_tolerance {
-            SetpointStatus::Adjusting {
-                k_eff_n_per_m: k_eff,
-                requested_n_per_m: k_req,
-            }
+            SetpointStatus::Adjusting { k_eff_n_per_m: k_eff, requested_n_per_m: k_req }
         } else {
             SetpointStatus::Tuned
         };
@@ -734,19 +644,12 @@ impl SetpointController {
             applied_stiffness_n_per_m: k_star,
             leg_acceleration_m_per_s2: a2,
             status,
-            pretension: PretensionOutput {
-                target_m: x3_star,
-                force_n: f3,
-                holding_feedforward_n: hold,
-            },
+            pretension: PretensionOutput { target_m: x3_star, force_n: f3, holding_feedforward_n: hold },
             corrections: corr,
         };
         for (field, value) in [
             ("motor_position_target_m", out.motor_position_target_m),
-            (
-                "motor_velocity_target_m_per_s",
-                out.motor_velocity_target_m_per_s,
-            ),
+            ("motor_velocity_target_m_per_s", out.motor_velocity_target_m_per_s),
             ("motor_force_n", out.motor_force_n),
             ("motor_torque_n_m", out.motor_torque_n_m),
             ("spring_force_estimate_n", out.spring_force_estimate_n),
@@ -777,10 +680,7 @@ mod tests {
     use super::*;
 
     fn meas(x3: f64) -> AmascMeasurement {
-        AmascMeasurement {
-            pretension_m: x3,
-            ..AmascMeasurement::default()
-        }
+        AmascMeasurement { pretension_m: x3, ..AmascMeasurement::default() }
     }
 
     #[test]
@@ -789,11 +689,7 @@ mod tests {
         p.validate().unwrap();
         let mut c = SetpointController::new();
         let x3 = 0.08;
-        let m = AmascMeasurement {
-            leg_position_m: 0.013,
-            leg_velocity_m_per_s: 0.2,
-            ..meas(x3)
-        };
+        let m = AmascMeasurement { leg_position_m: 0.013, leg_velocity_m_per_s: 0.2, ..meas(x3) };
         let cmd = ImpedanceCommand {
             stiffness_n_per_m: p.k_eff_n_per_m(x3),
             damping_n_s_per_m: p.leg_damping_n_s_per_m(),
@@ -828,44 +724,16 @@ mod tests {
         assert_eq!(out.corrections.damping.unwrap().applied, 0.0);
         assert_eq!(out.corrections.setpoint.unwrap().applied, 0.0);
         let x3c = out.corrections.pretension_target.unwrap();
-        assert_eq!(
-            (x3c.applied, x3c.reason),
-            (0.12, CorrectionReason::AboveMaximum)
-        );
+        assert_eq!((x3c.applied, x3c.reason), (0.12, CorrectionReason::AboveMaximum));
         assert_eq!(out.pretension.target_m, 0.12);
         // Huge K*: clamped to max_stiffness_ratio · K_eff and reported as emulation.
-        let out = c
-            .step(
-                &meas(x3),
-                &ImpedanceCommand {
-                    stiffness_n_per_m: 1e9,
-                    ..cmd
-                },
-                &p,
-                1e-3,
-            )
-            .unwrap();
+        let out = c.step(&meas(x3), &ImpedanceCommand { stiffness_n_per_m: 1e9, ..cmd }, &p, 1e-3).unwrap();
         assert!((out.applied_stiffness_n_per_m - 10.0 * k_eff).abs() < 1e-9);
-        assert!(
-            matches!(out.status, SetpointStatus::Emulating { requested_n_per_m, .. } if requested_n_per_m == 1e9)
-        );
+        assert!(matches!(out.status, SetpointStatus::Emulating { requested_n_per_m, .. } if requested_n_per_m == 1e9));
         // Negative K*: clamped to the minimum.
-        let out = c
-            .step(
-                &meas(x3),
-                &ImpedanceCommand {
-                    stiffness_n_per_m: -100.0,
-                    ..cmd
-                },
-                &p,
-                1e-3,
-            )
-            .unwrap();
+        let out = c.step(&meas(x3), &ImpedanceCommand { stiffness_n_per_m: -100.0, ..cmd }, &p, 1e-3).unwrap();
         assert_eq!(out.applied_stiffness_n_per_m, p.min_stiffness_n_per_m);
-        assert_eq!(
-            out.corrections.stiffness.unwrap().reason,
-            CorrectionReason::BelowMinimum
-        );
+        assert_eq!(out.corrections.stiffness.unwrap().reason, CorrectionReason::BelowMinimum);
     }
 
     #[test]
@@ -873,10 +741,7 @@ mod tests {
         let p = SetpointParams::default();
         let mut c = SetpointController::new();
         let before = c.snapshot();
-        let m = AmascMeasurement {
-            leg_velocity_m_per_s: f64::NAN,
-            ..meas(0.05)
-        };
+        let m = AmascMeasurement { leg_velocity_m_per_s: f64::NAN, ..meas(0.05) };
         let cmd = ImpedanceCommand {
             stiffness_n_per_m: 1000.0,
             damping_n_s_per_m: 0.0,
@@ -884,17 +749,8 @@ mod tests {
             setpoint_velocity_m_per_s: 0.0,
             pretension_target_m: 0.05,
         };
-        assert!(matches!(
-            c.step(&m, &cmd, &p, 1e-3),
-            Err(SetpointError::NonFiniteMeasurement {
-                field: "leg_velocity_m_per_s",
-                ..
-            })
-        ));
-        assert!(matches!(
-            c.step(&meas(0.05), &cmd, &p, 0.0),
-            Err(SetpointError::BadTimeStep { .. })
-        ));
+        assert!(matches!(c.step(&m, &cmd, &p, 1e-3), Err(SetpointError::NonFiniteMeasurement { field: "leg_velocity_m_per_s", .. })));
+        assert!(matches!(c.step(&meas(0.05), &cmd, &p, 0.0), Err(SetpointError::BadTimeStep { .. })));
         assert_eq!(c.snapshot(), before);
     }
 
@@ -921,14 +777,8 @@ mod tests {
         let mut b = SetpointController::new();
         b.restore(snap).unwrap();
         m.leg_velocity_m_per_s = 0.3;
-        assert_eq!(
-            a.step(&m, &cmd, &p, 1e-3).unwrap(),
-            b.step(&m, &cmd, &p, 1e-3).unwrap()
-        );
-        let bad = SetpointState {
-            pretension_error_integral_m_s: f64::NAN,
-            ..snap
-        };
+        assert_eq!(a.step(&m, &cmd, &p, 1e-3).unwrap(), b.step(&m, &cmd, &p, 1e-3).unwrap());
+        let bad = SetpointState { pretension_error_integral_m_s: f64::NAN, ..snap };
         assert!(b.restore(bad).is_err());
     }
 
@@ -937,10 +787,7 @@ mod tests {
     #[test]
     fn eq8_is_the_derivative_of_eq7() {
         for model in [KEffModel::ThreeTerm, KEffModel::PulleySmallSignal] {
-            let p = SetpointParams {
-                k_eff_model: model,
-                ..SetpointParams::default()
-            };
+            let p = SetpointParams { k_eff_model: model, ..SetpointParams::default() };
             let w = 7.0;
             let at = |t: f64| {
                 let m = AmascMeasurement {
@@ -961,13 +808,9 @@ mod tests {
                 SetpointController::new().step(&m, &cmd, &p, 1e-3).unwrap()
             };
             let (t, h) = (0.3, 1e-5);
-            let fd =
-                (at(t + h).motor_position_target_m - at(t - h).motor_position_target_m) / (2.0 * h);
+            let fd = (at(t + h).motor_position_target_m - at(t - h).motor_position_target_m) / (2.0 * h);
             let v = at(t).motor_velocity_target_m_per_s;
-            assert!(
-                (fd - v).abs() < 1e-6 * (1.0 + v.abs()),
-                "{model:?}: {fd} vs {v}"
-            );
+            assert!((fd - v).abs() < 1e-6 * (1.0 + v.abs()), "{model:?}: {fd} vs {v}");
         }
     }
 
@@ -977,20 +820,9 @@ mod tests {
         let back: SetpointParams = serde_json::from_str(&text).unwrap();
         assert_eq!(back, SetpointParams::default());
         assert!(serde_json::from_str::<SetpointParams>(r#"{"kp": 1.0}"#).is_err());
-        let p = SetpointParams {
-            pretension_range_m: [0.0, 0.2],
-            ..SetpointParams::default()
-        };
-        assert!(matches!(
-            p.validate(),
-            Err(SetpointParamsError::Model(
-                ModelError::PretensionBeyondPulley { .. }
-            ))
-        ));
-        let p = SetpointParams {
-            max_stiffness_ratio: 0.5,
-            ..SetpointParams::default()
-        };
+        let p = SetpointParams { pretension_range_m: [0.0, 0.2], ..SetpointParams::default() };
+        assert!(matches!(p.validate(), Err(SetpointParamsError::Model(ModelError::PretensionBeyondPulley { .. }))));
+        let p = SetpointParams { max_stiffness_ratio: 0.5, ..SetpointParams::default() };
         assert_eq!(p.validate(), Err(SetpointParamsError::RatioBelowOne(0.5)));
     }
 }

@@ -38,11 +38,7 @@ pub fn k_eff_slope_n_per_m2(fit: &ThreeTermFit, x3_m: f64) -> f64 {
 
 /// Checks shared by both parameter sets: pretension range inside the pulley, 3-term `K_eff`
 /// positive and increasing at both ends (its slope is linear, so over all of it), eq. (11) coefficients finite (≤ 6 of them, as `PulleyFit`).
-pub(crate) fn check_models(
-    k_eff: &ThreeTermFit,
-    spring: &PulleyFit,
-    range_m: [f64; 2],
-) -> Result<(), ModelError> {
+pub(crate) fn check_models(k_eff: &ThreeTermFit, spring: &PulleyFit, range_m: [f64; 2]) -> Result<(), ModelError> {
     let [min_m, max_m] = range_m;
     if !(min_m.is_finite() && max_m.is_finite() && min_m >= 0.0 && min_m < max_m) {
         return Err(ModelError::BadPretensionRange { min_m, max_m });
@@ -62,11 +58,7 @@ pub(crate) fn check_models(
         let k = k_eff.k_eff_n_per_m(x3_m);
         let slope = k_eff_slope_n_per_m2(k_eff, x3_m);
         if !(k.is_finite() && k > 0.0 && slope.is_finite() && slope > 0.0) {
-            return Err(ModelError::KEffNotIncreasing {
-                x3_m,
-                k_eff_n_per_m: k,
-                slope_n_per_m2: slope,
-            });
+            return Err(ModelError::KEffNotIncreasing { x3_m, k_eff_n_per_m: k, slope_n_per_m2: slope });
         }
     }
     Ok(())
@@ -151,23 +143,14 @@ impl KEffModel {
 
 /// Both models positive and increasing at the range ends (the 3-term one is checked by
 /// [`check_models`]; this adds the eq. (11) one when it is in use).
-pub(crate) fn check_model_in_use(
-    model: KEffModel,
-    three: &ThreeTermFit,
-    pulley: &PulleyFit,
-    range_m: [f64; 2],
-) -> Result<(), ModelError> {
+pub(crate) fn check_model_in_use(model: KEffModel, three: &ThreeTermFit, pulley: &PulleyFit, range_m: [f64; 2]) -> Result<(), ModelError> {
     check_models(three, pulley, range_m)?;
     if model == KEffModel::PulleySmallSignal {
         for x3_m in range_m {
             let k = model.k_eff_n_per_m(three, pulley, x3_m);
             let slope = model.slope_n_per_m2(three, pulley, x3_m);
             if !(k.is_finite() && k > 0.0 && slope.is_finite() && slope > 0.0) {
-                return Err(ModelError::KEffNotIncreasing {
-                    x3_m,
-                    k_eff_n_per_m: k,
-                    slope_n_per_m2: slope,
-                });
+                return Err(ModelError::KEffNotIncreasing { x3_m, k_eff_n_per_m: k, slope_n_per_m2: slope });
             }
         }
     }

@@ -4,10 +4,7 @@
 
 mod common;
 
-use amasc_control::{
-    ImpedanceCommand, InversionMethod, KEffModel, SchedulerParams, SetpointStatus,
-    StiffnessRequest, StiffnessScheduler,
-};
+use amasc_control::{ImpedanceCommand, InversionMethod, KEffModel, SchedulerParams, SetpointStatus, StiffnessRequest, StiffnessScheduler};
 use common::*;
 
 const X3_M: f64 = 0.08;
@@ -77,10 +74,7 @@ fn setpoint_step_tuned_motor_tracks_setpoint() {
     assert!((x1 - step_m).abs() < 1e-4, "motor at x2*: {x1}");
     assert!((x2 - step_m).abs() < 2e-4, "leg at x2*: {x2}");
     assert!(t_rise.unwrap() < 0.15, "motor rise");
-    assert!(
-        (f_meas / f_pred - 1.0).abs() < 0.03,
-        "leg rings at its natural frequency"
-    );
+    assert!((f_meas / f_pred - 1.0).abs() < 0.03, "leg rings at its natural frequency");
 }
 
 /// Fig. 14 / seed 000 Fig. 10: actual over desired impedance, leg position imposed (sine,
@@ -92,9 +86,7 @@ fn impedance_ratio_tuned_flat_mistuned_tends_to_k_eff_over_k_star() {
         let sp = params(model);
         let k_eff = sp.k_eff_n_per_m(X3_M);
         let k_phys = physical_k(X3_M);
-        println!(
-            "model {model:?}: K_eff(x3 = {X3_M}) = {k_eff:.1} N/m (physical small-signal {k_phys:.1})"
-        );
+        println!("model {model:?}: K_eff(x3 = {X3_M}) = {k_eff:.1} N/m (physical small-signal {k_phys:.1})");
         for factor in [1.0, 2.0, 0.5] {
             let k_star = factor * k_eff;
             let mut rows = Vec::new();
@@ -102,10 +94,7 @@ fn impedance_ratio_tuned_flat_mistuned_tends_to_k_eff_over_k_star() {
                 let (mag, ph, _, _) = impedance_point(&sp, X3_M, k_star, f, AMP_M);
                 rows.push((f, mag, ph));
             }
-            println!(
-                "  K* = {factor} K_eff = {k_star:.1} N/m   (K_phys/K* = {:.4})",
-                k_phys / k_star
-            );
+            println!("  K* = {factor} K_eff = {k_star:.1} N/m   (K_phys/K* = {:.4})", k_phys / k_star);
             for (f, mag, ph) in &rows {
                 println!("    {f:7.3} Hz  |Z/Z*| = {mag:.4}  phase = {ph:+7.2} deg");
             }
@@ -117,15 +106,9 @@ fn impedance_ratio_tuned_flat_mistuned_tends_to_k_eff_over_k_star() {
             } else {
                 let (_, m_lo, _) = rows[0];
                 let (_, m_hi, _) = rows[rows.len() - 1];
-                assert!(
-                    (m_lo - 1.0).abs() < 0.05,
-                    "mistuned {factor}: 0.5 Hz {m_lo}"
-                );
+                assert!((m_lo - 1.0).abs() < 0.05, "mistuned {factor}: 0.5 Hz {m_lo}");
                 let hf = k_phys / k_star;
-                assert!(
-                    (m_hi / hf - 1.0).abs() < 0.10,
-                    "mistuned {factor}: 50 Hz {m_hi} vs {hf}"
-                );
+                assert!((m_hi / hf - 1.0).abs() < 0.10, "mistuned {factor}: 50 Hz {m_hi} vs {hf}");
             }
         }
     }
@@ -136,10 +119,7 @@ fn impedance_ratio_tuned_flat_mistuned_tends_to_k_eff_over_k_star() {
 /// frequency — the §3.2 "first source of error", not a control problem.
 #[test]
 fn bench_fit_mistunes_by_its_own_error() {
-    let sp = amasc_control::SetpointParams {
-        spring_fit: calibrated_pulley(),
-        ..amasc_control::SetpointParams::default()
-    };
+    let sp = amasc_control::SetpointParams { spring_fit: calibrated_pulley(), ..amasc_control::SetpointParams::default() };
     let k_bench = sp.k_eff_n_per_m(X3_M);
     let predicted = physical_k(X3_M) / k_bench;
     for f in [0.5, 5.0, 50.0] {
@@ -158,12 +138,7 @@ struct TrackResult {
 }
 
 /// Scheduler + set-point law + plant (free leg at x2* = 0) for `secs`.
-fn run_schedule(
-    sched_p: &SchedulerParams,
-    rig: &mut Rig,
-    sched: &mut StiffnessScheduler,
-    secs: f64,
-) -> TrackResult {
+fn run_schedule(sched_p: &SchedulerParams, rig: &mut Rig, sched: &mut StiffnessScheduler, secs: f64) -> TrackResult {
     let mut status = SetpointStatus::Tuned;
     let mut prev_target: Option<f64> = None;
     for _ in 0..(secs / DT_CTRL_S).round() as usize {
@@ -172,10 +147,7 @@ fn run_schedule(
         assert!(s.pretension_target_m >= sched_p.pretension_range_m[0]);
         assert!(s.pretension_target_m <= sched_p.pretension_range_m[1]);
         if let Some(p) = prev_target {
-            assert!(
-                (s.pretension_target_m - p).abs()
-                    <= sched_p.pretension_rate_limit_m_per_s * DT_CTRL_S + 1e-12
-            );
+            assert!((s.pretension_target_m - p).abs() <= sched_p.pretension_rate_limit_m_per_s * DT_CTRL_S + 1e-12);
         }
         prev_target = Some(s.pretension_target_m);
         let cmd = ImpedanceCommand {
@@ -187,10 +159,7 @@ fn run_schedule(
         };
         status = rig.tick(&cmd, Leg::Free, |_, _, _| {}).status;
     }
-    TrackResult {
-        x3_m: rig.plant.state().pretension_m,
-        status,
-    }
+    TrackResult { x3_m: rig.plant.state().pretension_m, status }
 }
 
 /// K* stepped across the achievable range: physical small-signal stiffness at the settled x3
@@ -237,16 +206,9 @@ fn stiffness_tracking_closed_form_and_numerical() {
                 r.status
             );
             assert!(err.abs() < 0.05, "{inversion:?} K* {k_star}: {err}");
-            assert!(
-                matches!(r.status, SetpointStatus::Tuned),
-                "settled ⇒ tuned: {:?}",
-                r.status
-            );
+            assert!(matches!(r.status, SetpointStatus::Tuned), "settled ⇒ tuned: {:?}", r.status);
         }
-        println!(
-            "  {inversion:?}: worst |K_phys/K* − 1| = {:.3}%",
-            100.0 * worst
-        );
+        println!("  {inversion:?}: worst |K_phys/K* − 1| = {:.3}%", 100.0 * worst);
         if inversion == InversionMethod::Numerical {
             assert!(worst < 0.005, "eq. (11) inversion is near exact: {worst}");
         }
@@ -266,17 +228,9 @@ fn stiffness_tracking_closed_form_and_numerical() {
                 )
                 .unwrap();
             let r = run_schedule(&sched_p, &mut rig, &mut sched, 1.0);
-            let bound = if k_star < k_lo {
-                RANGE_M[0]
-            } else {
-                RANGE_M[1]
-            };
+            let bound = if k_star < k_lo { RANGE_M[0] } else { RANGE_M[1] };
             assert!((r.x3_m - bound).abs() < 1e-12, "x3 clamped: {}", r.x3_m);
-            let SetpointStatus::Emulating {
-                achievable_n_per_m,
-                requested_n_per_m,
-            } = r.status
-            else {
+            let SetpointStatus::Emulating { achievable_n_per_m, requested_n_per_m } = r.status else {
                 panic!("expected Emulating, got {:?}", r.status);
             };
             let (mag, ph, _, _) = impedance_point(&sp, r.x3_m, k_star, 0.5, AMP_M);
@@ -285,10 +239,7 @@ fn stiffness_tracking_closed_form_and_numerical() {
                  0.5 Hz |Z/Z*| = {mag:.4}, phase {ph:+.2} deg",
                 r.x3_m
             );
-            assert!(
-                (mag - 1.0).abs() < 0.05,
-                "emulated low-frequency impedance: {mag}"
-            );
+            assert!((mag - 1.0).abs() < 0.05, "emulated low-frequency impedance: {mag}");
         }
     }
 }
@@ -302,8 +253,7 @@ fn motor_work_per_cycle_tuned_vs_mistuned() {
     let spring_energy = 0.5 * k_eff * AMP_M * AMP_M;
     let plant_p = sim_plant::amasc::AmascParams::default();
     // b1 = B1/r1² ≈ 2300 N s/m: moving x1 at all costs π b1 ω A1² per cycle of amplitude A1.
-    let b1 =
-        plant_p.motor_damping_n_m_s_per_rad / (plant_p.motor_radius_m * plant_p.motor_radius_m);
+    let b1 = plant_p.motor_damping_n_m_s_per_rad / (plant_p.motor_radius_m * plant_p.motor_radius_m);
     let w = std::f64::consts::TAU * 3.0;
     let mut gross = Vec::new();
     for factor in [1.0, 2.0, 0.5] {
@@ -316,21 +266,12 @@ fn motor_work_per_cycle_tuned_vs_mistuned() {
              (B1 friction π b1 ω A1² = {friction:.3e} J; peak spring energy ½K_eff A² = {spring_energy:.3e} J), |Z/Z*| = {mag:.4}"
         );
         if factor != 1.0 {
-            assert!(
-                (net / friction - 1.0).abs() < 0.1,
-                "mistuned work is B1 friction: {net} vs {friction}"
-            );
+            assert!((net / friction - 1.0).abs() < 0.1, "mistuned work is B1 friction: {net} vs {friction}");
         }
         gross.push(g);
     }
-    assert!(
-        gross[0] < 0.02 * gross[1],
-        "tuned motor does very little work"
-    );
-    assert!(
-        gross[0] < 0.02 * gross[2],
-        "tuned motor does very little work"
-    );
+    assert!(gross[0] < 0.02 * gross[1], "tuned motor does very little work");
+    assert!(gross[0] < 0.02 * gross[2], "tuned motor does very little work");
     assert!(gross[0] < 0.01 * spring_energy);
 }
 
@@ -348,10 +289,7 @@ fn commanded_damping_is_emulated_at_low_frequency() {
              net motor work/cycle {net:+.3e} J"
         );
         if f <= 1.0 {
-            assert!(
-                (mag - 1.0).abs() < 0.05 && ph.abs() < 3.0,
-                "{f} Hz: {mag} {ph}"
-            );
+            assert!((mag - 1.0).abs() < 0.05 && ph.abs() < 3.0, "{f} Hz: {mag} {ph}");
         }
     }
 }
@@ -362,10 +300,7 @@ fn commanded_damping_is_emulated_at_low_frequency() {
 fn pretension_feedforward_matches_plant_holding_force() {
     let sp = params(KEffModel::ThreeTerm);
     let k_star = 2.0 * sp.k_eff_n_per_m(X3_M);
-    let leg = Leg::Sine {
-        amp_m: 0.01,
-        freq_hz: 2.0,
-    };
+    let leg = Leg::Sine { amp_m: 0.01, freq_hz: 2.0 };
     let mut rig = Rig::new(sp.clone(), X3_M, leg);
     let cmd = ImpedanceCommand {
         stiffness_n_per_m: k_star,
@@ -383,8 +318,6 @@ fn pretension_feedforward_matches_plant_holding_force() {
         // Kinematic pretension in the plant: x3 stays on target, so F3 = feed-forward.
         assert!((out.pretension.force_n - out.pretension.holding_feedforward_n).abs() < 1e-6);
     }
-    println!(
-        "pretension feed-forward vs plant holding force: worst |error| {worst:.3} N (max holding force {hold_max:.1} N)"
-    );
+    println!("pretension feed-forward vs plant holding force: worst |error| {worst:.3} N (max holding force {hold_max:.1} N)");
     assert!(worst < 0.01 * hold_max);
 }

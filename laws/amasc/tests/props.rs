@@ -2,20 +2,13 @@
 #![allow(clippy::unwrap_used)]
 
 use amasc_control::{
-    AmascMeasurement, ImpedanceCommand, InversionMethod, SchedulerParams, SetpointController,
-    SetpointParams, StiffnessRequest, StiffnessScheduler,
+    AmascMeasurement, ImpedanceCommand, InversionMethod, SchedulerParams, SetpointController, SetpointParams, StiffnessRequest,
+    StiffnessScheduler,
 };
 use proptest::prelude::*;
 
 fn wild() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        -1e9f64..1e9,
-        -10.0f64..10.0,
-        Just(f64::NAN),
-        Just(f64::INFINITY),
-        Just(f64::NEG_INFINITY),
-        Just(0.0),
-    ]
+    prop_oneof![-1e9f64..1e9, -10.0f64..10.0, Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0),]
 }
 
 proptest! {

@@ -9,9 +9,7 @@ fn bench_step(c: &mut Criterion) {
     let Ok(mut cpg) = Cpg::new(&params, &trot) else {
         return;
     };
-    c.bench_function("cpg_step_steady_trot", |b| {
-        b.iter(|| black_box(cpg.step(black_box(&params), black_box(&trot), PAPER_DT_S)))
-    });
+    c.bench_function("cpg_step_steady_trot", |b| b.iter(|| black_box(cpg.step(black_box(&params), black_box(&trot), PAPER_DT_S))));
 
     // Alternate gait and parameters every 50 steps so the smoothing is always moving.
     let pronk_params = CpgParams::table_i_pronk(3.0);
@@ -23,11 +21,7 @@ fn bench_step(c: &mut Criterion) {
     c.bench_function("cpg_step_switching", |b| {
         b.iter(|| {
             k = k.wrapping_add(1);
-            let (p, g) = if (k / 50).is_multiple_of(2) {
-                (&params, &trot)
-            } else {
-                (&pronk_params, &pronk)
-            };
+            let (p, g) = if (k / 50).is_multiple_of(2) { (&params, &trot) } else { (&pronk_params, &pronk) };
             black_box(cpg.step(black_box(p), black_box(g), PAPER_DT_S))
         })
     });

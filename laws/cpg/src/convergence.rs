@@ -28,13 +28,7 @@ pub fn phase_error_rad(phases_rad: &[f64; NUM_LEGS], gait: Gait) -> f64 {
 
 /// Steps `cpg` toward `gait` at the paper's 100 Hz for up to `horizon_s`; returns the end of the last
 /// step whose error was ≥ `tol_rad` (0 if none), or None if still outside at the horizon.
-pub fn settle_time_s(
-    cpg: &mut Cpg,
-    params: &CpgParams,
-    gait: Gait,
-    tol_rad: f64,
-    horizon_s: f64,
-) -> Option<f64> {
+pub fn settle_time_s(cpg: &mut Cpg, params: &CpgParams, gait: Gait, tol_rad: f64, horizon_s: f64) -> Option<f64> {
     let cmd = GaitCommand { gait };
     let n = (horizon_s / PAPER_DT_S).round() as usize;
     let mut last_out = (phase_error_rad(&cpg.phases_rad(), gait) >= tol_rad).then_some(0.0);
@@ -52,13 +46,7 @@ pub fn settle_time_s(
 }
 
 /// Settling time after switching from `from` (locked, at the targets) to `to`; None past the horizon.
-pub fn switch_settle_time_s(
-    params: &CpgParams,
-    from: Gait,
-    to: Gait,
-    tol_rad: f64,
-    horizon_s: f64,
-) -> Option<f64> {
+pub fn switch_settle_time_s(params: &CpgParams, from: Gait, to: Gait, tol_rad: f64, horizon_s: f64) -> Option<f64> {
     let mut c = Cpg::new(params, &GaitCommand { gait: from }).ok()?;
     settle_time_s(&mut c, params, to, tol_rad, horizon_s)
 }
@@ -74,9 +62,7 @@ pub fn random_phases(seed: u64, count: usize) -> Vec<[f64; NUM_LEGS]> {
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 53) as f64 * TAU
     };
-    (0..count)
-        .map(|_| [next(), next(), next(), next()])
-        .collect()
+    (0..count).map(|_| [next(), next(), next(), next()]).collect()
 }
 
 /// What one α_φ achieves against issue 7's targets.
@@ -101,11 +87,7 @@ pub struct ConvergenceReport {
 impl ConvergenceReport {
     /// Switch ≤ `switch_limit_s` and every f's worst random start ≤ `cycles_limit`.
     pub fn meets(&self, switch_limit_s: f64, cycles_limit: f64) -> bool {
-        self.worst_switch_s <= switch_limit_s
-            && self
-                .worst_random_start_cycles
-                .iter()
-                .all(|&(_, c)| c <= cycles_limit)
+        self.worst_switch_s <= switch_limit_s && self.worst_random_start_cycles.iter().all(|&(_, c)| c <= cycles_limit)
     }
 }
 
@@ -130,10 +112,7 @@ pub fn evaluate(
     tol_rad: f64,
     horizon_s: f64,
 ) -> ConvergenceReport {
-    let p = CpgParams {
-        phase_coupling_gain_per_s: alpha,
-        ..*base
-    };
+    let p = CpgParams { phase_coupling_gain_per_s: alpha, ..*base };
     let (mut worst, mut pair, mut p2t) = (0.0f64, String::new(), f64::INFINITY);
     for from in Gait::ALL {
         for to in Gait::ALL {
@@ -154,10 +133,7 @@ pub fn evaluate(
     let mut per_f = Vec::new();
     let mut all = Vec::new();
     for &f in frequencies_hz {
-        let pf = CpgParams {
-            frequency_hz: f,
-            ..p
-        };
+        let pf = CpgParams { frequency_hz: f, ..p };
         let mut w = 0.0f64;
         for gait in Gait::ALL {
             for ph in &phases {
@@ -223,9 +199,5 @@ pub fn smallest_alpha(
     // Report a round value at or above the bisected bound.
     let rounded = (a_hi / resolution).ceil() * resolution;
     let r = eval(rounded);
-    Some(if r.meets(switch_limit_s, cycles_limit) {
-        r
-    } else {
-        hi_r
-    })
+    Some(if r.meets(switch_limit_s, cycles_limit) { r } else { hi_r })
 }

@@ -51,13 +51,7 @@ pub fn knee_retracted(phase_rad: f64, duty_factor: f64, retraction_timing_fracti
 }
 
 /// θ^k of eq. (4), rad: a^k φ^k + o^k.
-pub fn knee_angle_rad(
-    phase_rad: f64,
-    duty_factor: f64,
-    retraction_timing_fraction: f64,
-    amplitude_rad: f64,
-    offset_rad: f64,
-) -> f64 {
+pub fn knee_angle_rad(phase_rad: f64, duty_factor: f64, retraction_timing_fraction: f64, amplitude_rad: f64, offset_rad: f64) -> f64 {
     let on = knee_retracted(phase_rad, duty_factor, retraction_timing_fraction);
     amplitude_rad * if on { 1.0 } else { 0.0 } + offset_rad
 }
@@ -186,18 +180,8 @@ pub struct Cpg {
 
 /// φ̇_i of eq. (1) with ψ_ij = θ_j − θ_i and c_ij = 1 − δ_ij:
 /// 2πf + α_φ Σ_{j≠i} sin((φ_j − θ_j) − (φ_i − θ_i)). Each pair's sine is computed once.
-fn phase_rates(
-    phi: &[f64; NUM_LEGS],
-    theta: &[f64; NUM_LEGS],
-    f_hz: f64,
-    alpha: f64,
-) -> [f64; NUM_LEGS] {
-    let u = [
-        phi[0] - theta[0],
-        phi[1] - theta[1],
-        phi[2] - theta[2],
-        phi[3] - theta[3],
-    ];
+fn phase_rates(phi: &[f64; NUM_LEGS], theta: &[f64; NUM_LEGS], f_hz: f64, alpha: f64) -> [f64; NUM_LEGS] {
+    let u = [phi[0] - theta[0], phi[1] - theta[1], phi[2] - theta[2], phi[3] - theta[3]];
     let omega = TAU * f_hz;
     let mut rate = [omega; NUM_LEGS];
     for i in 0..NUM_LEGS {
@@ -222,9 +206,7 @@ pub fn phase_rates_eq1(
         *r = TAU * frequency_hz;
         for j in 0..NUM_LEGS {
             let c_ij = if i == j { 0.0 } else { 1.0 };
-            *r += phase_coupling_gain_per_s
-                * c_ij
-                * (phases_rad[j] - phases_rad[i] - psi_rad[i][j]).sin();
+            *r += phase_coupling_gain_per_s * c_ij * (phases_rad[j] - phases_rad[i] - psi_rad[i][j]).sin();
         }
     }
     rate
@@ -238,23 +220,14 @@ impl Cpg {
     }
 
     /// Starts at the given phases (wrapped to [0, 2π)) with p = p_d and ψ = ψ(gait).
-    pub fn with_phases(
-        params: &CpgParams,
-        command: &GaitCommand,
-        phases_rad: [f64; NUM_LEGS],
-    ) -> Result<Self, NewCpgError> {
+    pub fn with_phases(params: &CpgParams, command: &GaitCommand, phases_rad: [f64; NUM_LEGS]) -> Result<Self, NewCpgError> {
         params.validate()?;
         for (leg, &p) in phases_rad.iter().enumerate() {
             if !p.is_finite() {
                 return Err(NewCpgError::NonFinitePhase { leg, phase_rad: p });
             }
         }
-        Ok(Self {
-            state: CpgState {
-                phases_rad: phases_rad.map(wrap_phase),
-                smoothed: SmoothedParams::at_target(params, command),
-            },
-        })
+        Ok(Self { state: CpgState { phases_rad: phases_rad.map(wrap_phase), smoothed: SmoothedParams::at_target(params, command) } })
     }
 
     /// Builds a CPG from a snapshot.
@@ -306,17 +279,9 @@ impl Cpg {
     /// (p_d held); eq. (1) is integrated with classic RK4 whose stages read f and θ from that
     /// exact solution at τ = 0, dt/2, dt. θ moves toward the target by the shortest way
     /// (difference wrapped to [−π, π)), so a gait switch never slips a full cycle.
-    pub fn try_step(
-        &mut self,
-        params: &CpgParams,
-        command: &GaitCommand,
-        dt_s: f64,
-    ) -> Result<CpgOutput, StepError> {
+    pub fn try_step(&mut self, params: &CpgParams, command: &GaitCommand, dt_s: f64) -> Result<CpgOutput, StepError> {
         if !(dt_s > 0.0 && dt_s <= MAX_DT_S) {
-            return Err(StepError::InvalidTimeStep {
-                dt_s,
-                max_dt_s: MAX_DT_S,
-            });
+            return Err(StepError::InvalidTimeStep { dt_s, max_dt_s: MAX_DT_S });
         }
         params.validate()?;
         let alpha_p = params.smoothing_rate_per_s;
@@ -331,8 +296,7 @@ impl Cpg {
         let gait_theta = command.gait.phase_offsets_rad();
         let mut theta_target = [0.0; NUM_LEGS];
         for i in 0..NUM_LEGS {
-            theta_target[i] =
-                s0.phase_offsets_rad[i] + wrap_pi(gait_theta[i] - s0.phase_offsets_rad[i]);
+            theta_target[i] = s0.phase_offsets_rad[i] + wrap_pi(gait_theta[i] - s0.phase_offsets_rad[i]);
         }
         let theta_at = |keep: f64| {
             let mut t = [0.0; NUM_LEGS];
@@ -343,50 +307,30 @@ impl Cpg {
         };
 
         let (f0, f_half, f1) = (s0.frequency_hz, f_at(keep_half), f_at(keep_full));
-        let (th0, th_half, th1) = (
-            s0.phase_offsets_rad,
-            theta_at(keep_half),
-            theta_at(keep_full),
-        );
+        let (th0, th_half, th1) = (s0.phase_offsets_rad, theta_at(keep_half), theta_at(keep_full));
 
         let phi0 = self.state.phases_rad;
-        let add = |a: &[f64; NUM_LEGS], k: &[f64; NUM_LEGS], h: f64| {
-            [
-                a[0] + h * k[0],
-                a[1] + h * k[1],
-                a[2] + h * k[2],
-                a[3] + h * k[3],
-            ]
-        };
+        let add = |a: &[f64; NUM_LEGS], k: &[f64; NUM_LEGS], h: f64| [a[0] + h * k[0], a[1] + h * k[1], a[2] + h * k[2], a[3] + h * k[3]];
         let k1 = phase_rates(&phi0, &th0, f0, alpha_phi);
         let k2 = phase_rates(&add(&phi0, &k1, 0.5 * dt_s), &th_half, f_half, alpha_phi);
         let k3 = phase_rates(&add(&phi0, &k2, 0.5 * dt_s), &th_half, f_half, alpha_phi);
         let k4 = phase_rates(&add(&phi0, &k3, dt_s), &th1, f1, alpha_phi);
         let mut phi1 = [0.0; NUM_LEGS];
         for i in 0..NUM_LEGS {
-            phi1[i] =
-                wrap_phase(phi0[i] + dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            phi1[i] = wrap_phase(phi0[i] + dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
         }
 
         let relax = |p0: f64, pd: f64| pd + (p0 - pd) * keep_full;
         let relax_legs = |p0: PerLeg, pd: PerLeg| {
             let (a, b) = (p0.to_array(), pd.to_array());
-            PerLeg::from_array([
-                relax(a[0], b[0]),
-                relax(a[1], b[1]),
-                relax(a[2], b[2]),
-                relax(a[3], b[3]),
-            ])
+            PerLeg::from_array([relax(a[0], b[0]), relax(a[1], b[1]), relax(a[2], b[2]), relax(a[3], b[3])])
         };
         self.state = CpgState {
             phases_rad: phi1,
             smoothed: SmoothedParams {
                 frequency_hz: f1,
                 duty_factor: relax(s0.duty_factor, params.duty_factor),
-                knee_retraction_timing_fraction: relax(
-                    s0.knee_retraction_timing_fraction,
-                    params.knee_retraction_timing_fraction,
-                ),
+                knee_retraction_timing_fraction: relax(s0.knee_retraction_timing_fraction, params.knee_retraction_timing_fraction),
                 hip_amplitude_rad: relax_legs(s0.hip_amplitude_rad, params.hip_amplitude_rad),
                 hip_offset_rad: relax_legs(s0.hip_offset_rad, params.hip_offset_rad),
                 knee_amplitude_rad: relax_legs(s0.knee_amplitude_rad, params.knee_amplitude_rad),
@@ -402,10 +346,7 @@ impl Cpg {
         let s = &self.state.smoothed;
         let d = s.duty_factor;
         let (a_h, o_h) = (s.hip_amplitude_rad.to_array(), s.hip_offset_rad.to_array());
-        let (a_k, o_k) = (
-            s.knee_amplitude_rad.to_array(),
-            s.knee_offset_rad.to_array(),
-        );
+        let (a_k, o_k) = (s.knee_amplitude_rad.to_array(), s.knee_offset_rad.to_array());
         let phi = self.state.phases_rad;
         let mut out = CpgOutput {
             hip_rad: [0.0; NUM_LEGS],
@@ -417,8 +358,7 @@ impl Cpg {
         };
         for i in 0..NUM_LEGS {
             out.hip_rad[i] = hip_angle_rad(phi[i], d, a_h[i], o_h[i]);
-            out.knee_rad[i] =
-                knee_angle_rad(phi[i], d, s.knee_retraction_timing_fraction, a_k[i], o_k[i]);
+            out.knee_rad[i] = knee_angle_rad(phi[i], d, s.knee_retraction_timing_fraction, a_k[i], o_k[i]);
             out.stance[i] = in_stance(phi[i], d);
         }
         out
@@ -464,12 +404,7 @@ mod tests {
             let fast = phase_rates(&phi, &g.phase_offsets_rad(), 2.5, 1.0);
             let lit = phase_rates_eq1(&phi, &g.psi_matrix_rad(), 2.5, 1.0);
             for i in 0..4 {
-                assert!(
-                    (fast[i] - lit[i]).abs() < 1e-12,
-                    "{g:?} leg {i}: {} vs {}",
-                    fast[i],
-                    lit[i]
-                );
+                assert!((fast[i] - lit[i]).abs() < 1e-12, "{g:?} leg {i}: {} vs {}", fast[i], lit[i]);
             }
         }
     }
@@ -512,23 +447,12 @@ mod tests {
     fn invalid_step_leaves_state_unchanged() {
         let p = CpgParams::default();
         let c = GaitCommand::default();
-        let Ok(mut cpg) = Cpg::new(&p, &c) else {
-            panic!("default params invalid")
-        };
+        let Ok(mut cpg) = Cpg::new(&p, &c) else { panic!("default params invalid") };
         let before = cpg.snapshot();
-        assert_eq!(
-            cpg.try_step(&p, &c, 0.0),
-            Err(StepError::InvalidTimeStep {
-                dt_s: 0.0,
-                max_dt_s: MAX_DT_S
-            })
-        );
+        assert_eq!(cpg.try_step(&p, &c, 0.0), Err(StepError::InvalidTimeStep { dt_s: 0.0, max_dt_s: MAX_DT_S }));
         let mut bad = p;
         bad.frequency_hz = -1.0;
-        assert!(matches!(
-            cpg.try_step(&bad, &c, 0.01),
-            Err(StepError::InvalidParams(_))
-        ));
+        assert!(matches!(cpg.try_step(&bad, &c, 0.01), Err(StepError::InvalidParams(_))));
         let out = cpg.step(&bad, &c, f64::NAN);
         assert_eq!(cpg.snapshot(), before);
         assert_eq!(out.phases_rad, before.phases_rad);

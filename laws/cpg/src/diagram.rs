@@ -20,11 +20,7 @@ pub struct GaitSample {
 impl GaitSample {
     /// The sample a CPG step produced at `time_s`.
     pub fn from_output(time_s: f64, out: &CpgOutput) -> Self {
-        Self {
-            time_s,
-            phases_rad: out.phases_rad,
-            duty_factor: out.duty_factor,
-        }
+        Self { time_s, phases_rad: out.phases_rad, duty_factor: out.duty_factor }
     }
 }
 
@@ -86,18 +82,10 @@ pub enum GaitDiagramError {
     NonFiniteTime { index: usize, time_s: f64 },
     /// Sample times must increase strictly.
     #[error("sample {index} at {time_s} s is not after the previous one at {previous_s} s")]
-    NonIncreasingTime {
-        index: usize,
-        previous_s: f64,
-        time_s: f64,
-    },
+    NonIncreasingTime { index: usize, previous_s: f64, time_s: f64 },
     /// A phase is outside [0, 2π).
     #[error("sample {index}, leg {leg}: phase {phase_rad} rad not in [0, 2π)")]
-    PhaseOutOfRange {
-        index: usize,
-        leg: usize,
-        phase_rad: f64,
-    },
+    PhaseOutOfRange { index: usize, leg: usize, phase_rad: f64 },
     /// A duty factor is outside (0, 1).
     #[error("sample {index}: duty factor {duty_factor} not in (0, 1)")]
     InvalidDutyFactor { index: usize, duty_factor: f64 },
@@ -109,34 +97,20 @@ pub enum GaitDiagramError {
 pub fn gait_diagram(samples: &[GaitSample]) -> Result<GaitDiagram, GaitDiagramError> {
     for (index, s) in samples.iter().enumerate() {
         if !s.time_s.is_finite() {
-            return Err(GaitDiagramError::NonFiniteTime {
-                index,
-                time_s: s.time_s,
-            });
+            return Err(GaitDiagramError::NonFiniteTime { index, time_s: s.time_s });
         }
         if index > 0 {
             let previous_s = samples[index - 1].time_s;
             if s.time_s <= previous_s {
-                return Err(GaitDiagramError::NonIncreasingTime {
-                    index,
-                    previous_s,
-                    time_s: s.time_s,
-                });
+                return Err(GaitDiagramError::NonIncreasingTime { index, previous_s, time_s: s.time_s });
             }
         }
         if !(s.duty_factor > 0.0 && s.duty_factor < 1.0) {
-            return Err(GaitDiagramError::InvalidDutyFactor {
-                index,
-                duty_factor: s.duty_factor,
-            });
+            return Err(GaitDiagramError::InvalidDutyFactor { index, duty_factor: s.duty_factor });
         }
         for (leg, &p) in s.phases_rad.iter().enumerate() {
             if !(0.0..TAU).contains(&p) {
-                return Err(GaitDiagramError::PhaseOutOfRange {
-                    index,
-                    leg,
-                    phase_rad: p,
-                });
+                return Err(GaitDiagramError::PhaseOutOfRange { index, leg, phase_rad: p });
             }
         }
     }
@@ -144,18 +118,10 @@ pub fn gait_diagram(samples: &[GaitSample]) -> Result<GaitDiagram, GaitDiagramEr
     for pair in samples.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
         for (leg, intervals) in diagram.legs.iter_mut().enumerate() {
-            let kind = if in_stance(a.phases_rad[leg], a.duty_factor) {
-                ContactKind::Stance
-            } else {
-                ContactKind::Swing
-            };
+            let kind = if in_stance(a.phases_rad[leg], a.duty_factor) { ContactKind::Stance } else { ContactKind::Swing };
             match intervals.last_mut() {
                 Some(last) if last.kind == kind => last.end_s = b.time_s,
-                _ => intervals.push(ContactInterval {
-                    kind,
-                    start_s: a.time_s,
-                    end_s: b.time_s,
-                }),
+                _ => intervals.push(ContactInterval { kind, start_s: a.time_s, end_s: b.time_s }),
             }
         }
     }
@@ -173,16 +139,10 @@ mod tests {
             .map(|k| {
                 let t = k as f64 * 0.01;
                 let p = crate::cpg::wrap_phase(TAU * t);
-                GaitSample {
-                    time_s: t,
-                    phases_rad: [p; 4],
-                    duty_factor: 0.25,
-                }
+                GaitSample { time_s: t, phases_rad: [p; 4], duty_factor: 0.25 }
             })
             .collect();
-        let Ok(d) = gait_diagram(&samples) else {
-            panic!("valid samples refused")
-        };
+        let Ok(d) = gait_diagram(&samples) else { panic!("valid samples refused") };
         let iv = &d.legs[0];
         assert_eq!(iv.len(), 2, "{iv:?}");
         assert_eq!(iv[0].kind, ContactKind::Stance);
@@ -192,19 +152,8 @@ mod tests {
 
     #[test]
     fn rejects_time_going_back() {
-        let s = GaitSample {
-            time_s: 1.0,
-            phases_rad: [0.0; 4],
-            duty_factor: 0.5,
-        };
+        let s = GaitSample { time_s: 1.0, phases_rad: [0.0; 4], duty_factor: 0.5 };
         let r = gait_diagram(&[s, GaitSample { time_s: 0.5, ..s }]);
-        assert_eq!(
-            r,
-            Err(GaitDiagramError::NonIncreasingTime {
-                index: 1,
-                previous_s: 1.0,
-                time_s: 0.5
-            })
-        );
+        assert_eq!(r, Err(GaitDiagramError::NonIncreasingTime { index: 1, previous_s: 1.0, time_s: 0.5 }));
     }
 }

@@ -30,12 +30,7 @@ pub enum Leg {
 
 impl Leg {
     /// All legs in index order.
-    pub const ALL: [Leg; NUM_LEGS] = [
-        Leg::FrontLeft,
-        Leg::FrontRight,
-        Leg::RearLeft,
-        Leg::RearRight,
-    ];
+    pub const ALL: [Leg; NUM_LEGS] = [Leg::FrontLeft, Leg::FrontRight, Leg::RearLeft, Leg::RearRight];
 
     /// Index into `[_; 4]` arrays.
     pub fn index(self) -> usize {
@@ -124,12 +119,7 @@ mod tests {
 
     #[test]
     fn trot_psi_is_the_papers_matrix() {
-        let paper = [
-            [0.0, -PI, -PI, 0.0],
-            [PI, 0.0, 0.0, PI],
-            [PI, 0.0, 0.0, PI],
-            [0.0, -PI, -PI, 0.0],
-        ];
+        let paper = [[0.0, -PI, -PI, 0.0], [PI, 0.0, 0.0, PI], [PI, 0.0, 0.0, PI], [0.0, -PI, -PI, 0.0]];
         assert_eq!(Gait::Trot.psi_matrix_rad(), paper);
         assert_eq!(Gait::Pronk.psi_matrix_rad(), [[0.0; 4]; 4]);
     }

@@ -19,15 +19,9 @@ mod gait;
 mod params;
 
 pub use cpg::{
-    hip_angle_rad, hip_phase, in_stance, knee_angle_rad, knee_retracted, phase_rates_eq1,
-    wrap_phase, wrap_pi, Cpg, CpgOutput, CpgState, NewCpgError, RestoreError, SmoothedParams,
-    StepError, MAX_DT_S, PAPER_DT_S, PAPER_RATE_HZ,
+    hip_angle_rad, hip_phase, in_stance, knee_angle_rad, knee_retracted, phase_rates_eq1, wrap_phase, wrap_pi, Cpg, CpgOutput, CpgState,
+    NewCpgError, RestoreError, SmoothedParams, StepError, MAX_DT_S, PAPER_DT_S, PAPER_RATE_HZ,
 };
-pub use diagram::{
-    gait_diagram, ContactInterval, ContactKind, GaitDiagram, GaitDiagramError, GaitSample,
-};
+pub use diagram::{gait_diagram, ContactInterval, ContactKind, GaitDiagram, GaitDiagramError, GaitSample};
 pub use gait::{psi_from_offsets, Gait, GaitCommand, Leg, NUM_LEGS};
-pub use params::{
-    CpgParams, LegVariant, ParamsError, PerLeg, TableIError, MAX_FREQUENCY_HZ,
-    MAX_PHASE_COUPLING_GAIN_PER_S,
-};
+pub use params::{CpgParams, LegVariant, ParamsError, PerLeg, TableIError, MAX_FREQUENCY_HZ, MAX_PHASE_COUPLING_GAIN_PER_S};

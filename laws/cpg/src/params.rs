@@ -27,42 +27,22 @@ pub struct PerLeg {
 impl PerLeg {
     /// The same value for every leg.
     pub const fn splat(v: f64) -> Self {
-        Self {
-            front_left: v,
-            front_right: v,
-            rear_left: v,
-            rear_right: v,
-        }
+        Self { front_left: v, front_right: v, rear_left: v, rear_right: v }
     }
 
     /// Front legs `front`, rear legs `rear`.
     pub const fn front_rear(front: f64, rear: f64) -> Self {
-        Self {
-            front_left: front,
-            front_right: front,
-            rear_left: rear,
-            rear_right: rear,
-        }
+        Self { front_left: front, front_right: front, rear_left: rear, rear_right: rear }
     }
 
     /// In leg index order (FL, FR, RL, RR).
     pub const fn to_array(self) -> [f64; NUM_LEGS] {
-        [
-            self.front_left,
-            self.front_right,
-            self.rear_left,
-            self.rear_right,
-        ]
+        [self.front_left, self.front_right, self.rear_left, self.rear_right]
     }
 
     /// From leg index order (FL, FR, RL, RR).
     pub const fn from_array(a: [f64; NUM_LEGS]) -> Self {
-        Self {
-            front_left: a[0],
-            front_right: a[1],
-            rear_left: a[2],
-            rear_right: a[3],
-        }
+        Self { front_left: a[0], front_right: a[1], rear_left: a[2], rear_right: a[3] }
     }
 }
 
@@ -146,12 +126,7 @@ pub enum ParamsError {
     NonFinite { name: &'static str, value: f64 },
     /// A value is outside its accepted range.
     #[error("{name} = {value} is outside [{min}, {max}]")]
-    OutOfRange {
-        name: &'static str,
-        value: f64,
-        min: f64,
-        max: f64,
-    },
+    OutOfRange { name: &'static str, value: f64, min: f64, max: f64 },
 }
 
 /// Why a Table I preset does not exist.
@@ -226,32 +201,12 @@ impl CpgParams {
     pub fn validate(&self) -> Result<(), ParamsError> {
         check("frequency_hz", self.frequency_hz, 0.0, MAX_FREQUENCY_HZ)?;
         check("duty_factor", self.duty_factor, 0.01, 0.99)?;
-        check(
-            "knee_retraction_timing_fraction",
-            self.knee_retraction_timing_fraction,
-            0.0,
-            1.0,
-        )?;
-        check_legs(
-            "hip_amplitude_rad",
-            &self.hip_amplitude_rad,
-            -FRAC_PI_2,
-            FRAC_PI_2,
-        )?;
-        check_legs(
-            "hip_offset_rad",
-            &self.hip_offset_rad,
-            -FRAC_PI_2,
-            FRAC_PI_2,
-        )?;
+        check("knee_retraction_timing_fraction", self.knee_retraction_timing_fraction, 0.0, 1.0)?;
+        check_legs("hip_amplitude_rad", &self.hip_amplitude_rad, -FRAC_PI_2, FRAC_PI_2)?;
+        check_legs("hip_offset_rad", &self.hip_offset_rad, -FRAC_PI_2, FRAC_PI_2)?;
         check_legs("knee_amplitude_rad", &self.knee_amplitude_rad, -PI, PI)?;
         check_legs("knee_offset_rad", &self.knee_offset_rad, -PI, PI)?;
-        check(
-            "phase_coupling_gain_per_s",
-            self.phase_coupling_gain_per_s,
-            0.0,
-            MAX_PHASE_COUPLING_GAIN_PER_S,
-        )?;
+        check("phase_coupling_gain_per_s", self.phase_coupling_gain_per_s, 0.0, MAX_PHASE_COUPLING_GAIN_PER_S)?;
         check("smoothing_rate_per_s", self.smoothing_rate_per_s, 1e-3, 1e6)
     }
 }
@@ -261,20 +216,13 @@ fn check(name: &'static str, value: f64, min: f64, max: f64) -> Result<(), Param
         return Err(ParamsError::NonFinite { name, value });
     }
     if value < min || value > max {
-        return Err(ParamsError::OutOfRange {
-            name,
-            value,
-            min,
-            max,
-        });
+        return Err(ParamsError::OutOfRange { name, value, min, max });
     }
     Ok(())
 }
 
 fn check_legs(name: &'static str, v: &PerLeg, min: f64, max: f64) -> Result<(), ParamsError> {
-    v.to_array()
-        .into_iter()
-        .try_for_each(|x| check(name, x, min, max))
+    v.to_array().into_iter().try_for_each(|x| check(name, x, min, max))
 }
 
 #[cfg(test)]
@@ -287,10 +235,7 @@ mod tests {
             assert_eq!(CpgParams::table_i_pronk(f).validate(), Ok(()));
             for legs in [LegVariant::S1, LegVariant::S2, LegVariant::S3] {
                 let p = CpgParams::table_i_trot(f, legs);
-                assert!(
-                    matches!(p, Ok(ref q) if q.validate().is_ok()),
-                    "{f} {legs:?}"
-                );
+                assert!(matches!(p, Ok(ref q) if q.validate().is_ok()), "{f} {legs:?}");
             }
         }
         let d = CpgParams::default();
@@ -302,36 +247,16 @@ mod tests {
         assert_eq!(o_r(2.0, LegVariant::S1), Ok(0.5));
         assert_eq!(o_r(2.0, LegVariant::S3), Ok(0.7));
         assert_eq!(o_r(3.0, LegVariant::S3), Ok(0.5));
-        assert_eq!(
-            o_r(2.5, LegVariant::S1),
-            Err(TableIError::FrequencyNotInTable { frequency_hz: 2.5 })
-        );
+        assert_eq!(o_r(2.5, LegVariant::S1), Err(TableIError::FrequencyNotInTable { frequency_hz: 2.5 }));
     }
 
     #[test]
     fn validate_names_the_bad_field() {
-        let p = CpgParams {
-            duty_factor: 1.0,
-            ..CpgParams::default()
-        };
-        assert_eq!(
-            p.validate(),
-            Err(ParamsError::OutOfRange {
-                name: "duty_factor",
-                value: 1.0,
-                min: 0.01,
-                max: 0.99
-            })
-        );
+        let p = CpgParams { duty_factor: 1.0, ..CpgParams::default() };
+        assert_eq!(p.validate(), Err(ParamsError::OutOfRange { name: "duty_factor", value: 1.0, min: 0.01, max: 0.99 }));
         let mut p = CpgParams::default();
         p.knee_offset_rad.rear_left = f64::NAN;
-        assert!(matches!(
-            p.validate(),
-            Err(ParamsError::NonFinite {
-                name: "knee_offset_rad",
-                ..
-            })
-        ));
+        assert!(matches!(p.validate(), Err(ParamsError::NonFinite { name: "knee_offset_rad", .. })));
     }
 
     #[test]

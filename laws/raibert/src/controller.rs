@@ -58,11 +58,7 @@ pub struct HopCommand {
 
 impl Default for HopCommand {
     fn default() -> Self {
-        Self {
-            apex_height_m: 1.1,
-            forward_speed_m_per_s: 0.0,
-            body_pitch_rad: 0.0,
-        }
+        Self { apex_height_m: 1.1, forward_speed_m_per_s: 0.0, body_pitch_rad: 0.0 }
     }
 }
 
@@ -304,10 +300,7 @@ impl RaibertParams {
             ("max_leg_angle_rad", self.max_leg_angle_rad),
             ("speed_integral_window_m_per_s", self.speed_integral_window_m_per_s),
             ("speed_error_limit_m_per_s", self.speed_error_limit_m_per_s),
-            (
-                "setpoint_return_rate_m_per_s",
-                self.setpoint_return_rate_m_per_s,
-            ),
+            ("setpoint_return_rate_m_per_s", self.setpoint_return_rate_m_per_s),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -320,17 +313,11 @@ impl RaibertParams {
             ("flight_angle_gain_n_m_per_rad", self.flight_angle_gain_n_m_per_rad),
             ("flight_rate_gain_n_m_s_per_rad", self.flight_rate_gain_n_m_s_per_rad),
             ("attitude_gain_n_m_per_rad", self.attitude_gain_n_m_per_rad),
-            (
-                "attitude_rate_gain_n_m_s_per_rad",
-                self.attitude_rate_gain_n_m_s_per_rad,
-            ),
+            ("attitude_rate_gain_n_m_s_per_rad", self.attitude_rate_gain_n_m_s_per_rad),
             ("loss_adaptation_gain", self.loss_adaptation_gain),
             ("loss_estimate_limit_j", self.loss_estimate_limit_j),
             ("knee_damping_n_s_per_m", self.knee_damping_n_s_per_m),
-            (
-                "attitude_integral_gain_n_m_per_rad_s",
-                self.attitude_integral_gain_n_m_per_rad_s,
-            ),
+            ("attitude_integral_gain_n_m_per_rad_s", self.attitude_integral_gain_n_m_per_rad_s),
             ("min_compression_s", self.min_compression_s),
             ("liftoff_debounce_s", self.liftoff_debounce_s),
             ("speed_integral_gain_s", self.speed_integral_gain_s),
@@ -349,17 +336,11 @@ impl RaibertParams {
             }
         }
         if self.foot_mass_kg >= self.total_mass_kg {
-            return Err(RaibertParamsError::OutOfRange {
-                name: "foot_mass_kg",
-                value: self.foot_mass_kg,
-            });
+            return Err(RaibertParamsError::OutOfRange { name: "foot_mass_kg", value: self.foot_mass_kg });
         }
         let [lo, hi] = self.setpoint_range_m;
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(RaibertParamsError::OutOfRange {
-                name: "setpoint_range_m",
-                value: hi,
-            });
+            return Err(RaibertParamsError::OutOfRange { name: "setpoint_range_m", value: hi });
         }
         self.schedule.validate()?;
         Ok(())
@@ -497,13 +478,7 @@ impl RaibertController {
     }
 
     /// One control step (linear knee model: `K = m.knee_stiffness_n_per_m`).
-    pub fn step(
-        &mut self,
-        m: &HopMeasurement,
-        cmd: &HopCommand,
-        p: &RaibertParams,
-        dt_s: f64,
-    ) -> Result<HopOutput, RaibertError> {
+    pub fn step(&mut self, m: &HopMeasurement, cmd: &HopCommand, p: &RaibertParams, dt_s: f64) -> Result<HopOutput, RaibertError> {
         self.step_with_knee(m, &KneeSpringMeasurement::default(), cmd, p, dt_s)
     }
 
@@ -565,8 +540,7 @@ impl RaibertController {
             Phase::Flight => {
                 if m.body_height_m > s.flight_max_height_m {
                     s.flight_max_height_m = m.body_height_m;
-                    s.flight_apex_energy_j = mass * g * m.com_height_m
-                        + 0.5 * mass * m.com_velocity_m_per_s[0].powi(2);
+                    s.flight_apex_energy_j = mass * g * m.com_height_m + 0.5 * mass * m.com_velocity_m_per_s[0].powi(2);
                 }
                 if !m.in_contact {
                     s.flight_speed_m_per_s = m.com_velocity_m_per_s[0];
@@ -575,16 +549,16 @@ impl RaibertController {
                     // Apex of the flight just ended: learn the loss against the last target.
                     if s.last_target_energy_j > 0.0 && s.flight_max_height_m > 0.0 {
                         let err = s.last_target_energy_j - s.flight_apex_energy_j;
-                        s.loss_estimate_j = (s.loss_estimate_j + p.loss_adaptation_gain * err)
-                            .clamp(-p.loss_estimate_limit_j, p.loss_estimate_limit_j);
+                        s.loss_estimate_j =
+                            (s.loss_estimate_j + p.loss_adaptation_gain * err).clamp(-p.loss_estimate_limit_j, p.loss_estimate_limit_j);
                     }
                     if s.flight_max_height_m > 0.0 {
                         s.last_apex_height_m = s.flight_max_height_m;
                     }
                     let ev = s.flight_speed_m_per_s - cmd.forward_speed_m_per_s;
                     if ev.abs() < p.speed_integral_window_m_per_s {
-                        s.placement_bias_m = (s.placement_bias_m + p.speed_integral_gain_s * ev)
-                            .clamp(-p.placement_bias_limit_m, p.placement_bias_limit_m);
+                        s.placement_bias_m =
+                            (s.placement_bias_m + p.speed_integral_gain_s * ev).clamp(-p.placement_bias_limit_m, p.placement_bias_limit_m);
                     }
                     s.phase = Phase::Compression;
                     s.phase_start_s = t;
@@ -607,10 +581,7 @@ impl RaibertController {
                     s.phase = Phase::Flight;
                     s.phase_start_s = t;
                     s.flight_max_height_m = f64::NEG_INFINITY;
-                } else if m.in_contact
-                    && t - s.phase_start_s >= p.min_compression_s
-                    && m.leg_extension_rate_m_per_s >= 0.0
-                {
+                } else if m.in_contact && t - s.phase_start_s >= p.min_compression_s && m.leg_extension_rate_m_per_s >= 0.0 {
                     // Bottom: seed 001 §4.3, exactly the energy for the commanded apex and speed.
                     let k = m.knee_stiffness_n_per_m.max(1.0);
                     // Ground spring energy ½ k_g p² = ½ F_n p from this stance's own force and
@@ -660,21 +631,11 @@ impl RaibertController {
             }
         }
         if s.phase != Phase::Flight {
-            self.schedule.stance_sample(
-                &p.schedule,
-                m.foot_normal_force_n,
-                m.foot_penetration_m,
-                m.foot_penetration_rate_m_per_s,
-            );
+            self.schedule.stance_sample(&p.schedule, m.foot_normal_force_n, m.foot_penetration_m, m.foot_penetration_rate_m_per_s);
             if m.in_contact {
                 let compression = m.knee_setpoint_m - m.leg_extension_m;
-                let force = if knee.valid {
-                    knee.force_n
-                } else {
-                    m.knee_stiffness_n_per_m * compression
-                };
-                self.schedule
-                    .leg_sample(force, compression, m.knee_stiffness_n_per_m);
+                let force = if knee.valid { knee.force_n } else { m.knee_stiffness_n_per_m * compression };
+                self.schedule.leg_sample(force, compression, m.knee_stiffness_n_per_m);
             }
         }
 
@@ -691,11 +652,7 @@ impl RaibertController {
                 // Set-point back to rest for the next touchdown.
                 let step = p.setpoint_return_rate_m_per_s * dt_s;
                 s.setpoint_m -= s.setpoint_m.clamp(-step, step);
-                let ts = if s.stance_duration_s > 0.0 {
-                    s.stance_duration_s
-                } else {
-                    p.initial_stance_duration_s
-                };
+                let ts = if s.stance_duration_s > 0.0 { s.stance_duration_s } else { p.initial_stance_duration_s };
                 let v = m.com_velocity_m_per_s[0];
                 let l = m.leg_length_m.max(0.1 * p.leg_rest_length_m);
                 // Foot-impact term (see `foot_impact_compensation`); before the first stride is
@@ -707,14 +664,9 @@ impl RaibertController {
                     ts + 2.0 * (2.0 * (cmd.apex_height_m - p.leg_rest_length_m).max(0.0) / g).sqrt()
                 };
                 let xf = (1.0 - eps) * v * ts / 2.0 - eps * v * l / (g * t_stride)
-                    + p.speed_gain_s
-                        * (v - cmd.forward_speed_m_per_s)
-                            .clamp(-p.speed_error_limit_m_per_s, p.speed_error_limit_m_per_s)
+                    + p.speed_gain_s * (v - cmd.forward_speed_m_per_s).clamp(-p.speed_error_limit_m_per_s, p.speed_error_limit_m_per_s)
                     + s.placement_bias_m;
-                let target = (xf / l)
-                    .clamp(-1.0, 1.0)
-                    .asin()
-                    .clamp(-p.max_leg_angle_rad, p.max_leg_angle_rad);
+                let target = (xf / l).clamp(-1.0, 1.0).asin().clamp(-p.max_leg_angle_rad, p.max_leg_angle_rad);
                 out.leg_angle_target_rad = target;
                 out.hip_torque_n_m = (p.flight_angle_gain_n_m_per_rad * (target - m.leg_angle_rad)
                     - p.flight_rate_gain_n_m_s_per_rad * m.leg_angle_rate_rad_per_s)
@@ -723,9 +675,8 @@ impl RaibertController {
             Phase::Compression | Phase::Thrust => {
                 out.leg_angle_target_rad = m.leg_angle_rad;
                 let e = m.body_pitch_rad - cmd.body_pitch_rad;
-                s.attitude_integral_n_m = (s.attitude_integral_n_m
-                    + p.attitude_integral_gain_n_m_per_rad_s * e * dt_s)
-                    .clamp(-0.5 * lim, 0.5 * lim);
+                s.attitude_integral_n_m =
+                    (s.attitude_integral_n_m + p.attitude_integral_gain_n_m_per_rad_s * e * dt_s).clamp(-0.5 * lim, 0.5 * lim);
                 out.hip_torque_n_m = (p.attitude_gain_n_m_per_rad * e
                     + p.attitude_rate_gain_n_m_s_per_rad * m.body_pitch_rate_rad_per_s
                     + s.attitude_integral_n_m)
@@ -748,29 +699,18 @@ mod tests {
         p.validate().unwrap();
         let mut c = RaibertController::new();
         let before = c.snapshot();
-        let m = HopMeasurement {
-            body_height_m: f64::NAN,
-            ..HopMeasurement::default()
-        };
+        let m = HopMeasurement { body_height_m: f64::NAN, ..HopMeasurement::default() };
         assert!(c.step(&m, &HopCommand::default(), &p, 1e-3).is_err());
-        assert!(c
-            .step(&HopMeasurement::default(), &HopCommand::default(), &p, 0.0)
-            .is_err());
+        assert!(c.step(&HopMeasurement::default(), &HopCommand::default(), &p, 0.0).is_err());
         assert_eq!(c.snapshot(), before);
-        let bad = RaibertParams {
-            total_mass_kg: -1.0,
-            ..p
-        };
+        let bad = RaibertParams { total_mass_kg: -1.0, ..p };
         assert!(bad.validate().is_err());
     }
 
     #[test]
     fn exact_energy_setpoint_for_ideal_spring() {
         // At the bottom, the set-point jump adds ΔE to ½ K (e − s)².
-        let p = RaibertParams {
-            loss_adaptation_gain: 0.0,
-            ..RaibertParams::default()
-        };
+        let p = RaibertParams { loss_adaptation_gain: 0.0, ..RaibertParams::default() };
         let mut c = RaibertController::new();
         let cmd = HopCommand::default();
         let mut m = HopMeasurement {
@@ -791,18 +731,14 @@ mod tests {
         let out = c.step(&m, &cmd, &p, 1e-3).unwrap();
         assert_eq!(out.phase, Phase::Thrust);
         let k = 1.0e4;
-        let gained = 0.5 * k * (m.leg_extension_m - out.knee_setpoint_m).powi(2)
-            - 0.5 * k * m.leg_extension_m.powi(2);
+        let gained = 0.5 * k * (m.leg_extension_m - out.knee_setpoint_m).powi(2) - 0.5 * k * m.leg_extension_m.powi(2);
         assert!((gained - out.energy_request_j).abs() < 1e-9, "{gained} vs {}", out.energy_request_j);
     }
 
     #[test]
     fn exact_energy_setpoint_for_measured_nonlinear_knee() {
         // A hardening knee: the step δ solves F δ + ½ K_t δ² = ΔE with the measured F, K_t.
-        let p = RaibertParams {
-            loss_adaptation_gain: 0.0,
-            ..RaibertParams::default()
-        };
+        let p = RaibertParams { loss_adaptation_gain: 0.0, ..RaibertParams::default() };
         let mut c = RaibertController::new();
         let cmd = HopCommand::default();
         let mut m = HopMeasurement {
@@ -815,12 +751,7 @@ mod tests {
             in_contact: true,
             ..HopMeasurement::default()
         };
-        let knee = KneeSpringMeasurement {
-            force_n: 1200.0,
-            tangent_stiffness_n_per_m: 2.5e4,
-            energy_j: 45.0,
-            valid: true,
-        };
+        let knee = KneeSpringMeasurement { force_n: 1200.0, tangent_stiffness_n_per_m: 2.5e4, energy_j: 45.0, valid: true };
         for _ in 0..21 {
             c.step_with_knee(&m, &knee, &cmd, &p, 1e-3).unwrap();
         }
@@ -832,7 +763,7 @@ mod tests {
         assert!((gained - out.energy_request_j).abs() < 1e-9, "{gained} vs {}", out.energy_request_j);
         // E_now used the measured 45 J, not ½ K Δx² = 32 J.
         let m_tot = p.total_mass_kg;
-        let target = m_tot * p.gravity_m_per_s2 * (1.1 - p.foot_mass_kg / m_tot) ;
+        let target = m_tot * p.gravity_m_per_s2 * (1.1 - p.foot_mass_kg / m_tot);
         let e_now = m_tot * p.gravity_m_per_s2 * 0.95 + 45.0;
         assert!((out.energy_request_j - (target - e_now)).abs() < 1e-9);
     }
@@ -870,10 +801,7 @@ mod tests {
         };
         let out = c.step(&m, &HopCommand::default(), &p, 1e-3).unwrap();
         assert_eq!(out.phase, Phase::Flight);
-        let m = HopMeasurement {
-            com_velocity_m_per_s: [0.0, -0.5],
-            ..m
-        };
+        let m = HopMeasurement { com_velocity_m_per_s: [0.0, -0.5], ..m };
         let out = c.step(&m, &HopCommand::default(), &p, 1e-3).unwrap();
         assert_eq!(out.phase, Phase::Compression);
     }

@@ -8,10 +8,10 @@ pub mod controller;
 pub use stiffness_schedule::terrain as schedule;
 
 pub use controller::{
-    HopCommand, HopMeasurement, HopOutput, KneeSpringMeasurement, Phase, RaibertController,
-    RaibertError, RaibertParams, RaibertParamsError, RaibertState,
+    HopCommand, HopMeasurement, HopOutput, KneeSpringMeasurement, Phase, RaibertController, RaibertError, RaibertParams,
+    RaibertParamsError, RaibertState,
 };
 pub use schedule::{
-    GroundEstimate, GroundStiffnessEstimator, LegStiffnessEstimator, ScheduleParams, ScheduleParamsError,
-    StiffnessSchedule, StiffnessScheduleState,
+    GroundEstimate, GroundStiffnessEstimator, LegStiffnessEstimator, ScheduleParams, ScheduleParamsError, StiffnessSchedule,
+    StiffnessScheduleState,
 };

@@ -16,10 +16,7 @@ fn hop_in_place(knee: Knee) {
     let cmd = sim.cmd.apex_height_m;
     let hops: Vec<Hop> = sim.hops.iter().copied().filter(|h| h.touchdown_s > 5.0).collect();
     let apex: Vec<f64> = hops.iter().map(|h| h.apex_m).collect();
-    let worst = apex
-        .iter()
-        .map(|a| ((a - cmd) / cmd).abs())
-        .fold(0.0, f64::max);
+    let worst = apex.iter().map(|a| ((a - cmd) / cmd).abs()).fold(0.0, f64::max);
     let drift = sim.plant.state().body_position_m[0];
     println!(
         "hop in place {knee:?}: {} hops, apex mean {:.4} m (cmd {cmd}), worst |err| {:.2}% after 5 s, \
@@ -59,10 +56,7 @@ fn running_speed_steps() {
             assert!(sim.run(settle), "{knee:?} fell at {v} m/s");
             let speeds: Vec<f64> = sim.hops[start..].iter().map(|h| h.flight_com_speed_m_per_s).collect();
             // Hops after the 5th since the command, within 0.05 m/s?
-            let first_ok = speeds
-                .iter()
-                .position(|s| (s - v).abs() < 0.05)
-                .unwrap_or(usize::MAX);
+            let first_ok = speeds.iter().position(|s| (s - v).abs() < 0.05).unwrap_or(usize::MAX);
             let after5 = &speeds[5.min(speeds.len())..];
             let worst_after5 = after5.iter().map(|s| (s - v).abs()).fold(0.0, f64::max);
             report.push((v, first_ok, worst_after5, mean(after5)));
@@ -117,7 +111,12 @@ fn attitude_integral_centres_the_running_pitch() {
         let (m1, lo1, hi1, v1) = run(knee, RaibertParams::default().attitude_integral_gain_n_m_per_rad_s);
         println!(
             "{knee:?} 1.5 m/s pitch: PD mean {:+.2}° [{:+.2}°, {:+.2}°]; PID mean {:+.2}° [{:+.2}°, {:+.2}°], speed {v1:.3} m/s",
-            m0.to_degrees(), lo0.to_degrees(), hi0.to_degrees(), m1.to_degrees(), lo1.to_degrees(), hi1.to_degrees()
+            m0.to_degrees(),
+            lo0.to_degrees(),
+            hi0.to_degrees(),
+            m1.to_degrees(),
+            lo1.to_degrees(),
+            hi1.to_degrees()
         );
         // Swing range predicted from the leg angles (±0.14 rad at touchdown / lift-off here):
         // μ l² / I_b × 0.28 rad = 0.090 rad = 5.2°; measured 5.4–5.5° with either law.
@@ -160,7 +159,10 @@ fn foot_impact_model_predicts_the_learnt_bias() {
         for v in [0.5, 1.0, 1.5, 2.0] {
             let (bias, model) = learnt(knee, v, 0.0);
             let (residual, _) = learnt(knee, v, 1.0);
-            println!("{knee:?} {v} m/s: learnt bias {bias:.5} m, model {model:.5} m (ratio {:.2}); residual with the model {residual:+.5} m", bias / model);
+            println!(
+                "{knee:?} {v} m/s: learnt bias {bias:.5} m, model {model:.5} m (ratio {:.2}); residual with the model {residual:+.5} m",
+                bias / model
+            );
             assert!(bias < 0.0 && (0.6..=1.0).contains(&(bias / model)), "{knee:?} {v}: bias {bias} vs model {model}");
             assert!(residual.abs() < 0.55 * bias.abs(), "{knee:?} {v}: residual {residual} vs {bias}");
         }
@@ -174,10 +176,7 @@ fn amasc_vs_ideal_fig16() {
     for gamma in [0.0, 0.5] {
         let mut res = Vec::new();
         for knee in [Knee::Ideal, Knee::Amasc] {
-            let params = RaibertParams {
-                loss_adaptation_gain: gamma,
-                ..RaibertParams::default()
-            };
+            let params = RaibertParams { loss_adaptation_gain: gamma, ..RaibertParams::default() };
             let mut sim = Sim::new(knee, Terrain::default(), params);
             sim.cmd.forward_speed_m_per_s = 1.0;
             assert!(sim.run(6.0), "{knee:?} fell");
@@ -230,10 +229,7 @@ fn amasc_vs_ideal_fig16() {
 #[test]
 fn linear_knee_model_overshoots_with_amasc() {
     let apex = |knee: Knee, knee_model: bool| {
-        let params = RaibertParams {
-            loss_adaptation_gain: 0.0,
-            ..RaibertParams::default()
-        };
+        let params = RaibertParams { loss_adaptation_gain: 0.0, ..RaibertParams::default() };
         let mut sim = Sim::new(knee, Terrain::default(), params);
         sim.knee_model = knee_model;
         sim.cmd.forward_speed_m_per_s = 1.0;

@@ -34,10 +34,7 @@ fn fig16_trace() {
                 if knee == Knee::Ideal && knee_model {
                     continue;
                 }
-                let params = RaibertParams {
-                    loss_adaptation_gain: gamma,
-                    ..RaibertParams::default()
-                };
+                let params = RaibertParams { loss_adaptation_gain: gamma, ..RaibertParams::default() };
                 let mut sim = Sim::new(knee, Terrain::default(), params);
                 sim.knee_model = knee_model;
                 sim.cmd.forward_speed_m_per_s = 1.0;
@@ -55,7 +52,7 @@ fn fig16_trace() {
 #[test]
 #[ignore]
 fn amasc_energy_model_error() {
-    use sim_plant::amasc::{AmascParams};
+    use sim_plant::amasc::AmascParams;
     let sp = AmascParams::running().cable_spring();
     for (x3, dx, delta) in [(0.0767, -0.0956, 0.0105), (0.1005, -0.064, 0.0155), (0.0544, -0.1112, 0.0121)] {
         let k = sp.k_eff_n_per_m(x3, 0.0);

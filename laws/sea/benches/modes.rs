@@ -3,8 +3,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use sea_control::default_gains_medium_spring;
 use sea_control::impedance::{ImpedanceMode, ImpedanceOptions};
 use sea_control::modes::{ActiveMode, SeaController, SeaReading};
-use stiffness_schedule::phase::{PhaseProfile, PhaseProfileParams};
 use std::hint::black_box;
+use stiffness_schedule::phase::{PhaseProfile, PhaseProfileParams};
 
 fn bench(c: &mut Criterion) {
     let g = default_gains_medium_spring();

@@ -64,24 +64,11 @@ pub enum ImpedanceError {
 impl ImpedanceMode {
     /// Build a mode from a parameter-server style name and values (`k`, `b`, `x0` are only
     /// used by `stiffness`), validated.
-    pub fn from_name(
-        name: &str,
-        stiffness_n_per_m: f64,
-        damping_n_s_per_m: f64,
-        rest_position_m: f64,
-    ) -> Result<Self, ImpedanceError> {
+    pub fn from_name(name: &str, stiffness_n_per_m: f64, damping_n_s_per_m: f64, rest_position_m: f64) -> Result<Self, ImpedanceError> {
         let m = match name {
             "zero_force" => ImpedanceMode::ZeroForce,
-            "stiffness" => ImpedanceMode::Stiffness {
-                stiffness_n_per_m,
-                damping_n_s_per_m,
-                rest_position_m,
-            },
-            other => {
-                return Err(ImpedanceError::UnknownMode {
-                    name: other.to_owned(),
-                })
-            }
+            "stiffness" => ImpedanceMode::Stiffness { stiffness_n_per_m, damping_n_s_per_m, rest_position_m },
+            other => return Err(ImpedanceError::UnknownMode { name: other.to_owned() }),
         };
         m.validate()?;
         Ok(m)
@@ -91,11 +78,7 @@ impl ImpedanceMode {
     pub fn validate(&self) -> Result<(), ImpedanceError> {
         match *self {
             ImpedanceMode::ZeroForce => Ok(()),
-            ImpedanceMode::Stiffness {
-                stiffness_n_per_m,
-                damping_n_s_per_m,
-                rest_position_m,
-            } => {
+            ImpedanceMode::Stiffness { stiffness_n_per_m, damping_n_s_per_m, rest_position_m } => {
                 for (name, value) in [
                     ("stiffness_n_per_m", stiffness_n_per_m),
                     ("damping_n_s_per_m", damping_n_s_per_m),
@@ -105,10 +88,7 @@ impl ImpedanceMode {
                         return Err(ImpedanceError::NonFinite { name, value });
                     }
                 }
-                for (name, value) in [
-                    ("stiffness_n_per_m", stiffness_n_per_m),
-                    ("damping_n_s_per_m", damping_n_s_per_m),
-                ] {
+                for (name, value) in [("stiffness_n_per_m", stiffness_n_per_m), ("damping_n_s_per_m", damping_n_s_per_m)] {
                     if value < 0.0 {
                         return Err(ImpedanceError::Negative { name, value });
                     }
@@ -122,11 +102,9 @@ impl ImpedanceMode {
     pub fn force_reference_n(&self, x3_m: f64, v3_m_per_s: f64) -> f64 {
         match *self {
             ImpedanceMode::ZeroForce => 0.0,
-            ImpedanceMode::Stiffness {
-                stiffness_n_per_m,
-                damping_n_s_per_m,
-                rest_position_m,
-            } => -stiffness_n_per_m * (x3_m - rest_position_m) - damping_n_s_per_m * v3_m_per_s,
+            ImpedanceMode::Stiffness { stiffness_n_per_m, damping_n_s_per_m, rest_position_m } => {
+                -stiffness_n_per_m * (x3_m - rest_position_m) - damping_n_s_per_m * v3_m_per_s
+            }
         }
     }
 }
@@ -167,9 +145,7 @@ pub struct ImpedanceOptions {
 
 impl Default for ImpedanceOptions {
     fn default() -> Self {
-        ImpedanceOptions {
-            d_term_on_spring_rate: true,
-        }
+        ImpedanceOptions { d_term_on_spring_rate: true }
     }
 }
 
@@ -202,28 +178,13 @@ impl ImpedanceLaw {
         mode.validate()?;
         let (x3, v3) = (meas.output_position_m, meas.output_velocity_m_per_s);
         if !(x3.is_finite() && v3.is_finite()) {
-            return Err(ImpedanceError::NonFiniteOutput {
-                x3_m: x3,
-                v3_m_per_s: v3,
-            });
+            return Err(ImpedanceError::NonFiniteOutput { x3_m: x3, v3_m_per_s: v3 });
         }
         let force_ref_n = mode.force_reference_n(x3, v3);
-        let v_d = if options.d_term_on_spring_rate {
-            meas.motor_velocity_m_per_s - v3
-        } else {
-            meas.motor_velocity_m_per_s
-        };
-        let inner = SeaMeasurement {
-            spring_deflection_m: meas.spring_deflection_m,
-            motor_velocity_m_per_s: v_d,
-        };
-        let force_loop = self
-            .force_loop
-            .step(&inner, force_ref_n, loop_params, dt_s)?;
-        Ok(ImpedanceOutput {
-            force_ref_n,
-            force_loop,
-        })
+        let v_d = if options.d_term_on_spring_rate { meas.motor_velocity_m_per_s - v3 } else { meas.motor_velocity_m_per_s };
+        let inner = SeaMeasurement { spring_deflection_m: meas.spring_deflection_m, motor_velocity_m_per_s: v_d };
+        let force_loop = self.force_loop.step(&inner, force_ref_n, loop_params, dt_s)?;
+        Ok(ImpedanceOutput { force_ref_n, force_loop })
     }
 }
 
@@ -256,26 +217,14 @@ impl ImposedMotion {
     pub fn at(&self, t_s: f64) -> (f64, f64) {
         let tau = 2.0 * std::f64::consts::PI;
         match self {
-            ImposedMotion::Sine {
-                amplitude_m,
-                frequency_hz,
-                offset_m,
-            } => {
+            ImposedMotion::Sine { amplitude_m, frequency_hz, offset_m } => {
                 let w = tau * frequency_hz;
-                (
-                    offset_m + amplitude_m * (w * t_s).sin(),
-                    amplitude_m * w * (w * t_s).cos(),
-                )
+                (offset_m + amplitude_m * (w * t_s).sin(), amplitude_m * w * (w * t_s).cos())
             }
-            ImposedMotion::SumOfSines { components } => {
-                components.iter().fold((0.0, 0.0), |(x, v), &(a, f, ph)| {
-                    let w = tau * f;
-                    (
-                        x + a * (w * t_s + ph).sin(),
-                        v + a * w * (w * t_s + ph).cos(),
-                    )
-                })
-            }
+            ImposedMotion::SumOfSines { components } => components.iter().fold((0.0, 0.0), |(x, v), &(a, f, ph)| {
+                let w = tau * f;
+                (x + a * (w * t_s + ph).sin(), v + a * w * (w * t_s + ph).cos())
+            }),
         }
     }
 }
@@ -321,11 +270,7 @@ pub enum ImposedHarnessError {
     NotImposed,
     /// Bad timing.
     #[error("need control_dt_s > 0, t_end_s >= 0, substeps >= 1; got {control_dt_s} s, {t_end_s} s, {substeps}")]
-    InvalidTiming {
-        control_dt_s: f64,
-        t_end_s: f64,
-        substeps: usize,
-    },
+    InvalidTiming { control_dt_s: f64, t_end_s: f64, substeps: usize },
     /// The law refused at a tick.
     #[error("law at tick {tick}: {source}")]
     Law { tick: usize, source: ImpedanceError },
@@ -349,17 +294,8 @@ pub fn simulate_imposed_motion(
     if !matches!(plant.params().load, SeaLoad::Imposed) {
         return Err(ImposedHarnessError::NotImposed);
     }
-    if !(control_dt_s.is_finite()
-        && control_dt_s > 0.0
-        && t_end_s.is_finite()
-        && t_end_s >= 0.0
-        && substeps >= 1)
-    {
-        return Err(ImposedHarnessError::InvalidTiming {
-            control_dt_s,
-            t_end_s,
-            substeps,
-        });
+    if !(control_dt_s.is_finite() && control_dt_s > 0.0 && t_end_s.is_finite() && t_end_s >= 0.0 && substeps >= 1) {
+        return Err(ImposedHarnessError::InvalidTiming { control_dt_s, t_end_s, substeps });
     }
     let n_ticks = (t_end_s / control_dt_s).round() as usize;
     let h = control_dt_s / substeps as f64;
@@ -382,11 +318,7 @@ pub fn simulate_imposed_motion(
         let (x3, v3) = motion.at(t);
         let (u, f_ref) = match actuation {
             Actuation::Uncontrolled => (0.0, 0.0),
-            Actuation::Controlled {
-                mode,
-                options,
-                loop_params,
-            } => {
+            Actuation::Controlled { mode, options, loop_params } => {
                 let meas = ImpedanceMeasurement {
                     output_position_m: x3,
                     output_velocity_m_per_s: v3,
@@ -400,18 +332,9 @@ pub fn simulate_imposed_motion(
         };
         for j in 0..substeps {
             let tj = t + j as f64 * h;
-            plant
-                .step(u, Some(motion.at(tj)), h)
-                .map_err(|source| ImposedHarnessError::Plant { tick, source })?;
+            plant.step(u, Some(motion.at(tj)), h).map_err(|source| ImposedHarnessError::Plant { tick, source })?;
         }
-        out.push(ImposedSample {
-            t_s: t,
-            x3_m: x3,
-            v3_m_per_s: v3,
-            force_n: s.force_n,
-            force_ref_n: f_ref,
-            motor_command_v: u,
-        });
+        out.push(ImposedSample { t_s: t, x3_m: x3, v3_m_per_s: v3, force_n: s.force_n, force_ref_n: f_ref, motor_command_v: u });
     }
     Ok(out)
 }
@@ -444,27 +367,12 @@ pub fn impedance_sine_test(
     control_dt_s: f64,
     substeps: usize,
 ) -> Result<ImpedancePoint, ImposedHarnessError> {
-    let mut plant = SeaPlant::new(sim_plant::SeaParams {
-        load: SeaLoad::Imposed,
-        ..*plant_params
-    })
-    .map_err(|source| ImposedHarnessError::Plant { tick: 0, source })?;
+    let mut plant = SeaPlant::new(sim_plant::SeaParams { load: SeaLoad::Imposed, ..*plant_params })
+        .map_err(|source| ImposedHarnessError::Plant { tick: 0, source })?;
     let period = 1.0 / frequency_hz;
-    let motion = ImposedMotion::Sine {
-        amplitude_m,
-        frequency_hz,
-        offset_m: 0.0,
-    };
+    let motion = ImposedMotion::Sine { amplitude_m, frequency_hz, offset_m: 0.0 };
     let t_end = (settle_periods + periods) as f64 * period;
-    let s = simulate_imposed_motion(
-        &mut plant,
-        &mut ImpedanceLaw::default(),
-        actuation,
-        &motion,
-        t_end,
-        control_dt_s,
-        substeps,
-    )?;
+    let s = simulate_imposed_motion(&mut plant, &mut ImpedanceLaw::default(), actuation, &motion, t_end, control_dt_s, substeps)?;
     let n_win = ((periods as f64 * period) / control_dt_s).round() as usize;
     let win = &s[s.len().saturating_sub(n_win)..];
     let w = 2.0 * std::f64::consts::PI * frequency_hz;
@@ -478,20 +386,10 @@ pub fn impedance_sine_test(
         xb += x.x3_m * cs;
         mean += x.force_n;
     }
-    let (fa, fb, xa, xb, mean) = (
-        2.0 * fa / n,
-        2.0 * fb / n,
-        2.0 * xa / n,
-        2.0 * xb / n,
-        mean / n,
-    );
-    let peak = win
-        .iter()
-        .map(|x| (x.force_n - mean).abs())
-        .fold(0.0, f64::max);
+    let (fa, fb, xa, xb, mean) = (2.0 * fa / n, 2.0 * fb / n, 2.0 * xa / n, 2.0 * xb / n, mean / n);
+    let peak = win.iter().map(|x| (x.force_n - mean).abs()).fold(0.0, f64::max);
     let phase = fb.atan2(fa) - xb.atan2(xa);
-    let phase = (phase + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-        - std::f64::consts::PI;
+    let phase = (phase + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
     Ok(ImpedancePoint {
         frequency_hz,
         magnitude_n_per_m: fa.hypot(fb) / xa.hypot(xb),

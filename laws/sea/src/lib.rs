@@ -85,10 +85,7 @@ pub enum ForceLoopError {
     NonFiniteReference { force_ref_n: f64 },
     /// A measurement is NaN or infinite.
     #[error("measurement must be finite, got l = {spring_deflection_m} m, x1' = {motor_velocity_m_per_s} m/s")]
-    NonFiniteMeasurement {
-        spring_deflection_m: f64,
-        motor_velocity_m_per_s: f64,
-    },
+    NonFiniteMeasurement { spring_deflection_m: f64, motor_velocity_m_per_s: f64 },
     /// The control period is not finite and > 0.
     #[error("control period must be finite and > 0, got {dt_s} s")]
     InvalidTimeStep { dt_s: f64 },
@@ -141,16 +138,8 @@ impl ForceLoopParams {
         check("kp_v_per_m", self.kp_v_per_m, false)?;
         check("ki_v_per_m_s", self.ki_v_per_m_s, false)?;
         check("kd_v_s_per_m", self.kd_v_s_per_m, false)?;
-        check(
-            "spring_stiffness_n_per_m",
-            self.spring_stiffness_n_per_m,
-            true,
-        )?;
-        check(
-            "cable_stiffness_n_per_m",
-            self.cable_stiffness_n_per_m,
-            true,
-        )?;
+        check("spring_stiffness_n_per_m", self.spring_stiffness_n_per_m, true)?;
+        check("cable_stiffness_n_per_m", self.cable_stiffness_n_per_m, true)?;
         check("command_limit_v", self.command_limit_v, true)?;
         check("integrator_limit_v", self.integrator_limit_v, true)
     }
@@ -163,21 +152,8 @@ impl ForceLoopParams {
 
     /// Classic Ziegler–Nichols PID from the ultimate gain `ku_v_per_m` and period `tu_s`:
     /// K_p = 0.6 K_u, K_i = K_p / (T_u/2), K_d = K_p T_u/8. Integrator limit = command limit.
-    pub fn ziegler_nichols(
-        ku_v_per_m: f64,
-        tu_s: f64,
-        c_s_n_per_m: f64,
-        c_b_n_per_m: f64,
-        command_limit_v: f64,
-    ) -> Self {
-        Self::ziegler_nichols_rule(
-            ZieglerNicholsRule::Classic,
-            ku_v_per_m,
-            tu_s,
-            c_s_n_per_m,
-            c_b_n_per_m,
-            command_limit_v,
-        )
+    pub fn ziegler_nichols(ku_v_per_m: f64, tu_s: f64, c_s_n_per_m: f64, c_b_n_per_m: f64, command_limit_v: f64) -> Self {
+        Self::ziegler_nichols_rule(ZieglerNicholsRule::Classic, ku_v_per_m, tu_s, c_s_n_per_m, c_b_n_per_m, command_limit_v)
     }
 
     /// Ziegler–Nichols PID with the chosen rule variant.
@@ -213,10 +189,7 @@ pub const DEFAULT_COMMAND_LIMIT_V: f64 = 10.0;
 /// **K_u = 38 994 V/m (0.552 V/N), T_u = 19.94 ms (50.2 Hz)**. The `tuning` test recomputes
 /// both and checks them against the eigenvalues of the exact ZOH discretisation (agree to
 /// 1e-5). For the high/low springs: K_u = 29 437 / 63 597 V/m, T_u = 20.08 / 19.78 ms.
-pub const MEDIUM_SPRING_ULTIMATE_CYCLE: UltimateCycle = UltimateCycle {
-    ku_v_per_m: 38_994.3,
-    tu_s: 19.9395e-3,
-};
+pub const MEDIUM_SPRING_ULTIMATE_CYCLE: UltimateCycle = UltimateCycle { ku_v_per_m: 38_994.3, tu_s: 19.9395e-3 };
 
 /// Default gains for the medium spring, 1 kHz loop:
 /// [`ZieglerNicholsRule::SomeOvershootLongIntegral`] on [`MEDIUM_SPRING_ULTIMATE_CYCLE`]:
@@ -268,10 +241,7 @@ pub struct SeaMeasurement {
 impl SeaMeasurement {
     /// The measurement an ideal sensor set takes from a plant state.
     pub fn from_plant_state(s: &SeaPlantState) -> Self {
-        SeaMeasurement {
-            spring_deflection_m: s.spring_deflection_m,
-            motor_velocity_m_per_s: s.v1_m_per_s,
-        }
+        SeaMeasurement { spring_deflection_m: s.spring_deflection_m, motor_velocity_m_per_s: s.v1_m_per_s }
     }
 }
 
@@ -303,9 +273,7 @@ pub struct ForceLoop {
 impl ForceLoop {
     /// The loop's state.
     pub fn snapshot(&self) -> ForceLoopState {
-        ForceLoopState {
-            integrator_v: self.integrator_v,
-        }
+        ForceLoopState { integrator_v: self.integrator_v }
     }
 
     /// Continue from a snapshot.
@@ -341,16 +309,10 @@ impl ForceLoop {
         let p_term = p.kp_v_per_m * e;
         let d_term = -p.kd_v_s_per_m * (p.c_tot() / cs) * meas.motor_velocity_m_per_s;
         let (ilim, ulim) = (p.integrator_limit_v, p.command_limit_v);
-        let candidate = (self.integrator_v + p.ki_v_per_m_s * e * dt_s)
-            .max(-ilim)
-            .min(ilim);
+        let candidate = (self.integrator_v + p.ki_v_per_m_s * e * dt_s).max(-ilim).min(ilim);
         let u_try = p_term + candidate + d_term;
         // Conditional integration: do not integrate further into saturation.
-        let integrator = if u_try.abs() > ulim && e * u_try > 0.0 {
-            self.integrator_v
-        } else {
-            candidate
-        };
+        let integrator = if u_try.abs() > ulim && e * u_try > 0.0 { self.integrator_v } else { candidate };
         let u_unsat = p_term + integrator + d_term;
         let u = u_unsat.max(-ulim).min(ulim);
         if !u.is_finite() {
@@ -361,11 +323,7 @@ impl ForceLoop {
             });
         }
         self.integrator_v = integrator;
-        Ok(ForceLoopOutput {
-            motor_command_v: u,
-            spring_length_reference_m: l_ref,
-            saturated: u_unsat.abs() > ulim,
-        })
+        Ok(ForceLoopOutput { motor_command_v: u, spring_length_reference_m: l_ref, saturated: u_unsat.abs() > ulim })
     }
 }
 
@@ -422,21 +380,8 @@ impl ReferenceProfile {
     pub fn default_run() -> Self {
         ReferenceProfile::Sequence {
             segments: vec![
-                Segment {
-                    until_s: 5.0,
-                    profile: ReferenceProfile::Step {
-                        force_n: 100.0,
-                        at_s: 0.5,
-                    },
-                },
-                Segment {
-                    until_s: 10.0,
-                    profile: ReferenceProfile::Sine {
-                        amplitude_n: 100.0,
-                        frequency_hz: 2.0,
-                        offset_n: 0.0,
-                    },
-                },
+                Segment { until_s: 5.0, profile: ReferenceProfile::Step { force_n: 100.0, at_s: 0.5 } },
+                Segment { until_s: 10.0, profile: ReferenceProfile::Sine { amplitude_n: 100.0, frequency_hz: 2.0, offset_n: 0.0 } },
             ],
         }
     }
@@ -453,15 +398,12 @@ pub fn force_reference_n(profile: &ReferenceProfile, t_s: f64) -> f64 {
                 0.0
             }
         }
-        ReferenceProfile::Sine {
-            amplitude_n,
-            frequency_hz,
-            offset_n,
-        } => offset_n + amplitude_n * (2.0 * std::f64::consts::PI * frequency_hz * t_s).sin(),
-        ReferenceProfile::Sequence { segments } => segments
-            .iter()
-            .find(|s| t_s < s.until_s)
-            .map_or(0.0, |s| force_reference_n(&s.profile, t_s)),
+        ReferenceProfile::Sine { amplitude_n, frequency_hz, offset_n } => {
+            offset_n + amplitude_n * (2.0 * std::f64::consts::PI * frequency_hz * t_s).sin()
+        }
+        ReferenceProfile::Sequence { segments } => {
+            segments.iter().find(|s| t_s < s.until_s).map_or(0.0, |s| force_reference_n(&s.profile, t_s))
+        }
     }
 }
 
@@ -502,11 +444,7 @@ pub enum ClosedLoopError {
     Plant { tick: usize, source: SeaError },
     /// Bad timing arguments.
     #[error("need control_dt_s > 0, t_end_s >= 0, substeps >= 1; got {control_dt_s} s, {t_end_s} s, {substeps}")]
-    InvalidTiming {
-        control_dt_s: f64,
-        t_end_s: f64,
-        substeps: usize,
-    },
+    InvalidTiming { control_dt_s: f64, t_end_s: f64, substeps: usize },
     /// The harness gives no imposed motion; use a Clamped or SecondOrder load.
     #[error("simulate_closed_loop does not drive an Imposed load")]
     ImposedLoadUnsupported,
@@ -531,17 +469,8 @@ pub fn simulate_closed_loop(
     control_dt_s: f64,
     substeps: usize,
 ) -> Result<Vec<LoopSample>, ClosedLoopError> {
-    if !(control_dt_s.is_finite()
-        && control_dt_s > 0.0
-        && t_end_s.is_finite()
-        && t_end_s >= 0.0
-        && substeps >= 1)
-    {
-        return Err(ClosedLoopError::InvalidTiming {
-            control_dt_s,
-            t_end_s,
-            substeps,
-        });
+    if !(control_dt_s.is_finite() && control_dt_s > 0.0 && t_end_s.is_finite() && t_end_s >= 0.0 && substeps >= 1) {
+        return Err(ClosedLoopError::InvalidTiming { control_dt_s, t_end_s, substeps });
     }
     if let SeaLoad::Imposed = plant.params().load {
         return Err(ClosedLoopError::ImposedLoadUnsupported);
@@ -554,13 +483,9 @@ pub fn simulate_closed_loop(
         let s = plant.state();
         let meas = SeaMeasurement::from_plant_state(&s);
         let f_ref = force_reference_n(profile, t);
-        let o = ctrl
-            .step(&meas, f_ref, params, control_dt_s)
-            .map_err(|source| ClosedLoopError::Control { tick, source })?;
+        let o = ctrl.step(&meas, f_ref, params, control_dt_s).map_err(|source| ClosedLoopError::Control { tick, source })?;
         for _ in 0..substeps {
-            plant
-                .step(o.motor_command_v, None, h)
-                .map_err(|source| ClosedLoopError::Plant { tick, source })?;
+            plant.step(o.motor_command_v, None, h).map_err(|source| ClosedLoopError::Plant { tick, source })?;
         }
         out.push(LoopSample {
             t_s: t,
@@ -622,16 +547,9 @@ fn p_loop_response(
     substeps: usize,
     n_ticks: usize,
 ) -> Result<Option<Vec<f64>>, TuningError> {
-    let p = SeaParams {
-        load: SeaLoad::Clamped,
-        motor_force_limit_n: f64::MAX,
-        ..*plant
-    };
+    let p = SeaParams { load: SeaLoad::Clamped, motor_force_limit_n: f64::MAX, ..*plant };
     let mut sea = SeaPlant::new(p)?;
-    sea.set_state(SeaPlantState {
-        x1_m: 1e-6,
-        ..SeaPlantState::default()
-    });
+    sea.set_state(SeaPlantState { x1_m: 1e-6, ..SeaPlantState::default() });
     let l0 = sea.state().spring_deflection_m.abs();
     let gains = ForceLoopParams {
         kp_v_per_m: kp,
@@ -651,12 +569,9 @@ fn p_loop_response(
             return Ok(None);
         }
         out.push(meas.spring_deflection_m);
-        let o = ctrl
-            .step(&meas, 0.0, &gains, control_dt_s)
-            .map_err(|source| ClosedLoopError::Control { tick, source })?;
+        let o = ctrl.step(&meas, 0.0, &gains, control_dt_s).map_err(|source| ClosedLoopError::Control { tick, source })?;
         for _ in 0..substeps {
-            sea.step(o.motor_command_v, None, h)
-                .map_err(|source| ClosedLoopError::Plant { tick, source })?;
+            sea.step(o.motor_command_v, None, h).map_err(|source| ClosedLoopError::Plant { tick, source })?;
         }
     }
     Ok(Some(out))
@@ -678,21 +593,13 @@ fn growth(l: &[f64]) -> f64 {
 /// The continuous loop is stable for every K_p; the sample-and-hold phase lag is what makes
 /// it oscillate. K_u: bisection (to 1e-4 relative) on whether the peak |l| grows from the
 /// third to the fourth quarter of a 4 s run. T_u: mean zero-crossing spacing × 2 at K_u.
-pub fn ultimate_cycle(
-    plant: &SeaParams,
-    control_dt_s: f64,
-    substeps: usize,
-) -> Result<UltimateCycle, TuningError> {
+pub fn ultimate_cycle(plant: &SeaParams, control_dt_s: f64, substeps: usize) -> Result<UltimateCycle, TuningError> {
     if !(control_dt_s.is_finite() && control_dt_s > 0.0) {
-        return Err(TuningError::InvalidArgument {
-            name: "control_dt_s",
-            value: control_dt_s,
-        });
+        return Err(TuningError::InvalidArgument { name: "control_dt_s", value: control_dt_s });
     }
     let n_ticks = (4.0 / control_dt_s).round().max(400.0) as usize;
     let unstable = |kp: f64| -> Result<bool, TuningError> {
-        Ok(p_loop_response(plant, kp, control_dt_s, substeps, n_ticks)?
-            .is_none_or(|l| growth(&l) > 1.0))
+        Ok(p_loop_response(plant, kp, control_dt_s, substeps, n_ticks)?.is_none_or(|l| growth(&l) > 1.0))
     };
     // Bracket: start at the gain that doubles the loop stiffness and double up.
     let mut lo = plant.c_s() / plant.motor_gain_n_per_v;
@@ -702,9 +609,7 @@ pub fn ultimate_cycle(
         lo = hi;
         hi *= 2.0;
         if hi > kp_max {
-            return Err(TuningError::NoUltimateGain {
-                kp_max_v_per_m: kp_max,
-            });
+            return Err(TuningError::NoUltimateGain { kp_max_v_per_m: kp_max });
         }
     }
     while (hi - lo) > 1e-4 * hi {
@@ -725,16 +630,10 @@ pub fn ultimate_cycle(
         }
     }
     if crossings.len() < 4 {
-        return Err(TuningError::NoOscillation {
-            crossings: crossings.len(),
-        });
+        return Err(TuningError::NoOscillation { crossings: crossings.len() });
     }
-    let spacing_ticks =
-        (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
-    Ok(UltimateCycle {
-        ku_v_per_m: ku,
-        tu_s: 2.0 * spacing_ticks * control_dt_s,
-    })
+    let spacing_ticks = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    Ok(UltimateCycle { ku_v_per_m: ku, tu_s: 2.0 * spacing_ticks * control_dt_s })
 }
 
 /// Steady-state sine response of the force loop: gain |F_a/F_ref| and phase (rad, negative =
@@ -776,53 +675,27 @@ pub fn sine_response(
     substeps: usize,
 ) -> Result<SineResponse, TuningError> {
     if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
-        return Err(TuningError::InvalidArgument {
-            name: "frequency_hz",
-            value: frequency_hz,
-        });
+        return Err(TuningError::InvalidArgument { name: "frequency_hz", value: frequency_hz });
     }
     let period = 1.0 / frequency_hz;
     let t_settle = (settle_s / period).ceil() * period;
     let t_end = t_settle + periods as f64 * period;
-    let mut sea = SeaPlant::new(SeaParams {
-        load: SeaLoad::Clamped,
-        ..*plant
-    })?;
-    let profile = ReferenceProfile::Sine {
-        amplitude_n,
-        frequency_hz,
-        offset_n,
-    };
-    let s = simulate_closed_loop(
-        &mut sea,
-        &mut ForceLoop::default(),
-        gains,
-        &profile,
-        t_end,
-        control_dt_s,
-        substeps,
-    )?;
+    let mut sea = SeaPlant::new(SeaParams { load: SeaLoad::Clamped, ..*plant })?;
+    let profile = ReferenceProfile::Sine { amplitude_n, frequency_hz, offset_n };
+    let s = simulate_closed_loop(&mut sea, &mut ForceLoop::default(), gains, &profile, t_end, control_dt_s, substeps)?;
     let w = 2.0 * std::f64::consts::PI * frequency_hz;
     // Whole periods only: the last tick index with t < t_end that keeps an integer window.
     let n_window = ((periods as f64 * period) / control_dt_s).round() as usize;
     let start = s.len().saturating_sub(n_window);
     let win = &s[start..];
     let y: Vec<(f64, f64)> = win.iter().map(|x| (x.t_s, x.force_n - offset_n)).collect();
-    let r: Vec<(f64, f64)> = win
-        .iter()
-        .map(|x| (x.t_s, x.force_ref_n - offset_n))
-        .collect();
+    let r: Vec<(f64, f64)> = win.iter().map(|x| (x.t_s, x.force_ref_n - offset_n)).collect();
     let (ya, yb) = fundamental(&y, w);
     let (ra, rb) = fundamental(&r, w);
     // y = ya sin + yb cos = |Y| sin(wt + φy).
     let phase = yb.atan2(ya) - rb.atan2(ra);
-    let phase = (phase + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-        - std::f64::consts::PI;
-    Ok(SineResponse {
-        frequency_hz,
-        gain: (ya * ya + yb * yb).sqrt() / (ra * ra + rb * rb).sqrt(),
-        phase_rad: phase,
-    })
+    let phase = (phase + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    Ok(SineResponse { frequency_hz, gain: (ya * ya + yb * yb).sqrt() / (ra * ra + rb * rb).sqrt(), phase_rad: phase })
 }
 
 #[cfg(test)]
@@ -830,33 +703,19 @@ mod tests {
     use super::*;
 
     fn meas(l: f64, v: f64) -> SeaMeasurement {
-        SeaMeasurement {
-            spring_deflection_m: l,
-            motor_velocity_m_per_s: v,
-        }
+        SeaMeasurement { spring_deflection_m: l, motor_velocity_m_per_s: v }
     }
 
     #[test]
     fn pid_terms_match_the_equation() {
-        let p = ForceLoopParams {
-            command_limit_v: 1e3,
-            integrator_limit_v: 1e3,
-            ..default_gains_medium_spring()
-        };
+        let p = ForceLoopParams { command_limit_v: 1e3, integrator_limit_v: 1e3, ..default_gains_medium_spring() };
         let mut c = ForceLoop::default();
         let (l, v, f_ref, dt) = (1e-4, 0.01, 10.0, 1e-3);
-        let o = c
-            .step(&meas(l, v), f_ref, &p, dt)
-            .unwrap_or_else(|e| panic!("{e}"));
+        let o = c.step(&meas(l, v), f_ref, &p, dt).unwrap_or_else(|e| panic!("{e}"));
         let cs = p.spring_stiffness_n_per_m;
         let e = f_ref / cs - l;
-        let expect =
-            p.kp_v_per_m * e + p.ki_v_per_m_s * e * dt - p.kd_v_s_per_m * p.c_tot() / cs * v;
-        assert!(
-            (o.motor_command_v - expect).abs() < 1e-12,
-            "{} vs {expect}",
-            o.motor_command_v
-        );
+        let expect = p.kp_v_per_m * e + p.ki_v_per_m_s * e * dt - p.kd_v_s_per_m * p.c_tot() / cs * v;
+        assert!((o.motor_command_v - expect).abs() < 1e-12, "{} vs {expect}", o.motor_command_v);
         assert_eq!(o.spring_length_reference_m, f_ref / cs);
         assert!(!o.saturated);
     }
@@ -865,36 +724,14 @@ mod tests {
     fn non_finite_inputs_are_errors_without_state_change() {
         let p = default_gains_medium_spring();
         let mut c = ForceLoop::default();
-        c.step(&meas(0.0, 0.0), 50.0, &p, 1e-3)
-            .unwrap_or_else(|e| panic!("{e}"));
+        c.step(&meas(0.0, 0.0), 50.0, &p, 1e-3).unwrap_or_else(|e| panic!("{e}"));
         let before = c.snapshot();
-        assert!(matches!(
-            c.step(&meas(0.0, 0.0), f64::NAN, &p, 1e-3),
-            Err(ForceLoopError::NonFiniteReference { .. })
-        ));
-        assert!(matches!(
-            c.step(&meas(f64::INFINITY, 0.0), 1.0, &p, 1e-3),
-            Err(ForceLoopError::NonFiniteMeasurement { .. })
-        ));
-        assert!(matches!(
-            c.step(&meas(0.0, f64::NAN), 1.0, &p, 1e-3),
-            Err(ForceLoopError::NonFiniteMeasurement { .. })
-        ));
-        assert!(matches!(
-            c.step(&meas(0.0, 0.0), 1.0, &p, 0.0),
-            Err(ForceLoopError::InvalidTimeStep { .. })
-        ));
-        let bad = ForceLoopParams {
-            command_limit_v: -1.0,
-            ..p
-        };
-        assert!(matches!(
-            c.step(&meas(0.0, 0.0), 1.0, &bad, 1e-3),
-            Err(ForceLoopError::NotPositive {
-                name: "command_limit_v",
-                ..
-            })
-        ));
+        assert!(matches!(c.step(&meas(0.0, 0.0), f64::NAN, &p, 1e-3), Err(ForceLoopError::NonFiniteReference { .. })));
+        assert!(matches!(c.step(&meas(f64::INFINITY, 0.0), 1.0, &p, 1e-3), Err(ForceLoopError::NonFiniteMeasurement { .. })));
+        assert!(matches!(c.step(&meas(0.0, f64::NAN), 1.0, &p, 1e-3), Err(ForceLoopError::NonFiniteMeasurement { .. })));
+        assert!(matches!(c.step(&meas(0.0, 0.0), 1.0, &p, 0.0), Err(ForceLoopError::InvalidTimeStep { .. })));
+        let bad = ForceLoopParams { command_limit_v: -1.0, ..p };
+        assert!(matches!(c.step(&meas(0.0, 0.0), 1.0, &bad, 1e-3), Err(ForceLoopError::NotPositive { name: "command_limit_v", .. })));
         assert_eq!(c.snapshot(), before);
     }
 
@@ -904,9 +741,7 @@ mod tests {
         let mut c = ForceLoop::default();
         // 10 kN reference, plant stuck: the command saturates from the first tick.
         for _ in 0..10_000 {
-            let o = c
-                .step(&meas(0.0, 0.0), 1e4, &p, 1e-3)
-                .unwrap_or_else(|e| panic!("{e}"));
+            let o = c.step(&meas(0.0, 0.0), 1e4, &p, 1e-3).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(o.motor_command_v, p.command_limit_v);
             assert!(o.saturated);
         }
@@ -920,12 +755,9 @@ mod tests {
         let p = default_gains_medium_spring();
         let mut a = ForceLoop::default();
         for k in 0..50 {
-            a.step(&meas(1e-5 * k as f64, 0.0), 20.0, &p, 1e-3)
-                .unwrap_or_else(|e| panic!("{e}"));
+            a.step(&meas(1e-5 * k as f64, 0.0), 20.0, &p, 1e-3).unwrap_or_else(|e| panic!("{e}"));
         }
-        let snap: ForceLoopState =
-            serde_json::from_str(&serde_json::to_string(&a.snapshot()).unwrap_or_default())
-                .unwrap_or_default();
+        let snap: ForceLoopState = serde_json::from_str(&serde_json::to_string(&a.snapshot()).unwrap_or_default()).unwrap_or_default();
         let mut b = ForceLoop::default();
         b.restore(snap);
         for k in 0..50 {
@@ -946,17 +778,11 @@ mod tests {
         assert!((force_reference_n(&p, 5.375) + 100.0).abs() < 1e-9);
         assert_eq!(force_reference_n(&p, 10.0), 0.0);
         let yaml = serde_json::to_string(&p).unwrap_or_default();
-        let back: ReferenceProfile =
-            serde_json::from_str(&yaml).unwrap_or_else(|e| panic!("{e}: {yaml}"));
+        let back: ReferenceProfile = serde_json::from_str(&yaml).unwrap_or_else(|e| panic!("{e}: {yaml}"));
         assert_eq!(back, p);
-        let sine: ReferenceProfile = serde_json::from_str(
-            r#"{"kind":"sine","amplitude_n":2.0,"frequency_hz":1.0,"offset_n":3.0}"#,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let sine: ReferenceProfile = serde_json::from_str(r#"{"kind":"sine","amplitude_n":2.0,"frequency_hz":1.0,"offset_n":3.0}"#)
+            .unwrap_or_else(|e| panic!("{e}"));
         assert!((force_reference_n(&sine, 0.25) - 5.0).abs() < 1e-12);
-        assert!(serde_json::from_str::<ReferenceProfile>(
-            r#"{"kind":"constant","force_n":1.0,"x":2}"#
-        )
-        .is_err());
+        assert!(serde_json::from_str::<ReferenceProfile>(r#"{"kind":"constant","force_n":1.0,"x":2}"#).is_err());
     }
 }

@@ -49,11 +49,7 @@ impl ControlMode {
             "stiffness" => ControlMode::Stiffness,
             "zero_force" => ControlMode::ZeroForce,
             "open_loop" => ControlMode::OpenLoop,
-            other => {
-                return Err(ModeError::UnknownMode {
-                    name: other.to_owned(),
-                })
-            }
+            other => return Err(ModeError::UnknownMode { name: other.to_owned() }),
         })
     }
 
@@ -83,11 +79,7 @@ pub struct ModeLimits {
 
 impl Default for ModeLimits {
     fn default() -> Self {
-        ModeLimits {
-            max_stiffness_n_per_m: 50e3,
-            max_damping_n_s_per_m: 2000.0,
-            max_force_n: 638.0,
-        }
+        ModeLimits { max_stiffness_n_per_m: 50e3, max_damping_n_s_per_m: 2000.0, max_force_n: 638.0 }
     }
 }
 
@@ -191,11 +183,7 @@ pub fn resolve(req: &ModeRequest<'_>, limits: &ModeLimits) -> Result<(ActiveMode
             let mut clamp = |field: &'static str, v: f64, max: f64| {
                 let c = v.clamp(0.0, max);
                 if c != v {
-                    clamps.push(Clamp {
-                        field,
-                        requested: v,
-                        applied: c,
-                    });
+                    clamps.push(Clamp { field, requested: v, applied: c });
                 }
                 c
             };
@@ -278,10 +266,7 @@ pub struct SeaController {
 impl SeaController {
     /// Start in `mode`.
     pub fn new(mode: ActiveMode) -> Self {
-        SeaController {
-            force_loop: ForceLoop::default(),
-            mode,
-        }
+        SeaController { force_loop: ForceLoop::default(), mode }
     }
 
     /// One tick. `reference` is the force mode's F_ref (N) or the open loop's u (V); the
@@ -295,9 +280,7 @@ impl SeaController {
         max_force_n: f64,
         dt_s: f64,
     ) -> Result<ControllerOutput, StepError> {
-        if ![r.spring_deflection_m, r.motor_velocity_m_per_s, r.output_position_m, r.output_velocity_m_per_s]
-            .iter()
-            .all(|v| v.is_finite())
+        if ![r.spring_deflection_m, r.motor_velocity_m_per_s, r.output_position_m, r.output_velocity_m_per_s].iter().all(|v| v.is_finite())
         {
             return Err(StepError::NonFiniteMeasurement(SeaReadingDebug {
                 l_m: r.spring_deflection_m,
@@ -310,11 +293,7 @@ impl SeaController {
             return Err(StepError::NonFiniteReference { value: reference });
         }
         loop_params.validate()?;
-        let f_max = if max_force_n.is_finite() && max_force_n > 0.0 {
-            max_force_n
-        } else {
-            0.0
-        };
+        let f_max = if max_force_n.is_finite() && max_force_n > 0.0 { max_force_n } else { 0.0 };
         let (f_raw, v_d) = match self.mode {
             ActiveMode::OpenLoop => {
                 let lim = loop_params.command_limit_v;
@@ -341,10 +320,7 @@ impl SeaController {
             return Err(StepError::NonFiniteReference { value: f_raw });
         }
         let f_ref = f_raw.clamp(-f_max, f_max);
-        let meas = SeaMeasurement {
-            spring_deflection_m: r.spring_deflection_m,
-            motor_velocity_m_per_s: v_d,
-        };
+        let meas = SeaMeasurement { spring_deflection_m: r.spring_deflection_m, motor_velocity_m_per_s: v_d };
         let o = self.force_loop.step(&meas, f_ref, loop_params, dt_s)?;
         Ok(ControllerOutput {
             motor_command_v: o.motor_command_v,
@@ -475,10 +451,7 @@ impl ExcitationParams {
                         self.amplitude, self.frequency_hz
                     ));
                 }
-                Signal::Sine {
-                    amplitude: self.amplitude,
-                    frequency_hz: self.frequency_hz,
-                }
+                Signal::Sine { amplitude: self.amplitude, frequency_hz: self.frequency_hz }
             }
             "stepped_sine" => {
                 if !(self.amplitude.is_finite()
@@ -492,11 +465,7 @@ impl ExcitationParams {
                         self.amplitude, self.dwell_s, self.frequencies_hz
                     ));
                 }
-                Signal::Stepped {
-                    amplitude: self.amplitude,
-                    frequencies_hz: self.frequencies_hz.clone(),
-                    dwell_s: self.dwell_s,
-                }
+                Signal::Stepped { amplitude: self.amplitude, frequencies_hz: self.frequencies_hz.clone(), dwell_s: self.dwell_s }
             }
             "multisine" => {
                 let spec = sim_plant::ident::MultisineSpec {
@@ -511,12 +480,7 @@ impl ExcitationParams {
             }
             k => return Err(format!("excitation.kind {k:?} unknown; expected none, multisine or sine")),
         };
-        Ok(Some(Excitation {
-            target,
-            signal,
-            offset: self.offset,
-            start_s: self.start_s,
-        }))
+        Ok(Some(Excitation { target, signal, offset: self.offset, start_s: self.start_s }))
     }
 }
 
@@ -530,16 +494,9 @@ impl Excitation {
         }
         self.offset
             + match &self.signal {
-                Signal::Sine {
-                    amplitude,
-                    frequency_hz,
-                } => amplitude * (std::f64::consts::TAU * frequency_hz * tau).sin(),
+                Signal::Sine { amplitude, frequency_hz } => amplitude * (std::f64::consts::TAU * frequency_hz * tau).sin(),
                 Signal::Multisine(ms) => ms.at((tau * ms.sample_rate_hz).round() as usize),
-                Signal::Stepped {
-                    amplitude,
-                    frequencies_hz,
-                    dwell_s,
-                } => {
+                Signal::Stepped { amplitude, frequencies_hz, dwell_s } => {
                     // Integer step index from rounded ns so tick times on the grid never fall
                     // into the previous step by rounding.
                     let i = ((tau * 1e9).round() as i64 / (dwell_s * 1e9).round().max(1.0) as i64) as usize;

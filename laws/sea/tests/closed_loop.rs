@@ -11,16 +11,7 @@ const SUB: usize = 5;
 
 fn run(g: &ForceLoopParams, profile: &ReferenceProfile, t_end: f64) -> Vec<LoopSample> {
     let mut plant = SeaPlant::new(SeaParams::default()).unwrap();
-    simulate_closed_loop(
-        &mut plant,
-        &mut ForceLoop::default(),
-        g,
-        profile,
-        t_end,
-        DT,
-        SUB,
-    )
-    .unwrap()
+    simulate_closed_loop(&mut plant, &mut ForceLoop::default(), g, profile, t_end, DT, SUB).unwrap()
 }
 
 struct StepMetrics {
@@ -34,19 +25,9 @@ fn step_metrics(g: &ForceLoopParams, force_n: f64) -> StepMetrics {
     let at = 0.5;
     let s = run(g, &ReferenceProfile::Step { force_n, at_s: at }, at + 1.0);
     let after: Vec<_> = s.iter().filter(|x| x.t_s >= at).collect();
-    let cross = |frac: f64| {
-        after
-            .iter()
-            .find(|x| x.force_n >= frac * force_n)
-            .map(|x| x.t_s)
-            .unwrap()
-    };
+    let cross = |frac: f64| after.iter().find(|x| x.force_n >= frac * force_n).map(|x| x.t_s).unwrap();
     let peak = after.iter().map(|x| x.force_n).fold(f64::MIN, f64::max);
-    let steady = after
-        .iter()
-        .filter(|x| x.t_s >= at + 0.5)
-        .map(|x| (x.force_n - force_n).abs())
-        .fold(0.0, f64::max);
+    let steady = after.iter().filter(|x| x.t_s >= at + 0.5).map(|x| (x.force_n - force_n).abs()).fold(0.0, f64::max);
     StepMetrics {
         rise_ms: (cross(0.9) - cross(0.1)) * 1e3,
         overshoot_pct: (peak - force_n) / force_n * 100.0,
@@ -72,19 +53,10 @@ fn step_100n_settles_within_1_percent_and_overshoots_at_most_10_percent() {
 #[test]
 fn sine_2hz_100n_tracks_with_rms_error_below_10_percent() {
     let g = default_gains_medium_spring();
-    let prof = ReferenceProfile::Sine {
-        amplitude_n: 100.0,
-        frequency_hz: 2.0,
-        offset_n: 0.0,
-    };
+    let prof = ReferenceProfile::Sine { amplitude_n: 100.0, frequency_hz: 2.0, offset_n: 0.0 };
     let s = run(&g, &prof, 3.0);
     let tail: Vec<_> = s.iter().filter(|x| x.t_s >= 1.0).collect();
-    let rms = (tail
-        .iter()
-        .map(|x| (x.force_n - x.force_ref_n).powi(2))
-        .sum::<f64>()
-        / tail.len() as f64)
-        .sqrt();
+    let rms = (tail.iter().map(|x| (x.force_n - x.force_ref_n).powi(2)).sum::<f64>() / tail.len() as f64).sqrt();
     let r = sine_response(&SeaParams::default(), &g, 2.0, 100.0, 0.0, 1.0, 4, DT, SUB).unwrap();
     let lag_ms = -r.phase_rad / (2.0 * std::f64::consts::PI * 2.0) * 1e3;
     eprintln!(
@@ -95,11 +67,7 @@ fn sine_2hz_100n_tracks_with_rms_error_below_10_percent() {
         tail.iter().filter(|x| x.saturated).count()
     );
     assert!(rms < 10.0, "RMS error {rms} N");
-    assert!(
-        r.phase_rad < 0.0 && r.phase_rad > -10f64.to_radians(),
-        "phase {}°",
-        r.phase_rad.to_degrees()
-    );
+    assert!(r.phase_rad < 0.0 && r.phase_rad > -10f64.to_radians(), "phase {}°", r.phase_rad.to_degrees());
 }
 
 /// Gain sweep 1..=80 Hz (1 Hz steps): (−3 dB frequency by linear interpolation, peak gain).
@@ -153,47 +121,24 @@ fn large_signal_bandwidth_is_lower_than_small_signal() {
 fn classic_ziegler_nichols_rings_which_is_why_the_default_differs() {
     let p = SeaParams::default();
     let uc = MEDIUM_SPRING_ULTIMATE_CYCLE;
-    let classic = ForceLoopParams::ziegler_nichols(
-        uc.ku_v_per_m,
-        uc.tu_s,
-        p.c_s(),
-        p.cable_stiffness_n_per_m,
-        DEFAULT_COMMAND_LIMIT_V,
-    );
+    let classic = ForceLoopParams::ziegler_nichols(uc.ku_v_per_m, uc.tu_s, p.c_s(), p.cable_stiffness_n_per_m, DEFAULT_COMMAND_LIMIT_V);
     let m = step_metrics(&classic, 100.0);
     let (f3, peak, _) = sweep(&classic, 5.0);
-    eprintln!(
-        "classic ZN {classic:?}: overshoot {:.1} %, peak |H| {peak:.2}, −3 dB {f3:.1} Hz",
-        m.overshoot_pct
-    );
-    assert!(
-        m.overshoot_pct > 20.0 && peak > 3.0,
-        "classic ZN unexpectedly tame: {} %, {peak}",
-        m.overshoot_pct
-    );
+    eprintln!("classic ZN {classic:?}: overshoot {:.1} %, peak |H| {peak:.2}, −3 dB {f3:.1} Hz", m.overshoot_pct);
+    assert!(m.overshoot_pct > 20.0 && peak > 3.0, "classic ZN unexpectedly tame: {} %, {peak}", m.overshoot_pct);
 }
 
 /// The launch profile (100 N step at 0.5 s, 2 Hz 100 N sine 5–10 s) runs clean for 11 s.
 #[test]
 fn default_run_profile_tracks_both_phases() {
-    let s = run(
-        &default_gains_medium_spring(),
-        &ReferenceProfile::default_run(),
-        11.0,
-    );
+    let s = run(&default_gains_medium_spring(), &ReferenceProfile::default_run(), 11.0);
     assert_eq!(s.len(), 11_000);
     let rms = |a: f64, b: f64| {
         let w: Vec<_> = s.iter().filter(|x| x.t_s >= a && x.t_s < b).collect();
-        (w.iter()
-            .map(|x| (x.force_n - x.force_ref_n).powi(2))
-            .sum::<f64>()
-            / w.len() as f64)
-            .sqrt()
+        (w.iter().map(|x| (x.force_n - x.force_ref_n).powi(2)).sum::<f64>() / w.len() as f64).sqrt()
     };
     let (e_hold, e_sine, e_after) = (rms(1.0, 5.0), rms(6.0, 10.0), rms(10.5, 11.0));
-    eprintln!(
-        "default run: RMS error hold {e_hold:.2e} N, sine {e_sine:.2} N, after {e_after:.2e} N"
-    );
+    eprintln!("default run: RMS error hold {e_hold:.2e} N, sine {e_sine:.2} N, after {e_after:.2e} N");
     assert!(e_hold < 0.1 && e_sine < 10.0 && e_after < 1.0);
 }
 
@@ -208,33 +153,17 @@ fn harness_follows_the_documented_tick_contract_bit_for_bit() {
     for (k, sample) in a.iter().enumerate() {
         let t = k as f64 * DT;
         let st = plant.state();
-        let o = ctrl
-            .step(
-                &SeaMeasurement::from_plant_state(&st),
-                force_reference_n(&prof, t),
-                &g,
-                DT,
-            )
-            .unwrap();
+        let o = ctrl.step(&SeaMeasurement::from_plant_state(&st), force_reference_n(&prof, t), &g, DT).unwrap();
         for _ in 0..SUB {
-            plant
-                .step(o.motor_command_v, None, DT / SUB as f64)
-                .unwrap();
+            plant.step(o.motor_command_v, None, DT / SUB as f64).unwrap();
         }
         assert_eq!(sample.t_s.to_bits(), t.to_bits());
         assert_eq!(sample.force_n.to_bits(), st.force_n.to_bits(), "tick {k}");
-        assert_eq!(
-            sample.motor_command_v.to_bits(),
-            o.motor_command_v.to_bits(),
-            "tick {k}"
-        );
+        assert_eq!(sample.motor_command_v.to_bits(), o.motor_command_v.to_bits(), "tick {k}");
     }
     // Same inputs, same bits (determinism).
     let b = run(&g, &prof, 1.0);
-    assert!(a
-        .iter()
-        .zip(&b)
-        .all(|(x, y)| x.force_n.to_bits() == y.force_n.to_bits()));
+    assert!(a.iter().zip(&b).all(|(x, y)| x.force_n.to_bits() == y.force_n.to_bits()));
 }
 
 /// Mid-run restart from snapshots (controller + plant state) reproduces the tail bit for bit.
@@ -249,18 +178,9 @@ fn snapshot_restore_mid_run_reproduces_the_tail() {
     // Continue directly…
     let mut direct = Vec::new();
     for k in head.len()..head.len() + 200 {
-        let o = ctrl
-            .step(
-                &SeaMeasurement::from_plant_state(&plant.state()),
-                force_reference_n(&prof, k as f64 * DT),
-                &g,
-                DT,
-            )
-            .unwrap();
+        let o = ctrl.step(&SeaMeasurement::from_plant_state(&plant.state()), force_reference_n(&prof, k as f64 * DT), &g, DT).unwrap();
         for _ in 0..SUB {
-            plant
-                .step(o.motor_command_v, None, DT / SUB as f64)
-                .unwrap();
+            plant.step(o.motor_command_v, None, DT / SUB as f64).unwrap();
         }
         direct.push(o.motor_command_v);
     }
@@ -270,34 +190,17 @@ fn snapshot_restore_mid_run_reproduces_the_tail() {
     let mut ctrl2 = ForceLoop::default();
     ctrl2.restore(snap);
     for (i, k) in (head.len()..head.len() + 200).enumerate() {
-        let o = ctrl2
-            .step(
-                &SeaMeasurement::from_plant_state(&plant2.state()),
-                force_reference_n(&prof, k as f64 * DT),
-                &g,
-                DT,
-            )
-            .unwrap();
+        let o = ctrl2.step(&SeaMeasurement::from_plant_state(&plant2.state()), force_reference_n(&prof, k as f64 * DT), &g, DT).unwrap();
         for _ in 0..SUB {
-            plant2
-                .step(o.motor_command_v, None, DT / SUB as f64)
-                .unwrap();
+            plant2.step(o.motor_command_v, None, DT / SUB as f64).unwrap();
         }
         assert_eq!(o.motor_command_v.to_bits(), direct[i].to_bits(), "tick {k}");
     }
 }
 
 fn gains_strategy() -> impl Strategy<Value = ForceLoopParams> {
-    (
-        0.0f64..1e5,
-        0.0f64..1e7,
-        0.0f64..500.0,
-        1e3f64..5e5,
-        1e3f64..1e6,
-        0.1f64..50.0,
-        0.1f64..50.0,
-    )
-        .prop_map(|(kp, ki, kd, cs, cb, ul, il)| ForceLoopParams {
+    (0.0f64..1e5, 0.0f64..1e7, 0.0f64..500.0, 1e3f64..5e5, 1e3f64..1e6, 0.1f64..50.0, 0.1f64..50.0).prop_map(
+        |(kp, ki, kd, cs, cb, ul, il)| ForceLoopParams {
             kp_v_per_m: kp,
             ki_v_per_m_s: ki,
             kd_v_s_per_m: kd,
@@ -305,7 +208,8 @@ fn gains_strategy() -> impl Strategy<Value = ForceLoopParams> {
             cable_stiffness_n_per_m: cb,
             command_limit_v: ul,
             integrator_limit_v: il,
-        })
+        },
+    )
 }
 
 proptest! {

@@ -8,12 +8,7 @@ use sea_control::modes::*;
 use sea_control::{default_gains_medium_spring, ForceLoop, ForceLoopParams, SeaMeasurement};
 
 fn req(mode: &str, k: f64, b: f64) -> ModeRequest<'_> {
-    ModeRequest {
-        mode,
-        stiffness_n_per_m: k,
-        damping_n_s_per_m: b,
-        rest_position_m: 0.0,
-    }
+    ModeRequest { mode, stiffness_n_per_m: k, damping_n_s_per_m: b, rest_position_m: 0.0 }
 }
 
 #[test]
@@ -60,17 +55,10 @@ fn force_mode_is_bit_exact_the_force_loop() {
     for k in 0..2000 {
         let l = 1e-3 * ((k as f64) * 0.01).sin();
         let v = 0.02 * ((k as f64) * 0.013).cos();
-        let r = SeaReading {
-            spring_deflection_m: l,
-            motor_velocity_m_per_s: v,
-            output_position_m: 0.3,
-            output_velocity_m_per_s: 0.1,
-        };
+        let r = SeaReading { spring_deflection_m: l, motor_velocity_m_per_s: v, output_position_m: 0.3, output_velocity_m_per_s: 0.1 };
         let f_ref = 100.0 * ((k as f64) * 0.004).sin();
         let a = c.step(&r, f_ref, &g, &ImpedanceOptions::default(), 638.0, 1e-3).unwrap();
-        let b = f
-            .step(&SeaMeasurement { spring_deflection_m: l, motor_velocity_m_per_s: v }, f_ref, &g, 1e-3)
-            .unwrap();
+        let b = f.step(&SeaMeasurement { spring_deflection_m: l, motor_velocity_m_per_s: v }, f_ref, &g, 1e-3).unwrap();
         assert_eq!(a.motor_command_v.to_bits(), b.motor_command_v.to_bits());
     }
 }
@@ -78,17 +66,9 @@ fn force_mode_is_bit_exact_the_force_loop() {
 #[test]
 fn stiffness_mode_reference_is_minus_k_x_minus_b_v_and_clamped() {
     let g = default_gains_medium_spring();
-    let mode = ActiveMode::Impedance(ImpedanceMode::Stiffness {
-        stiffness_n_per_m: 10e3,
-        damping_n_s_per_m: 100.0,
-        rest_position_m: 0.01,
-    });
+    let mode = ActiveMode::Impedance(ImpedanceMode::Stiffness { stiffness_n_per_m: 10e3, damping_n_s_per_m: 100.0, rest_position_m: 0.01 });
     let mut c = SeaController::new(mode);
-    let r = SeaReading {
-        output_position_m: 0.02,
-        output_velocity_m_per_s: -0.1,
-        ..SeaReading::default()
-    };
+    let r = SeaReading { output_position_m: 0.02, output_velocity_m_per_s: -0.1, ..SeaReading::default() };
     let o = c.step(&r, 0.0, &g, &ImpedanceOptions::default(), 638.0, 1e-3).unwrap();
     assert!((o.force_reference_n - (-10e3 * 0.01 + 100.0 * 0.1)).abs() < 1e-9);
     assert!(!o.force_clamped);

@@ -22,10 +22,7 @@ fn discrete_p_loop(p: &SeaParams, kp: f64, dt: f64) -> (f64, f64) {
     let k_row = nalgebra::RowVector2::new(kp * p.motor_gain_n_per_v * c / p.c_s(), 0.0);
     let acl = phi - gamma * k_row;
     let eig = acl.complex_eigenvalues();
-    let dom = eig
-        .iter()
-        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
-        .unwrap();
+    let dom = eig.iter().max_by(|a, b| a.norm().total_cmp(&b.norm())).unwrap();
     (dom.norm(), dom.arg().abs())
 }
 
@@ -50,32 +47,19 @@ fn ultimate_cycle_matches_discrete_eigenvalues_and_documented_constant() {
         let tu_eig = 2.0 * std::f64::consts::PI / angle * dt;
         eprintln!(
             "{s:?}: K_u = {:.1} V/m ({:.4} V/N), T_u = {:.3} ms (f_u = {:.1} Hz); eigenvalues: K_u = {:.1} V/m, T_u = {:.3} ms",
-            uc.ku_v_per_m, uc.ku_v_per_m / p.c_s(), uc.tu_s * 1e3, 1.0 / uc.tu_s, ku_eig, tu_eig * 1e3
+            uc.ku_v_per_m,
+            uc.ku_v_per_m / p.c_s(),
+            uc.tu_s * 1e3,
+            1.0 / uc.tu_s,
+            ku_eig,
+            tu_eig * 1e3
         );
-        assert!(
-            (uc.ku_v_per_m / ku_eig - 1.0).abs() < 0.01,
-            "{s:?}: K_u {} vs {ku_eig}",
-            uc.ku_v_per_m
-        );
-        assert!(
-            (uc.tu_s / tu_eig - 1.0).abs() < 0.01,
-            "{s:?}: T_u {} vs {tu_eig}",
-            uc.tu_s
-        );
+        assert!((uc.ku_v_per_m / ku_eig - 1.0).abs() < 0.01, "{s:?}: K_u {} vs {ku_eig}", uc.ku_v_per_m);
+        assert!((uc.tu_s / tu_eig - 1.0).abs() < 0.01, "{s:?}: T_u {} vs {tu_eig}", uc.tu_s);
         if s == SpringSet::Medium {
             let c = MEDIUM_SPRING_ULTIMATE_CYCLE;
-            assert!(
-                (c.ku_v_per_m / uc.ku_v_per_m - 1.0).abs() < 1e-3,
-                "documented K_u {} vs {}",
-                c.ku_v_per_m,
-                uc.ku_v_per_m
-            );
-            assert!(
-                (c.tu_s / uc.tu_s - 1.0).abs() < 1e-3,
-                "documented T_u {} vs {}",
-                c.tu_s,
-                uc.tu_s
-            );
+            assert!((c.ku_v_per_m / uc.ku_v_per_m - 1.0).abs() < 1e-3, "documented K_u {} vs {}", c.ku_v_per_m, uc.ku_v_per_m);
+            assert!((c.tu_s / uc.tu_s - 1.0).abs() < 1e-3, "documented T_u {} vs {}", c.tu_s, uc.tu_s);
         }
     }
 }

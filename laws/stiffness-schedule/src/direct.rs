@@ -58,20 +58,13 @@ impl DirectParams {
             }
         }
         for i in 0..n {
-            let (t, k, b, x, r) = (
-                self.time_s[i],
-                self.stiffness_n_per_m[i],
-                self.damping_n_s_per_m[i],
-                self.setpoint_m[i],
-                self.ramp_time_s[i],
-            );
+            let (t, k, b, x, r) =
+                (self.time_s[i], self.stiffness_n_per_m[i], self.damping_n_s_per_m[i], self.setpoint_m[i], self.ramp_time_s[i]);
             if ![t, k, b, x, r].iter().all(|v| v.is_finite()) {
                 return Err(format!("direct entry {i} has a non-finite field"));
             }
             if t < 0.0 || k < 0.0 || b < 0.0 || r < 0.0 {
-                return Err(format!(
-                    "direct entry {i}: time {t} s, stiffness {k} N/m, damping {b} N s/m, ramp {r} s must be >= 0"
-                ));
+                return Err(format!("direct entry {i}: time {t} s, stiffness {k} N/m, damping {b} N s/m, ramp {r} s must be >= 0"));
             }
             if i > 0 && t < self.time_s[i - 1] {
                 return Err(format!("direct.time_s must be non-decreasing (entry {i}: {t} s)"));
@@ -94,13 +87,7 @@ impl DirectProfile {
     }
 
     /// Entries due at `t_s` (in order), with a 0 stiffness replaced by `k_now_n_per_m`.
-    pub fn due(
-        &mut self,
-        p: &DirectParams,
-        joint: &str,
-        t_s: f64,
-        k_now_n_per_m: f64,
-    ) -> Vec<StiffnessRequest> {
+    pub fn due(&mut self, p: &DirectParams, joint: &str, t_s: f64, k_now_n_per_m: f64) -> Vec<StiffnessRequest> {
         let mut out = Vec::new();
         while self.next < p.time_s.len() && p.time_s[self.next] <= t_s + 1e-12 {
             let i = self.next;
@@ -155,15 +142,9 @@ mod tests {
         let mut p = DirectParams::default();
         p.setpoint_m.push(1.0);
         assert!(p.validate().unwrap_err().contains("setpoint_m"));
-        let p = DirectParams {
-            damping_n_s_per_m: vec![-1.0],
-            ..DirectParams::default()
-        };
+        let p = DirectParams { damping_n_s_per_m: vec![-1.0], ..DirectParams::default() };
         assert!(p.validate().is_err());
-        let p = DirectParams {
-            stiffness_n_per_m: vec![f64::NAN],
-            ..DirectParams::default()
-        };
+        let p = DirectParams { stiffness_n_per_m: vec![f64::NAN], ..DirectParams::default() };
         assert!(p.validate().is_err());
     }
 }

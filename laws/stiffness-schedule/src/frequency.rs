@@ -97,21 +97,10 @@ impl FrequencySchedule {
         }
         for (index, e) in entries.iter().enumerate() {
             if !(e.frequency_hz.is_finite() && e.frequency_hz > 0.0 && e.average_speed_m_per_s.is_finite()) {
-                return Err(ScheduleError::BadEntry {
-                    index,
-                    frequency_hz: e.frequency_hz,
-                    speed_m_per_s: e.average_speed_m_per_s,
-                });
+                return Err(ScheduleError::BadEntry { index, frequency_hz: e.frequency_hz, speed_m_per_s: e.average_speed_m_per_s });
             }
-            if entries[..index]
-                .iter()
-                .any(|o| o.variant == e.variant && o.frequency_hz == e.frequency_hz)
-            {
-                return Err(ScheduleError::Duplicate {
-                    index,
-                    variant: e.variant,
-                    frequency_hz: e.frequency_hz,
-                });
+            if entries[..index].iter().any(|o| o.variant == e.variant && o.frequency_hz == e.frequency_hz) {
+                return Err(ScheduleError::Duplicate { index, variant: e.variant, frequency_hz: e.frequency_hz });
             }
         }
         Ok(Self { entries })
@@ -172,11 +161,7 @@ impl FrequencySchedule {
         let mut best: Option<Choice> = None;
         for v in [LegVariant::S1, LegVariant::S2, LegVariant::S3] {
             let Some((speed, cot)) = self.predict(v, frequency_hz) else { continue };
-            let c = Choice {
-                variant: v,
-                predicted_speed_m_per_s: speed,
-                predicted_cost_of_transport: cot,
-            };
+            let c = Choice { variant: v, predicted_speed_m_per_s: speed, predicted_cost_of_transport: cot };
             let better = match (objective, &best) {
                 (_, None) => objective == Objective::Speed || cot.is_finite(),
                 (Objective::Speed, Some(b)) => speed > b.predicted_speed_m_per_s,
@@ -196,12 +181,7 @@ mod tests {
     use LegVariant::*;
 
     fn e(variant: LegVariant, f: f64, v: f64, cot: f64) -> SweepEntry {
-        SweepEntry {
-            variant,
-            frequency_hz: f,
-            average_speed_m_per_s: v,
-            cost_of_transport: Some(cot),
-        }
+        SweepEntry { variant, frequency_hz: f, average_speed_m_per_s: v, cost_of_transport: Some(cot) }
     }
 
     #[test]
@@ -233,10 +213,8 @@ mod tests {
     fn shipped_table_parses_and_the_best_variant_changes_with_frequency() {
         let Ok(s) = FrequencySchedule::from_sweep_json(DEFAULT_SWEEP_TABLE_JSON) else { panic!("shipped table refused") };
         assert_eq!(s.entries().len(), 12);
-        let best: Vec<LegVariant> = [1.0, 2.0, 3.0, 4.0]
-            .iter()
-            .filter_map(|&f| s.choose(f, Objective::Speed).ok().map(|c| c.variant))
-            .collect();
+        let best: Vec<LegVariant> =
+            [1.0, 2.0, 3.0, 4.0].iter().filter_map(|&f| s.choose(f, Objective::Speed).ok().map(|c| c.variant)).collect();
         assert_eq!(best, vec![S3, S1, S1, S3]);
     }
 

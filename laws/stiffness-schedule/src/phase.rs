@@ -60,11 +60,7 @@ impl Default for PhaseProfileParams {
 pub enum PhaseProfileError {
     /// A field is NaN/inf or outside its range.
     #[error("{name} = {value} is out of range ({rule})")]
-    OutOfRange {
-        name: &'static str,
-        value: f64,
-        rule: &'static str,
-    },
+    OutOfRange { name: &'static str, value: f64, rule: &'static str },
 }
 
 impl PhaseProfileParams {
@@ -86,11 +82,7 @@ impl PhaseProfileParams {
             }
         }
         if !(self.contact_force_threshold_n.is_finite() && self.contact_force_threshold_n > self.liftoff_force_threshold_n) {
-            return bad(
-                "contact_force_threshold_n",
-                self.contact_force_threshold_n,
-                "finite and > liftoff_force_threshold_n",
-            );
+            return bad("contact_force_threshold_n", self.contact_force_threshold_n, "finite and > liftoff_force_threshold_n");
         }
         Ok(())
     }
@@ -178,11 +170,7 @@ impl PhaseProfile {
                 k_td + (k_st - k_td) * s
             }
         };
-        PhaseOutput {
-            stiffness_n_per_m: k,
-            phase: self.phase,
-            event,
-        }
+        PhaseOutput { stiffness_n_per_m: k, phase: self.phase, event }
     }
 }
 
@@ -203,11 +191,7 @@ mod tests {
             }
             for (t, o) in &ks {
                 let dt = t - t_contact;
-                let want = if dt < 0.0 {
-                    10e3
-                } else {
-                    10e3 + 10e3 * (dt / 0.2).clamp(0.0, 1.0)
-                };
+                let want = if dt < 0.0 { 10e3 } else { 10e3 + 10e3 * (dt / 0.2).clamp(0.0, 1.0) };
                 assert!((o.stiffness_n_per_m - want).abs() < 1e-6, "t {t}: {} vs {want}", o.stiffness_n_per_m);
             }
             let td: Vec<_> = ks.iter().filter(|(_, o)| o.event == Some(PhaseEvent::Touchdown)).collect();

@@ -82,28 +82,12 @@ impl ScheduleParams {
     pub fn validate(&self) -> Result<(), ScheduleParamsError> {
         let [lo, hi] = self.leg_stiffness_range_n_per_m;
         let checks = [
-            (
-                "target_series_stiffness_n_per_m",
-                self.target_series_stiffness_n_per_m,
-                self.target_series_stiffness_n_per_m > 0.0,
-            ),
+            ("target_series_stiffness_n_per_m", self.target_series_stiffness_n_per_m, self.target_series_stiffness_n_per_m > 0.0),
             ("leg_stiffness_range_n_per_m[0]", lo, lo > 0.0),
             ("leg_stiffness_range_n_per_m[1]", hi, hi > lo),
-            (
-                "min_penetration_m",
-                self.min_penetration_m,
-                self.min_penetration_m >= 0.0,
-            ),
-            (
-                "update_weight",
-                self.update_weight,
-                self.update_weight > 0.0 && self.update_weight <= 1.0,
-            ),
-            (
-                "max_leg_correction_ratio",
-                self.max_leg_correction_ratio,
-                self.max_leg_correction_ratio >= 1.0,
-            ),
+            ("min_penetration_m", self.min_penetration_m, self.min_penetration_m >= 0.0),
+            ("update_weight", self.update_weight, self.update_weight > 0.0 && self.update_weight <= 1.0),
+            ("max_leg_correction_ratio", self.max_leg_correction_ratio, self.max_leg_correction_ratio >= 1.0),
         ];
         for (name, value, ok) in checks {
             if !(value.is_finite() && ok) {
@@ -165,11 +149,7 @@ impl GroundStiffnessEstimator {
         }
         let k = (self.sfp * self.svv - self.sfv * self.spv) / det;
         let b = (self.spp * self.sfv - self.spv * self.sfp) / det;
-        (k.is_finite() && k > 0.0).then_some(GroundEstimate {
-            stiffness_n_per_m: k,
-            damping_n_s_per_m: b,
-            samples: self.samples,
-        })
+        (k.is_finite() && k > 0.0).then_some(GroundEstimate { stiffness_n_per_m: k, damping_n_s_per_m: b, samples: self.samples })
     }
 }
 
@@ -278,9 +258,7 @@ impl StiffnessSchedule {
     /// A stance sample of the knee: force (N, + = compressed), compression (m), small-signal
     /// stiffness now (N/m). Feeds the leg correction.
     pub fn leg_sample(&mut self, force_n: f64, compression_m: f64, small_signal_n_per_m: f64) {
-        self.state
-            .leg_estimator
-            .add(force_n, compression_m, small_signal_n_per_m);
+        self.state.leg_estimator.add(force_n, compression_m, small_signal_n_per_m);
     }
 
     /// Latest ground estimate.
@@ -290,9 +268,7 @@ impl StiffnessSchedule {
 
     /// A stance sample.
     pub fn stance_sample(&mut self, p: &ScheduleParams, force_n: f64, pen_m: f64, rate: f64) {
-        self.state
-            .estimator
-            .add(force_n, pen_m, rate, p.min_penetration_m);
+        self.state.estimator.add(force_n, pen_m, rate, p.min_penetration_m);
     }
 
     /// `K_leg` for ground `k_g` so that the series stiffness is `K_s*` (clamped).
@@ -317,10 +293,8 @@ impl StiffnessSchedule {
             let w = p.update_weight;
             let merged = match self.state.ground {
                 Some(old) => GroundEstimate {
-                    stiffness_n_per_m: old.stiffness_n_per_m
-                        + w * (new.stiffness_n_per_m - old.stiffness_n_per_m),
-                    damping_n_s_per_m: old.damping_n_s_per_m
-                        + w * (new.damping_n_s_per_m - old.damping_n_s_per_m),
+                    stiffness_n_per_m: old.stiffness_n_per_m + w * (new.stiffness_n_per_m - old.stiffness_n_per_m),
+                    damping_n_s_per_m: old.damping_n_s_per_m + w * (new.damping_n_s_per_m - old.damping_n_s_per_m),
                     samples: new.samples,
                 },
                 None => new,

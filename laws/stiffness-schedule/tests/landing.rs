@@ -2,9 +2,9 @@
 //! 20 kN/m, started by contact) against a position-controlled leg.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use sim_plant::virtual_leg::{VirtualLegParams, VirtualLegPlant};
 use stiffness_schedule::phase::{PhaseProfile, PhaseProfileParams};
 use virtual_leg::{StiffnessLaw, TorqueBalance};
-use sim_plant::virtual_leg::{VirtualLegParams, VirtualLegPlant};
 
 fn run(p: VirtualLegParams, controlled: bool, x0: f64, clearance: f64) -> Vec<(f64, f64, f64, f64)> {
     let tba = TorqueBalance::fit(&p.geometry, &p.vseu).unwrap();
@@ -43,7 +43,9 @@ fn phase_profile_landing_has_lower_grf_peak_and_rate_than_position_control() {
     };
     let (pk_pos, rt_pos, end_pos) = stats(&run(p, false, 0.04, 0.03));
     let (pk_var, rt_var, end_var) = stats(&run(p, true, 0.03, 0.03));
-    eprintln!("position x_d 0.04: peak GRF {pk_pos:.0} N, max dGRF/dt {rt_pos:.0} N/s; TBA + phase profile: {pk_var:.0} N, {rt_var:.0} N/s");
+    eprintln!(
+        "position x_d 0.04: peak GRF {pk_pos:.0} N, max dGRF/dt {rt_pos:.0} N/s; TBA + phase profile: {pk_var:.0} N, {rt_var:.0} N/s"
+    );
     let w = p.body_mass_kg * 9.81;
     assert!((end_pos - w).abs() < 0.02 * w && (end_var - w).abs() < 0.02 * w, "both end standing: {end_pos} / {end_var} N");
     assert!(pk_var < 0.9 * pk_pos, "peak GRF {pk_var} vs {pk_pos}");

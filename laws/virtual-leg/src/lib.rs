@@ -28,9 +28,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
-use sim_plant::virtual_leg::{
-    KneeGeometry, VirtualLegError, VirtualLegPlant, VirtualLegState, Vseu,
-};
+use sim_plant::virtual_leg::{KneeGeometry, VirtualLegError, VirtualLegPlant, VirtualLegState, Vseu};
 use thiserror::Error;
 
 /// Why a fit or a step was refused.
@@ -50,34 +48,18 @@ pub enum VirtualStiffnessError {
     NoSolution { k_n_per_m: f64, alpha_rad: f64 },
 }
 
-fn lstsq(
-    rows: &[Vec<f64>],
-    rhs: &[f64],
-    what: &'static str,
-) -> Result<Vec<f64>, VirtualStiffnessError> {
+fn lstsq(rows: &[Vec<f64>], rhs: &[f64], what: &'static str) -> Result<Vec<f64>, VirtualStiffnessError> {
     let n = rows.first().map_or(0, Vec::len);
     if rows.len() < n || n == 0 {
-        return Err(VirtualStiffnessError::FitFailed {
-            what,
-            samples: rows.len(),
-        });
+        return Err(VirtualStiffnessError::FitFailed { what, samples: rows.len() });
     }
     let a = DMatrix::from_fn(rows.len(), n, |i, j| rows[i][j]);
     let b = DVector::from_column_slice(rhs);
-    let sol = a
-        .svd(true, true)
-        .solve(&b, 1e-12)
-        .map_err(|_| VirtualStiffnessError::FitFailed {
-            what,
-            samples: rows.len(),
-        })?;
+    let sol = a.svd(true, true).solve(&b, 1e-12).map_err(|_| VirtualStiffnessError::FitFailed { what, samples: rows.len() })?;
     if sol.iter().all(|v| v.is_finite()) {
         Ok(sol.iter().copied().collect())
     } else {
-        Err(VirtualStiffnessError::FitFailed {
-            what,
-            samples: rows.len(),
-        })
+        Err(VirtualStiffnessError::FitFailed { what, samples: rows.len() })
     }
 }
 
@@ -129,17 +111,7 @@ impl TorqueBalance {
                 }
                 let t = g.sea_torque_n_m(v, a, xd)?;
                 let av = avec(a);
-                rows.push(vec![
-                    av[0] * xd,
-                    av[1] * xd,
-                    av[2] * xd,
-                    av[0],
-                    av[1],
-                    av[2],
-                    -t * av[0],
-                    -t * av[1],
-                    -t * av[2],
-                ]);
+                rows.push(vec![av[0] * xd, av[1] * xd, av[2] * xd, av[0], av[1], av[2], -t * av[0], -t * av[1], -t * av[2]]);
                 rhs.push(t * xd);
             }
         }
@@ -176,9 +148,7 @@ impl TorqueBalance {
 
     /// Eq. (5), N m.
     pub fn desired_torque_n_m(&self, alpha_rad: f64, k_n_per_m: f64) -> f64 {
-        (0..4)
-            .map(|i| (k_n_per_m * self.p_d_a[i] + self.p_d_b[i]) * alpha_rad.powi(i as i32))
-            .sum()
+        (0..4).map(|i| (k_n_per_m * self.p_d_a[i] + self.p_d_b[i]) * alpha_rad.powi(i as i32)).sum()
     }
 
     /// Eq. (6): x_d* for desired stiffness `k_n_per_m` at measured knee angle `alpha_rad`,
@@ -191,10 +161,7 @@ impl TorqueBalance {
         let den = dot3(&av, &self.p_a) - t;
         let x = (t * dot3(&av, &self.p_c) - dot3(&av, &self.p_b)) / den;
         if !x.is_finite() {
-            return Err(VirtualStiffnessError::NoSolution {
-                k_n_per_m,
-                alpha_rad,
-            });
+            return Err(VirtualStiffnessError::NoSolution { k_n_per_m, alpha_rad });
         }
         Ok(x.clamp(0.0, self.stroke_m))
     }
@@ -247,20 +214,10 @@ impl SurfaceFit {
 
     /// Sample Ω over x_d ∈ stroke, x_l ∈ [x_l,min, x_l0] with 0 < K ≤ `k_max_n_per_m` and
     /// fit eq. (8).
-    pub fn fit_up_to(
-        g: &KneeGeometry,
-        v: &Vseu,
-        k_max_n_per_m: f64,
-    ) -> Result<Self, VirtualStiffnessError> {
+    pub fn fit_up_to(g: &KneeGeometry, v: &Vseu, k_max_n_per_m: f64) -> Result<Self, VirtualStiffnessError> {
         check_in("k_max_n_per_m", k_max_n_per_m)?;
-        let x_l_scale = Scale {
-            center: 0.5 * (v.min_length_m + v.rest_length_m),
-            half_range: 0.5 * (v.rest_length_m - v.min_length_m),
-        };
-        let k_scale = Scale {
-            center: 0.5 * k_max_n_per_m,
-            half_range: 0.5 * k_max_n_per_m,
-        };
+        let x_l_scale = Scale { center: 0.5 * (v.min_length_m + v.rest_length_m), half_range: 0.5 * (v.rest_length_m - v.min_length_m) };
+        let k_scale = Scale { center: 0.5 * k_max_n_per_m, half_range: 0.5 * k_max_n_per_m };
         let (mut rows, mut rhs) = (Vec::new(), Vec::new());
         for xi in 0..=60 {
             let xd = g.actuator_stroke_m * xi as f64 / 60.0;
@@ -299,13 +256,7 @@ impl SurfaceFit {
                 p[i][j] = s[4 * i + j];
             }
         }
-        Ok(SurfaceFit {
-            p,
-            x_l_scale,
-            k_scale,
-            stroke_m: g.actuator_stroke_m,
-            samples: rows.len(),
-        })
+        Ok(SurfaceFit { p, x_l_scale, k_scale, stroke_m: g.actuator_stroke_m, samples: rows.len() })
     }
 
     /// Eq. (8) unclamped, m.
@@ -339,11 +290,7 @@ pub enum StiffnessLaw<'a> {
 
 impl StiffnessLaw<'_> {
     /// x_d* from the measured state.
-    pub fn x_d_star_m(
-        &self,
-        k_n_per_m: f64,
-        s: &VirtualLegState,
-    ) -> Result<f64, VirtualStiffnessError> {
+    pub fn x_d_star_m(&self, k_n_per_m: f64, s: &VirtualLegState) -> Result<f64, VirtualStiffnessError> {
         match self {
             StiffnessLaw::TorqueBalance(t) => t.x_d_star_m(k_n_per_m, s.knee_angle_rad),
             StiffnessLaw::SurfaceFit(f) => f.x_d_star_m(k_n_per_m, s.vseu_length_m),
@@ -386,12 +333,7 @@ pub fn simulate_virtual_leg(
         for _ in 0..substeps.max(1) {
             plant.step(xd, h)?;
         }
-        out.push(VirtualLegSample {
-            t_s: t,
-            k_desired_n_per_m: kd,
-            state: s,
-            x_d_star_m: xd,
-        });
+        out.push(VirtualLegSample { t_s: t, k_desired_n_per_m: kd, state: s, x_d_star_m: xd });
     }
     Ok(out)
 }

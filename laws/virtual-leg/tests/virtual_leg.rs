@@ -2,17 +2,14 @@
 //! commanded 20 → 5 → 20 kN/m, TBA vs SFA.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use virtual_leg::*;
 use sim_plant::virtual_leg::*;
+use virtual_leg::*;
 
 const DT: f64 = 1e-3;
 
 fn laws() -> (TorqueBalance, SurfaceFit) {
     let p = VirtualLegParams::default();
-    (
-        TorqueBalance::fit(&p.geometry, &p.vseu).unwrap(),
-        SurfaceFit::fit(&p.geometry, &p.vseu).unwrap(),
-    )
+    (TorqueBalance::fit(&p.geometry, &p.vseu).unwrap(), SurfaceFit::fit(&p.geometry, &p.vseu).unwrap())
 }
 
 /// Steady-state K_virtual (eq. 2, from foot force and leg length) for a constant command.
@@ -75,10 +72,7 @@ fn commanded_20_5_20_profile_is_tracked_by_both_algorithms() {
             _ => 20e3,
         }
     };
-    for (name, law) in [
-        ("TBA", StiffnessLaw::TorqueBalance(&tba)),
-        ("SFA", StiffnessLaw::SurfaceFit(&sfa)),
-    ] {
+    for (name, law) in [("TBA", StiffnessLaw::TorqueBalance(&tba)), ("SFA", StiffnessLaw::SurfaceFit(&sfa))] {
         let p = VirtualLegParams::default();
         let x0 = tba.x_d_star_m(20e3, 0.45).unwrap();
         let mut pl = VirtualLegPlant::new_at_rest(p, x0).unwrap();
@@ -90,19 +84,11 @@ fn commanded_20_5_20_profile_is_tracked_by_both_algorithms() {
             let x = &s[(t / DT) as usize];
             let kd = profile(t);
             let e = 100.0 * (x.state.k_virtual_n_per_m / kd - 1.0);
-            line += &format!(
-                " t {t}: {:.2}/{:.2} kN/m ({e:+.1} %);",
-                x.state.k_virtual_n_per_m / 1e3,
-                kd / 1e3
-            );
+            line += &format!(" t {t}: {:.2}/{:.2} kN/m ({e:+.1} %);", x.state.k_virtual_n_per_m / 1e3, kd / 1e3);
             if kd <= 10e3 {
                 worst_low = worst_low.max(e.abs());
             }
-            assert!(
-                x.state.vseu_in_range,
-                "{name} t {t}: x_l {}",
-                x.state.vseu_length_m
-            );
+            assert!(x.state.vseu_in_range, "{name} t {t}: x_l {}", x.state.vseu_length_m);
         }
         eprintln!("{name}:{line}");
         assert!(worst_low < 10.0, "{name}: {worst_low} %");
@@ -120,21 +106,11 @@ fn sfa_fit_range_trades_low_k_for_high_k_accuracy() {
     for k in [5e3, 10e3, 15e3, 20e3] {
         let a = steady_k(StiffnessLaw::SurfaceFit(&paper), k);
         let b = steady_k(StiffnessLaw::SurfaceFit(&ours), k);
-        line_p += &format!(
-            " {:.0}: {:+.1} %;",
-            k / 1e3,
-            100.0 * (a.k_virtual_n_per_m / k - 1.0)
-        );
-        line_o += &format!(
-            " {:.0}: {:+.1} %;",
-            k / 1e3,
-            100.0 * (b.k_virtual_n_per_m / k - 1.0)
-        );
+        line_p += &format!(" {:.0}: {:+.1} %;", k / 1e3, 100.0 * (a.k_virtual_n_per_m / k - 1.0));
+        line_o += &format!(" {:.0}: {:+.1} %;", k / 1e3, 100.0 * (b.k_virtual_n_per_m / k - 1.0));
     }
     eprintln!("SFA fitted to 60 kN/m ({} samples):{line_p}", paper.samples);
     eprintln!("SFA fitted to 30 kN/m ({} samples):{line_o}", ours.samples);
-    let e5 = |f: &SurfaceFit| {
-        (steady_k(StiffnessLaw::SurfaceFit(f), 5e3).k_virtual_n_per_m / 5e3 - 1.0).abs()
-    };
+    let e5 = |f: &SurfaceFit| (steady_k(StiffnessLaw::SurfaceFit(f), 5e3).k_virtual_n_per_m / 5e3 - 1.0).abs();
     assert!(e5(&ours) < e5(&paper));
 }

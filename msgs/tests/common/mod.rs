@@ -56,8 +56,8 @@ pub struct Konst {
 }
 
 const PRIMS: [&str; 15] = [
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
-    "uint64", "string", "wstring",
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string",
+    "wstring",
 ];
 
 /// Removes a `#` comment; a `#` between matching quotes is kept.
@@ -157,23 +157,14 @@ pub fn assert_matches_file(info: &TypeInfo, path: &Path) {
         })
         .collect();
     assert_eq!(got, fields, "{}: fields differ from {}", info.type_name, path.display());
-    let got_c: Vec<Konst> = info
-        .constants
-        .iter()
-        .map(|c| Konst { name: c.name.into(), ros_type: c.ros_type.into(), value: c.value.into() })
-        .collect();
+    let got_c: Vec<Konst> =
+        info.constants.iter().map(|c| Konst { name: c.name.into(), ros_type: c.ros_type.into(), value: c.value.into() }).collect();
     assert_eq!(got_c, consts, "{}: constants differ from {}", info.type_name, path.display());
 }
 
 /// Walks a CDR body (after the 4-byte encapsulation header) by the descriptors, marking data bytes.
 /// Returns the offset just past the message. `lookup` resolves "pkg/Type" to a descriptor.
-pub fn walk<'a>(
-    lookup: &dyn Fn(&str) -> Option<&'a TypeInfo>,
-    type_name: &str,
-    body: &[u8],
-    pos: &mut usize,
-    data: &mut Vec<bool>,
-) {
+pub fn walk<'a>(lookup: &dyn Fn(&str) -> Option<&'a TypeInfo>, type_name: &str, body: &[u8], pos: &mut usize, data: &mut Vec<bool>) {
     let info = lookup(type_name).unwrap_or_else(|| panic!("no descriptor for {type_name}"));
     if info.fields.is_empty() {
         mark(data, pos, 1); // rosidl's structure_needs_at_least_one_member

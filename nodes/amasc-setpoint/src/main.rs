@@ -56,7 +56,13 @@ struct FixedImpedance {
 
 impl Default for FixedImpedance {
     fn default() -> Self {
-        FixedImpedance { stiffness_n_per_m: 0.0, damping_n_s_per_m: 38.0, setpoint_m: 0.0, pretension_target_m: 0.08, stiffness_relative: false }
+        FixedImpedance {
+            stiffness_n_per_m: 0.0,
+            damping_n_s_per_m: 38.0,
+            setpoint_m: 0.0,
+            pretension_target_m: 0.08,
+            stiffness_relative: false,
+        }
     }
 }
 
@@ -189,9 +195,11 @@ fn run() -> anyhow::Result<()> {
         cmd_pub.topic()
     ));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || imp_sub.publisher_count(rt) >= 1)
-    }, || format!("no plant on {} / {} (or no scheduler on {})", state_sub.topic(), cmd_pub.topic(), imp_sub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || imp_sub.publisher_count(rt) >= 1),
+        || format!("no plant on {} / {} (or no scheduler on {})", state_sub.topic(), cmd_pub.topic(), imp_sub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -233,7 +241,11 @@ fn run() -> anyhow::Result<()> {
                 })
             } else {
                 let f = &p.fixed;
-                let x3 = if s.pretension_m.is_finite() { s.pretension_m.clamp(law.pretension_range_m[0], law.pretension_range_m[1]) } else { f.pretension_target_m };
+                let x3 = if s.pretension_m.is_finite() {
+                    s.pretension_m.clamp(law.pretension_range_m[0], law.pretension_range_m[1])
+                } else {
+                    f.pretension_target_m
+                };
                 Some(ImpedanceCommand {
                     stiffness_n_per_m: if f.stiffness_relative {
                         f.stiffness_n_per_m * law.k_eff_n_per_m(x3)
@@ -257,7 +269,12 @@ fn run() -> anyhow::Result<()> {
                 pretension_target_m: f64::NAN,
             });
             let header = Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() };
-            let mut status = AmascStatus { header: header.clone(), joint: p.joint.clone(), requested_stiffness_n_per_m: cmd.stiffness_n_per_m, ..AmascStatus::default() };
+            let mut status = AmascStatus {
+                header: header.clone(),
+                joint: p.joint.clone(),
+                requested_stiffness_n_per_m: cmd.stiffness_n_per_m,
+                ..AmascStatus::default()
+            };
             let command = match ctrl.step(&m, &cmd, &law, dt_s) {
                 Ok(o) => {
                     let (name, achievable) = match o.status {
@@ -272,7 +289,11 @@ fn run() -> anyhow::Result<()> {
                             o.applied_stiffness_n_per_m,
                             o.k_eff_n_per_m
                         );
-                        if name == "emulating" { rt.warn(&msg) } else { rt.info(&msg) }
+                        if name == "emulating" {
+                            rt.warn(&msg)
+                        } else {
+                            rt.info(&msg)
+                        }
                         last_status = name.into();
                     }
                     if name == "emulating" {
@@ -281,7 +302,11 @@ fn run() -> anyhow::Result<()> {
                     if !o.corrections.is_empty() {
                         corrected += 1;
                         if corrected == 1 || corrected.is_power_of_two() {
-                            rt.warn(&format!("t = {:.6} s: command sanitised: {} (count {corrected})", t_ns as f64 / 1e9, corrections_text(&o.corrections)));
+                            rt.warn(&format!(
+                                "t = {:.6} s: command sanitised: {} (count {corrected})",
+                                t_ns as f64 / 1e9,
+                                corrections_text(&o.corrections)
+                            ));
                         }
                     }
                     status.emulation_status = name.into();
@@ -307,7 +332,10 @@ fn run() -> anyhow::Result<()> {
                     // Still answer the tick (the plant is waiting): no torque, pretension held.
                     refused += 1;
                     if refused == 1 || refused.is_power_of_two() {
-                        rt.warn(&format!("control step at t = {:.6} s refused ({e}); sending 0 N m, holding x3 (count {refused})", t_ns as f64 / 1e9));
+                        rt.warn(&format!(
+                            "control step at t = {:.6} s refused ({e}); sending 0 N m, holding x3 (count {refused})",
+                            t_ns as f64 / 1e9
+                        ));
                     }
                     status.emulation_status = "refused".into();
                     status.corrections = e.to_string();

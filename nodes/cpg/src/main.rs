@@ -242,9 +242,11 @@ fn run() -> anyhow::Result<()> {
         cmd_pub.topic()
     ));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1
-    }, || format!("no plant on {} / {}", state_sub.topic(), cmd_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1,
+        || format!("no plant on {} / {}", state_sub.topic(), cmd_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -274,7 +276,13 @@ fn run() -> anyhow::Result<()> {
                     if g != gait {
                         switches += 1;
                     }
-                    rt.info(&format!("gait command: {} -> {}, f {} -> {} Hz", gait_name(gait), gait_name(g), target.frequency_hz, t.frequency_hz));
+                    rt.info(&format!(
+                        "gait command: {} -> {}, f {} -> {} Hz",
+                        gait_name(gait),
+                        gait_name(g),
+                        target.frequency_hz,
+                        t.frequency_hz
+                    ));
                     (gait, target) = (g, t);
                 }
                 Err(e) => {
@@ -292,7 +300,13 @@ fn run() -> anyhow::Result<()> {
             next_tick_ns = Some(t_ns + period);
             if let Some((at_s, g, t)) = switch {
                 if (t_ns - t0) as f64 * 1e-9 >= at_s - 1e-9 {
-                    rt.info(&format!("scheduled switch at t = {:.3} s: {} -> {} f = {} Hz", at_s, gait_name(gait), gait_name(g), t.frequency_hz));
+                    rt.info(&format!(
+                        "scheduled switch at t = {:.3} s: {} -> {} f = {} Hz",
+                        at_s,
+                        gait_name(gait),
+                        gait_name(g),
+                        t.frequency_hz
+                    ));
                     if g != gait {
                         switches += 1;
                     }

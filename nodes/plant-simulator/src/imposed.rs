@@ -86,23 +86,14 @@ impl ImposedOutputParams {
         finite("amplitude_m", self.amplitude_m)?;
         finite("start_s", self.start_s)?;
         if !(0.0..=0.1).contains(&self.amplitude_m) {
-            return Err(format!(
-                "imposed_output.amplitude_m must be in [0, 0.1] m, got {}",
-                self.amplitude_m
-            ));
+            return Err(format!("imposed_output.amplitude_m must be in [0, 0.1] m, got {}", self.amplitude_m));
         }
         let nyquist = 0.5 * plant_rate_hz;
         match self.kind {
             ImposedKind::Off => Ok(()),
             ImposedKind::Sine => {
-                if !(self.frequency_hz.is_finite()
-                    && self.frequency_hz > 0.0
-                    && self.frequency_hz < nyquist)
-                {
-                    return Err(format!(
-                        "imposed_output.frequency_hz must be in (0, {nyquist}) Hz, got {}",
-                        self.frequency_hz
-                    ));
+                if !(self.frequency_hz.is_finite() && self.frequency_hz > 0.0 && self.frequency_hz < nyquist) {
+                    return Err(format!("imposed_output.frequency_hz must be in (0, {nyquist}) Hz, got {}", self.frequency_hz));
                 }
                 Ok(())
             }
@@ -118,17 +109,14 @@ impl ImposedOutputParams {
                         self.f_min_hz, self.f_max_hz
                     ));
                 }
-                if !(self.period_s.is_finite()
-                    && self.period_s > 0.0
-                    && self.period_s * plant_rate_hz <= MAX_TABLE)
-                {
-                    return Err(format!("imposed_output.period_s must be > 0 with period × plant_rate_hz <= {MAX_TABLE:e}, got {}", self.period_s));
+                if !(self.period_s.is_finite() && self.period_s > 0.0 && self.period_s * plant_rate_hz <= MAX_TABLE) {
+                    return Err(format!(
+                        "imposed_output.period_s must be > 0 with period × plant_rate_hz <= {MAX_TABLE:e}, got {}",
+                        self.period_s
+                    ));
                 }
                 if !(0..=1000).contains(&self.crest_iterations) {
-                    return Err(format!(
-                        "imposed_output.crest_iterations must be in [0, 1000], got {}",
-                        self.crest_iterations
-                    ));
+                    return Err(format!("imposed_output.crest_iterations must be in [0, 1000], got {}", self.crest_iterations));
                 }
                 Ok(())
             }
@@ -161,24 +149,19 @@ pub struct ImposedOutput {
 impl ImposedOutput {
     /// No motion: [`Self::at`] is always `None`.
     pub fn off() -> Self {
-        ImposedOutput {
-            signal: Signal::Off,
-            start_s: 0.0,
-        }
+        ImposedOutput { signal: Signal::Off, start_s: 0.0 }
     }
 
     /// Builds the motion for a plant stepping at `plant_rate_hz`. A motion needs the plant's load to
     /// be `Imposed`, and an `Imposed` load needs a motion (else every step would fail).
-    pub fn build(
-        p: &ImposedOutputParams,
-        plant: &SeaParams,
-        plant_rate_hz: f64,
-    ) -> Result<Self, String> {
+    pub fn build(p: &ImposedOutputParams, plant: &SeaParams, plant_rate_hz: f64) -> Result<Self, String> {
         p.validate(plant_rate_hz)?;
         let imposed_load = matches!(plant.load, SeaLoad::Imposed);
         match (p.kind, imposed_load) {
             (ImposedKind::Off, false) => return Ok(Self::off()),
-            (ImposedKind::Off, true) => return Err("sea.load.kind is imposed but imposed_output.kind is off: set imposed_output.kind (sine | multisine)".into()),
+            (ImposedKind::Off, true) => {
+                return Err("sea.load.kind is imposed but imposed_output.kind is off: set imposed_output.kind (sine | multisine)".into())
+            }
             (_, false) => {
                 let name = if p.kind == ImposedKind::Sine { "sine" } else { "multisine" };
                 return Err(format!("imposed_output.kind {name} needs sea.load.kind: imposed (launch arg load:=imposed)"));
@@ -187,10 +170,7 @@ impl ImposedOutput {
         }
         let signal = match p.kind {
             ImposedKind::Off => Signal::Off,
-            ImposedKind::Sine => Signal::Sine {
-                amplitude_m: p.amplitude_m,
-                omega_rad_per_s: std::f64::consts::TAU * p.frequency_hz,
-            },
+            ImposedKind::Sine => Signal::Sine { amplitude_m: p.amplitude_m, omega_rad_per_s: std::f64::consts::TAU * p.frequency_hz },
             ImposedKind::Multisine => {
                 let spec = MultisineSpec {
                     f_min_hz: p.f_min_hz,
@@ -210,17 +190,10 @@ impl ImposedOutput {
                 let mut v: Vec<f64> = ms.samples.iter().map(|x| x * scale).collect();
                 v.push(v[0]);
                 let t: Vec<f64> = (0..=n).map(|k| k as f64 / plant_rate_hz).collect();
-                Signal::Table {
-                    t,
-                    v,
-                    period_s: n as f64 / plant_rate_hz,
-                }
+                Signal::Table { t, v, period_s: n as f64 / plant_rate_hz }
             }
         };
-        Ok(ImposedOutput {
-            signal,
-            start_s: p.start_s,
-        })
+        Ok(ImposedOutput { signal, start_s: p.start_s })
     }
 
     /// x3(t), m (0 before `start_s`).
@@ -231,16 +204,8 @@ impl ImposedOutput {
         }
         match &self.signal {
             Signal::Off => 0.0,
-            Signal::Sine {
-                amplitude_m,
-                omega_rad_per_s,
-            } => amplitude_m * (omega_rad_per_s * tau).sin(),
-            Signal::Table { t, v, period_s } => InputSignal {
-                t,
-                v,
-                hold: Hold::Linear,
-            }
-            .at(tau.rem_euclid(*period_s)),
+            Signal::Sine { amplitude_m, omega_rad_per_s } => amplitude_m * (omega_rad_per_s * tau).sin(),
+            Signal::Table { t, v, period_s } => InputSignal { t, v, hold: Hold::Linear }.at(tau.rem_euclid(*period_s)),
         }
     }
 
@@ -251,11 +216,7 @@ impl ImposedOutput {
             return None;
         }
         let x0 = self.position_m(t_s);
-        let v = if dt_s > 0.0 {
-            (self.position_m(t_s + dt_s) - x0) / dt_s
-        } else {
-            0.0
-        };
+        let v = if dt_s > 0.0 { (self.position_m(t_s + dt_s) - x0) / dt_s } else { 0.0 };
         Some((x0, v))
     }
 }
@@ -265,46 +226,25 @@ mod tests {
     use super::*;
 
     fn imposed_plant() -> SeaParams {
-        SeaParams {
-            load: SeaLoad::Imposed,
-            ..SeaParams::default()
-        }
+        SeaParams { load: SeaLoad::Imposed, ..SeaParams::default() }
     }
 
     #[test]
     fn off_is_none_and_needs_a_clamped_or_free_load() {
-        let o = ImposedOutput::build(
-            &ImposedOutputParams::default(),
-            &SeaParams::default(),
-            5000.0,
-        )
-        .unwrap();
+        let o = ImposedOutput::build(&ImposedOutputParams::default(), &SeaParams::default(), 5000.0).unwrap();
         assert_eq!(o.at(0.3, 2e-4), None);
-        assert!(
-            ImposedOutput::build(&ImposedOutputParams::default(), &imposed_plant(), 5000.0)
-                .is_err()
-        );
-        let sine = ImposedOutputParams {
-            kind: ImposedKind::Sine,
-            ..ImposedOutputParams::default()
-        };
+        assert!(ImposedOutput::build(&ImposedOutputParams::default(), &imposed_plant(), 5000.0).is_err());
+        let sine = ImposedOutputParams { kind: ImposedKind::Sine, ..ImposedOutputParams::default() };
         assert!(ImposedOutput::build(&sine, &SeaParams::default(), 5000.0).is_err());
     }
 
     #[test]
     fn sine_secant_velocity_ends_each_step_on_the_signal() {
-        let p = ImposedOutputParams {
-            kind: ImposedKind::Sine,
-            amplitude_m: 5e-3,
-            frequency_hz: 4.0,
-            ..ImposedOutputParams::default()
-        };
+        let p = ImposedOutputParams { kind: ImposedKind::Sine, amplitude_m: 5e-3, frequency_hz: 4.0, ..ImposedOutputParams::default() };
         let o = ImposedOutput::build(&p, &imposed_plant(), 5000.0).unwrap();
         let h = 2e-4;
         let (x, v) = o.at(0.01, h).unwrap();
-        assert!(
-            (x + v * h - 5e-3 * (std::f64::consts::TAU * 4.0 * (0.01 + h)).sin()).abs() < 1e-15
-        );
+        assert!((x + v * h - 5e-3 * (std::f64::consts::TAU * 4.0 * (0.01 + h)).sin()).abs() < 1e-15);
         // Secant ≈ analytic derivative A ω cos(ω t) to O(h).
         let w = std::f64::consts::TAU * 4.0;
         assert!((v - 5e-3 * w * (w * 0.01).cos()).abs() < 5e-3 * w * w * h);
@@ -312,12 +252,7 @@ mod tests {
 
     #[test]
     fn multisine_has_the_peak_and_only_the_band() {
-        let p = ImposedOutputParams {
-            kind: ImposedKind::Multisine,
-            amplitude_m: 5e-3,
-            period_s: 10.0,
-            ..ImposedOutputParams::default()
-        };
+        let p = ImposedOutputParams { kind: ImposedKind::Multisine, amplitude_m: 5e-3, period_s: 10.0, ..ImposedOutputParams::default() };
         let fs = 1000.0;
         let o = ImposedOutput::build(&p, &imposed_plant(), fs).unwrap();
         let n = 10_000;
@@ -338,46 +273,19 @@ mod tests {
         };
         let inband: f64 = (7..=40).map(power).sum();
         let outband: f64 = (1..7).chain(41..60).map(power).sum();
-        assert!(
-            outband < 1e-12 * inband,
-            "out of band {outband} vs {inband}"
-        );
+        assert!(outband < 1e-12 * inband, "out of band {outband} vs {inband}");
     }
 
     #[test]
     fn bad_values_are_refused() {
-        let base = ImposedOutputParams {
-            kind: ImposedKind::Sine,
-            ..ImposedOutputParams::default()
-        };
+        let base = ImposedOutputParams { kind: ImposedKind::Sine, ..ImposedOutputParams::default() };
         for p in [
-            ImposedOutputParams {
-                amplitude_m: f64::NAN,
-                ..base.clone()
-            },
-            ImposedOutputParams {
-                amplitude_m: -1e-3,
-                ..base.clone()
-            },
-            ImposedOutputParams {
-                frequency_hz: 0.0,
-                ..base.clone()
-            },
-            ImposedOutputParams {
-                frequency_hz: 3000.0,
-                ..base.clone()
-            },
-            ImposedOutputParams {
-                kind: ImposedKind::Multisine,
-                f_min_hz: 5.0,
-                f_max_hz: 4.0,
-                ..base.clone()
-            },
-            ImposedOutputParams {
-                kind: ImposedKind::Multisine,
-                period_s: 1e9,
-                ..base.clone()
-            },
+            ImposedOutputParams { amplitude_m: f64::NAN, ..base.clone() },
+            ImposedOutputParams { amplitude_m: -1e-3, ..base.clone() },
+            ImposedOutputParams { frequency_hz: 0.0, ..base.clone() },
+            ImposedOutputParams { frequency_hz: 3000.0, ..base.clone() },
+            ImposedOutputParams { kind: ImposedKind::Multisine, f_min_hz: 5.0, f_max_hz: 4.0, ..base.clone() },
+            ImposedOutputParams { kind: ImposedKind::Multisine, period_s: 1e9, ..base.clone() },
         ] {
             assert!(p.validate(5000.0).is_err(), "{p:?}");
         }

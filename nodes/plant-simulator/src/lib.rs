@@ -346,8 +346,7 @@ pub fn run_plant<X: Plant, P: NodeParams>(
             Wait::Ready => rt.info(&format!("lockstep start: ready {:?}", rt.ready_nodes())),
             Wait::Shutdown => return Ok(()),
             Wait::Timeout => {
-                let missing: Vec<String> =
-                    inputs.iter().filter(|i| i.publisher_count(rt) == 0).map(|i| i.topic().to_string()).collect();
+                let missing: Vec<String> = inputs.iter().filter(|i| i.publisher_count(rt) == 0).map(|i| i.topic().to_string()).collect();
                 bail!(
                     "no controller on {} or fewer than {n} ready nodes (have {:?}) after {} s",
                     if missing.is_empty() { "(all inputs matched)".to_string() } else { missing.join(", ") },
@@ -431,7 +430,11 @@ pub fn run_plant<X: Plant, P: NodeParams>(
                         )),
                         Applied::Refused(why) => {
                             stats.rejected += 1;
-                            rt.warn(&format!("refused command on {} at t = {:.6} s ({why}); applying {safe:?}", i.topic(), t_ns as f64 * 1e-9));
+                            rt.warn(&format!(
+                                "refused command on {} at t = {:.6} s ({why}); applying {safe:?}",
+                                i.topic(),
+                                t_ns as f64 * 1e-9
+                            ));
                         }
                     }
                 }

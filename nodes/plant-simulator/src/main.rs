@@ -3,8 +3,8 @@
 //! The physics is `sim_plant`; this file only wires topics and parameters.
 
 use anyhow::Context as _;
-use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use plant_simulator::imposed::{ImposedOutput, ImposedOutputParams};
+use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::{SeaParams, SeaPlant, SeaPlantState};
 use tendon_msgs::{
@@ -183,9 +183,14 @@ fn run() -> anyhow::Result<()> {
     )?;
     rt.info(&format!(
         "SEA plant: mode {:?}, {} Hz integration, {} Hz publish, c_tot {:.0} N/m, f_e {:.2} Hz",
-        p.mode, p.plant_rate_hz, p.publish_rate_hz, p.sea.c_tot(), p.sea.eigenfrequency_rad_per_s() / std::f64::consts::TAU
+        p.mode,
+        p.plant_rate_hz,
+        p.publish_rate_hz,
+        p.sea.c_tot(),
+        p.sea.eigenfrequency_rad_per_s() / std::f64::consts::TAU
     ));
-    let imposed = ImposedOutput::build(&p.imposed_output, plant.params(), p.plant_rate_hz).map_err(anyhow::Error::msg).context("imposed_output")?;
+    let imposed =
+        ImposedOutput::build(&p.imposed_output, plant.params(), p.plant_rate_hz).map_err(anyhow::Error::msg).context("imposed_output")?;
     if let Some(b) = &bench {
         if p.imposed_output.kind != plant_simulator::imposed::ImposedKind::Off {
             anyhow::bail!("imposed_output is not supported with model_file/effects (the gap bench's output is clamped)");
@@ -238,10 +243,7 @@ impl BenchDrive {
             Vec::new()
         } else {
             serde_yaml_ng::from_str(&p.effects).with_context(|| {
-                format!(
-                    "parameter `effects` is not a YAML list of effects ({{effect, acts_on, params}}): {:?}",
-                    p.effects
-                )
+                format!("parameter `effects` is not a YAML list of effects ({{effect, acts_on, params}}): {:?}", p.effects)
             })?
         };
         let (bench, origin) = if !p.model_file.trim().is_empty() {
@@ -258,7 +260,8 @@ impl BenchDrive {
             effects.extend(inline);
             let bench = SeaBench::new(bp, &effects).map_err(|e| anyhow::anyhow!("model_file {}: {e}", path.display()))?;
             let names: Vec<&str> = effects.iter().map(|e| e.effect.as_str()).collect();
-            let origin = format!("{} (effects: [{}]; sea.* ignored), c_tot {:.0} N/m", path.display(), names.join(", "), bench.plant_params.c_tot());
+            let origin =
+                format!("{} (effects: [{}]; sea.* ignored), c_tot {:.0} N/m", path.display(), names.join(", "), bench.plant_params.c_tot());
             (bench, origin)
         } else if !inline.is_empty() {
             let bench = SeaBench::on_plant(p.sea, 1e-3, &inline).map_err(|e| anyhow::anyhow!("parameter `effects`: {e}"))?;

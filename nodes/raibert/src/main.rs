@@ -198,12 +198,16 @@ fn run() -> anyhow::Result<()> {
         imp_pub.as_ref().map(|i| format!(" + {}", i.topic())).unwrap_or_default()
     ));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1
-            && cmd_pub.subscription_count(rt) >= 1
-            && imp_pub.as_ref().is_none_or(|i| i.subscription_count(rt) >= 1)
-            && (!upstream || k_sub.publisher_count(rt) >= 1)
-    }, || format!("no plant on {} / {} (or no set-point law / scheduler)", state_sub.topic(), cmd_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| {
+            state_sub.publisher_count(rt) >= 1
+                && cmd_pub.subscription_count(rt) >= 1
+                && imp_pub.as_ref().is_none_or(|i| i.subscription_count(rt) >= 1)
+                && (!upstream || k_sub.publisher_count(rt) >= 1)
+        },
+        || format!("no plant on {} / {} (or no set-point law / scheduler)", state_sub.topic(), cmd_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -231,7 +235,11 @@ fn run() -> anyhow::Result<()> {
             grid.lockstep = p.lockstep;
         }
         while let Some(h) = hop_sub.take() {
-            let c = HopCommand { apex_height_m: h.apex_height_m, forward_speed_m_per_s: h.forward_speed_m_per_s, body_pitch_rad: cmd.body_pitch_rad };
+            let c = HopCommand {
+                apex_height_m: h.apex_height_m,
+                forward_speed_m_per_s: h.forward_speed_m_per_s,
+                body_pitch_rad: cmd.body_pitch_rad,
+            };
             match check_command(&c, &p.controller) {
                 Ok(()) => pending.push(h.stamp_ns(), c),
                 Err(why) => rt.warn(&format!("hop_command refused: {why}")),
@@ -255,12 +263,17 @@ fn run() -> anyhow::Result<()> {
             if upstream {
                 match rt.wait_for_stamped(&k_sub, &mut inbox, t_ns, Duration::from_secs_f64(p.upstream_timeout_s)) {
                     Upstream::Shutdown => break,
-                    Upstream::Got(k) if k.stiffness_n_per_m.is_finite() && k.stiffness_n_per_m > 0.0 => k_upstream = Some(k.stiffness_n_per_m),
+                    Upstream::Got(k) if k.stiffness_n_per_m.is_finite() && k.stiffness_n_per_m > 0.0 => {
+                        k_upstream = Some(k.stiffness_n_per_m)
+                    }
                     Upstream::Got(k) => rt.warn(&format!("leg_stiffness {} N/m refused; holding the last", k.stiffness_n_per_m)),
                     Upstream::Missing => {
                         upstream_missing += 1;
                         if upstream_missing.is_power_of_two() {
-                            rt.warn(&format!("no leg_stiffness stamped t = {:.6} s; holding the last (count {upstream_missing})", t_ns as f64 / 1e9));
+                            rt.warn(&format!(
+                                "no leg_stiffness stamped t = {:.6} s; holding the last (count {upstream_missing})",
+                                t_ns as f64 / 1e9
+                            ));
                         }
                     }
                 }
@@ -304,7 +317,10 @@ fn run() -> anyhow::Result<()> {
                 Err(e) => {
                     refused += 1;
                     if refused.is_power_of_two() {
-                        rt.warn(&format!("control step at t = {:.6} s refused ({e}); holding the last output (count {refused})", t_ns as f64 / 1e9));
+                        rt.warn(&format!(
+                            "control step at t = {:.6} s refused ({e}); holding the last output (count {refused})",
+                            t_ns as f64 / 1e9
+                        ));
                     }
                     last_out.unwrap_or_default()
                 }

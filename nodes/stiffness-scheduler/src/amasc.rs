@@ -3,9 +3,9 @@
 
 use std::time::Duration;
 
-use stiffness_schedule::direct::DirectProfile;
 use amasc_control::{ScheduleStatus, SchedulerParams, StiffnessRequest, StiffnessScheduler};
 use anyhow::Context as _;
+use stiffness_schedule::direct::DirectProfile;
 use tendon_msgs::{
     msg::{AmascImpedance, AmascState, StiffnessCommand},
     std_msgs::msg::Header,
@@ -24,7 +24,6 @@ fn status_name(s: &ScheduleStatus) -> &'static str {
         ScheduleStatus::ClampedHigh { .. } => "clamped_high",
     }
 }
-
 
 /// Accept one request; logs why it was refused or clamped.
 fn accept(
@@ -83,9 +82,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         imp_pub.topic()
     ));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && imp_pub.subscription_count(rt) >= 1
-    }, || format!("no plant on {} or no set-point law on {}", state_sub.topic(), imp_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && imp_pub.subscription_count(rt) >= 1,
+        || format!("no plant on {} or no set-point law on {}", state_sub.topic(), imp_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -128,7 +129,12 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
                 Ok(o) => {
                     let st = status_name(&o.status);
                     if st != last_status {
-                        rt.info(&format!("t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m", t_ns as f64 / 1e9, o.stiffness_n_per_m, o.pretension_goal_m));
+                        rt.info(&format!(
+                            "t = {:.3} s: schedule {st}, K* {:.1} N/m, x3 goal {:.4} m",
+                            t_ns as f64 / 1e9,
+                            o.stiffness_n_per_m,
+                            o.pretension_goal_m
+                        ));
                         last_status = st;
                     }
                     msg.stiffness_n_per_m = o.stiffness_n_per_m;
@@ -148,7 +154,10 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
                     // Still answer the tick (the set-point law waits): tuned at the measured pretension.
                     refused_steps += 1;
                     if refused_steps == 1 || refused_steps.is_power_of_two() {
-                        rt.warn(&format!("schedule step at t = {:.6} s refused ({e}); holding x3 (count {refused_steps})", t_ns as f64 / 1e9));
+                        rt.warn(&format!(
+                            "schedule step at t = {:.6} s refused ({e}); holding x3 (count {refused_steps})",
+                            t_ns as f64 / 1e9
+                        ));
                     }
                     let x3c = if x3.is_finite() { x3.clamp(lo, hi) } else { lo };
                     msg.stiffness_n_per_m = k_now;

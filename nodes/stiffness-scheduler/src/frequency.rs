@@ -13,17 +13,14 @@ use std::collections::VecDeque;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use stiffness_schedule::frequency::{FrequencySchedule, Objective, DEFAULT_SWEEP_TABLE_JSON};
 use cpg::LegVariant;
 use serde::{Deserialize, Serialize};
+use stiffness_schedule::frequency::{FrequencySchedule, Objective, DEFAULT_SWEEP_TABLE_JSON};
 use tendon_msgs::{
     msg::{CpgState, GaitCommand, LegVariantCommand},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{
-    lockstep::Stamped,
-    qos, Runtime,
-};
+use tendon_runtime::{lockstep::Stamped, qos, Runtime};
 
 use crate::SchedulerNodeParams;
 
@@ -127,11 +124,15 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         gait_pub.topic()
     ));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1
-            && leg_pub.subscription_count(rt) >= 1
-            && (!fp.send_gait_command || gait_pub.subscription_count(rt) >= 1)
-    }, || format!("no CPG on {} or no plant on {} / CPG on {}", state_sub.topic(), leg_pub.topic(), gait_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| {
+            state_sub.publisher_count(rt) >= 1
+                && leg_pub.subscription_count(rt) >= 1
+                && (!fp.send_gait_command || gait_pub.subscription_count(rt) >= 1)
+        },
+        || format!("no CPG on {} or no plant on {} / CPG on {}", state_sub.topic(), leg_pub.topic(), gait_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }

@@ -13,16 +13,16 @@
 //! (`direct` → [`amasc`]; later profiles add their own module and a `main` arm).
 
 mod amasc;
+mod frequency;
 mod phase;
 mod terrain;
-mod frequency;
 
 use amasc_control::{
     calibration::{self, Calibration},
     SchedulerParams,
 };
-use stiffness_schedule::{DirectParams, ProfileKind};
 use serde::{Deserialize, Serialize};
+use stiffness_schedule::{DirectParams, ProfileKind};
 use tendon_runtime::{lockstep::period_ns, NodeParams, Runtime};
 
 /// The node reads its parameters once, at start: every one is read-only.

@@ -11,8 +11,8 @@
 
 use std::time::Duration;
 
-use stiffness_schedule::phase::{Phase, PhaseEvent, PhaseProfile, PhaseProfileParams};
 use serde::{Deserialize, Serialize};
+use stiffness_schedule::phase::{Phase, PhaseEvent, PhaseProfile, PhaseProfileParams};
 use tendon_msgs::{
     msg::{StiffnessCommand, VirtualLegState},
     std_msgs::msg::Header,
@@ -36,19 +36,14 @@ pub struct PhaseParams {
 
 impl Default for PhaseParams {
     fn default() -> Self {
-        PhaseParams {
-            leg: "left".into(),
-            profile: PhaseProfileParams::default(),
-        }
+        PhaseParams { leg: "left".into(), profile: PhaseProfileParams::default() }
     }
 }
 
 impl PhaseParams {
     /// The profile's ranges (K > 0, ramp > 0, contact threshold > liftoff threshold ≥ 0).
     pub fn validate(&self) -> Result<(), String> {
-        self.profile
-            .validate()
-            .map_err(|e| format!("phase.profile: {e}"))
+        self.profile.validate().map_err(|e| format!("phase.profile: {e}"))
     }
 }
 
@@ -64,16 +59,8 @@ fn phase_name(p: Phase) -> &'static str {
 pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
     let p = rt.params().get();
     let pp = p.phase.profile;
-    let state_q = if p.lockstep {
-        qos::lockstep()
-    } else {
-        qos::sensor_data()
-    };
-    let out_q = if p.lockstep {
-        qos::lockstep()
-    } else {
-        qos::command()
-    };
+    let state_q = if p.lockstep { qos::lockstep() } else { qos::sensor_data() };
+    let out_q = if p.lockstep { qos::lockstep() } else { qos::command() };
     let state_sub = rt.subscription::<VirtualLegState>("state", state_q)?;
     let k_pub = rt.publisher::<StiffnessCommand>("scheduled_stiffness", out_q)?;
     rt.info(&format!(
@@ -90,9 +77,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         k_pub.topic()
     ));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && k_pub.subscription_count(rt) >= 1
-    }, || format!("no plant on {} or no leg controller on {}", state_sub.topic(), k_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && k_pub.subscription_count(rt) >= 1,
+        || format!("no plant on {} or no leg controller on {}", state_sub.topic(), k_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -115,10 +104,7 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
             let t = grid.elapsed_s(t_ns);
             let o = profile.step(&pp, t, s.ground_force_n);
             if let Some(ev) = o.event {
-                rt.info(&format!(
-                    "phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m",
-                    s.ground_force_n, o.stiffness_n_per_m
-                ));
+                rt.info(&format!("phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m", s.ground_force_n, o.stiffness_n_per_m));
                 match ev {
                     PhaseEvent::Touchdown => {
                         touchdowns += 1;
@@ -139,10 +125,7 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
             }
             last_k = o.stiffness_n_per_m;
             let msg = StiffnessCommand {
-                header: Header {
-                    stamp: s.header.stamp.clone(),
-                    frame_id: s.header.frame_id.clone(),
-                },
+                header: Header { stamp: s.header.stamp.clone(), frame_id: s.header.frame_id.clone() },
                 joint: p.phase.leg.clone(),
                 stiffness_n_per_m: o.stiffness_n_per_m,
                 damping_n_s_per_m: 0.0,

@@ -46,9 +46,11 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
         state_sub.topic(),
         k_pub.topic()
     ));
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && k_pub.subscription_count(rt) >= 1
-    }, || format!("no plant on {} or no controller on {}", state_sub.topic(), k_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && k_pub.subscription_count(rt) >= 1,
+        || format!("no plant on {} or no controller on {}", state_sub.topic(), k_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -70,7 +72,8 @@ pub fn run(mut rt: Runtime<SchedulerNodeParams>) -> anyhow::Result<()> {
                 touchdown_ns.get_or_insert(t_ns);
                 sched.stance_sample(&tp, s.foot_normal_force_n, s.foot_penetration_m, s.foot_penetration_rate_m_per_s);
                 let compression = s.knee_setpoint_m - s.leg_extension_m;
-                let force = if s.knee_tangent_stiffness_n_per_m > 0.0 { s.knee_spring_force_n } else { s.knee_stiffness_n_per_m * compression };
+                let force =
+                    if s.knee_tangent_stiffness_n_per_m > 0.0 { s.knee_spring_force_n } else { s.knee_stiffness_n_per_m * compression };
                 sched.leg_sample(force, compression, s.knee_stiffness_n_per_m);
             } else if let Some(td) = touchdown_ns {
                 if (t_ns - td) as f64 * 1e-9 >= MIN_STANCE_S {

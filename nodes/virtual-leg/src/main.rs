@@ -13,15 +13,18 @@
 use std::time::Duration;
 
 use anyhow::Context as _;
-use stiffness_schedule::phase::{Phase, PhaseProfile, PhaseProfileParams};
-use virtual_leg::{StiffnessLaw, SurfaceFit, TorqueBalance};
 use serde::{Deserialize, Serialize};
 use sim_plant::virtual_leg::{VirtualLegParams, VirtualLegState as LegState};
+use stiffness_schedule::phase::{Phase, PhaseProfile, PhaseProfileParams};
 use tendon_msgs::{
     msg::{StiffnessCommand, VirtualLegCommand, VirtualLegState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Inbox, Stamped, TickGrid, Upstream}, qos, NodeParams, Runtime};
+use tendon_runtime::{
+    lockstep::{period_ns, Inbox, Stamped, TickGrid, Upstream},
+    qos, NodeParams, Runtime,
+};
+use virtual_leg::{StiffnessLaw, SurfaceFit, TorqueBalance};
 
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -130,8 +133,15 @@ impl NodeParams for LegNodeParams {
         if !(s.upstream_timeout_s.is_finite() && s.upstream_timeout_s > 0.0) {
             return Err(format!("stiffness.upstream_timeout_s must be finite and > 0, got {}", s.upstream_timeout_s));
         }
-        if !(s.min_stiffness_n_per_m.is_finite() && s.min_stiffness_n_per_m > 0.0 && s.max_stiffness_n_per_m.is_finite() && s.max_stiffness_n_per_m >= s.min_stiffness_n_per_m) {
-            return Err(format!("need 0 < min_stiffness_n_per_m <= max_stiffness_n_per_m, got {} / {}", s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
+        if !(s.min_stiffness_n_per_m.is_finite()
+            && s.min_stiffness_n_per_m > 0.0
+            && s.max_stiffness_n_per_m.is_finite()
+            && s.max_stiffness_n_per_m >= s.min_stiffness_n_per_m)
+        {
+            return Err(format!(
+                "need 0 < min_stiffness_n_per_m <= max_stiffness_n_per_m, got {} / {}",
+                s.min_stiffness_n_per_m, s.max_stiffness_n_per_m
+            ));
         }
         if s.schedule_times_s.is_empty() || s.schedule_times_s.len() != s.schedule_stiffness_n_per_m.len() {
             return Err("stiffness.schedule_times_s and schedule_stiffness_n_per_m need the same, non-zero length".into());
@@ -139,7 +149,11 @@ impl NodeParams for LegNodeParams {
         if s.schedule_times_s.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) || s.schedule_times_s.iter().any(|t| !t.is_finite()) {
             return Err("stiffness.schedule_times_s must be finite and increasing".into());
         }
-        if let Some(k) = s.schedule_stiffness_n_per_m.iter().find(|k| !(k.is_finite() && **k >= s.min_stiffness_n_per_m && **k <= s.max_stiffness_n_per_m)) {
+        if let Some(k) = s
+            .schedule_stiffness_n_per_m
+            .iter()
+            .find(|k| !(k.is_finite() && **k >= s.min_stiffness_n_per_m && **k <= s.max_stiffness_n_per_m))
+        {
             return Err(format!("schedule stiffness {k} N/m outside [{}, {}]", s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
         }
         s.phase_profile.validate().map_err(|e| e.to_string())?;
@@ -216,9 +230,15 @@ fn run() -> anyhow::Result<()> {
     let sfa = SurfaceFit::fit(&p.model.geometry, &p.model.vseu).context("SFA fit (eq. 8)")?;
     rt.info(&format!("virtual leg controller at {} Hz, law {}, stiffness from {}", p.rate_hz, p.law, p.stiffness.source));
 
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && up_sub.as_ref().is_none_or(|u| u.publisher_count(rt) >= 1)
-    }, || format!("no plant on {} / {} (or no scheduler on scheduled_stiffness)", state_sub.topic(), cmd_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| {
+            state_sub.publisher_count(rt) >= 1
+                && cmd_pub.subscription_count(rt) >= 1
+                && up_sub.as_ref().is_none_or(|u| u.publisher_count(rt) >= 1)
+        },
+        || format!("no plant on {} / {} (or no scheduler on scheduled_stiffness)", state_sub.topic(), cmd_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -240,12 +260,18 @@ fn run() -> anyhow::Result<()> {
             let s = &p.stiffness;
             if !(c.stiffness_n_per_m.is_finite() && c.ramp_time_s.is_finite() && c.ramp_time_s >= 0.0) {
                 refused += 1;
-                rt.warn(&format!("refused stiffness command {} N/m (ramp {} s): not finite / negative ramp", c.stiffness_n_per_m, c.ramp_time_s));
+                rt.warn(&format!(
+                    "refused stiffness command {} N/m (ramp {} s): not finite / negative ramp",
+                    c.stiffness_n_per_m, c.ramp_time_s
+                ));
                 continue;
             }
             let k = c.stiffness_n_per_m.clamp(s.min_stiffness_n_per_m, s.max_stiffness_n_per_m);
             if k != c.stiffness_n_per_m {
-                rt.warn(&format!("stiffness command {} N/m outside [{}, {}]: clamped to {k}", c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
+                rt.warn(&format!(
+                    "stiffness command {} N/m outside [{}, {}]: clamped to {k}",
+                    c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m
+                ));
             }
             let st = i64::from(c.header.stamp.sec) * 1_000_000_000 + i64::from(c.header.stamp.nanosec);
             pending.push((st, k, c.ramp_time_s));
@@ -264,20 +290,28 @@ fn run() -> anyhow::Result<()> {
                     Upstream::Got(c) if c.stiffness_n_per_m.is_finite() => {
                         let k = c.stiffness_n_per_m.clamp(s.min_stiffness_n_per_m, s.max_stiffness_n_per_m);
                         if k != c.stiffness_n_per_m && upstream_refused == 0 {
-                            rt.warn(&format!("scheduled stiffness {} N/m outside [{}, {}]: clamped", c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m));
+                            rt.warn(&format!(
+                                "scheduled stiffness {} N/m outside [{}, {}]: clamped",
+                                c.stiffness_n_per_m, s.min_stiffness_n_per_m, s.max_stiffness_n_per_m
+                            ));
                         }
                         upstream_k = k;
                         k
                     }
                     Upstream::Got(c) => {
                         upstream_refused += 1;
-                        rt.warn(&format!("refused scheduled stiffness {} N/m for t = {t:.4} s; holding {upstream_k} N/m", c.stiffness_n_per_m));
+                        rt.warn(&format!(
+                            "refused scheduled stiffness {} N/m for t = {t:.4} s; holding {upstream_k} N/m",
+                            c.stiffness_n_per_m
+                        ));
                         upstream_k
                     }
                     Upstream::Missing => {
                         upstream_timeouts += 1;
                         if upstream_timeouts == 1 || upstream_timeouts.is_power_of_two() {
-                            rt.warn(&format!("no scheduled stiffness stamped t = {t:.6} s; holding {upstream_k} N/m ({upstream_timeouts} so far)"));
+                            rt.warn(&format!(
+                                "no scheduled stiffness stamped t = {t:.6} s; holding {upstream_k} N/m ({upstream_timeouts} so far)"
+                            ));
                         }
                         upstream_k
                     }
@@ -285,7 +319,10 @@ fn run() -> anyhow::Result<()> {
             } else if s.source == "phase_profile" {
                 let o = profile.step(&s.phase_profile, t, m.ground_force_n);
                 if let Some(ev) = o.event {
-                    rt.info(&format!("phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m", m.ground_force_n, o.stiffness_n_per_m));
+                    rt.info(&format!(
+                        "phase event {ev:?} at t = {t:.4} s (GRF {:.1} N), K {:.0} N/m",
+                        m.ground_force_n, o.stiffness_n_per_m
+                    ));
                     match ev {
                         stiffness_schedule::phase::PhaseEvent::Touchdown => touchdown_s = t,
                         stiffness_schedule::phase::PhaseEvent::StanceReached => ramp_done_s = t,
@@ -320,7 +357,10 @@ fn run() -> anyhow::Result<()> {
                     // In flight the knee angle is the free one; a refused law holds the measured x_d.
                     failed += 1;
                     if failed == 1 || failed.is_power_of_two() {
-                        rt.warn(&format!("{} law refused at t = {t:.4} s ({e}); holding x_d = {:.4} m ({failed} so far)", p.law, m.actuator_m));
+                        rt.warn(&format!(
+                            "{} law refused at t = {t:.4} s ({e}); holding x_d = {:.4} m ({failed} so far)",
+                            p.law, m.actuator_m
+                        ));
                     }
                     m.actuator_m
                 }

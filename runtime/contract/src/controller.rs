@@ -173,7 +173,11 @@ impl<'de, C: Controller> Deserialize<'de> for Served<C> {
         let Json::Object(all) = Json::deserialize(d)? else { return Err(D::Error::custom("parameters must be a map")) };
         let (mut run, mut node) = (Map::new(), Map::new());
         for (k, v) in all {
-            if RUN_KEYS.contains(&k.as_str()) { run.insert(k, v) } else { node.insert(k, v) };
+            if RUN_KEYS.contains(&k.as_str()) {
+                run.insert(k, v)
+            } else {
+                node.insert(k, v)
+            };
         }
         // Keys the caller left out keep the node's defaults (partial maps come from tests and tools).
         let mut base = match serde_json::to_value(C::run_defaults()).map_err(D::Error::custom)? {
@@ -490,7 +494,11 @@ impl<B: Backend> Binder<'_, B> {
         ))?;
         let idx = self.slots.len();
         self.backend.subscribe(idx, &spec, self.run.lockstep)?;
-        let period_ns = if ip.rate_hz > 0.0 { period_ns(ip.rate_hz).ok_or(format!("inputs.{}.rate_hz {} gives no period", spec.name, ip.rate_hz))? } else { 0 };
+        let period_ns = if ip.rate_hz > 0.0 {
+            period_ns(ip.rate_hz).ok_or(format!("inputs.{}.rate_hz {} gives no period", spec.name, ip.rate_hz))?
+        } else {
+            0
+        };
         self.slots.push(Box::new(Slot::<T>::new(spec, ip.policy, period_ns)));
         Ok(In { idx, _t: PhantomData })
     }
@@ -839,7 +847,12 @@ pub struct Answer {
 
 impl fmt::Debug for Answer {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Answer").field("t_ns", &self.t_ns).field("outputs", &self.outputs.len()).field("logs", &self.logs).field("safe", &self.safe).finish()
+        f.debug_struct("Answer")
+            .field("t_ns", &self.t_ns)
+            .field("outputs", &self.outputs.len())
+            .field("logs", &self.logs)
+            .field("safe", &self.safe)
+            .finish()
     }
 }
 
@@ -1099,7 +1112,13 @@ impl<C: Controller> Engine<C> {
             ("off_grid_states".to_string(), self.off_grid.to_string()),
         ];
         let mut add = |name: &str, c: &InputCounters| {
-            for (k, n) in [("received", c.received), ("missing", c.missing), ("late", c.late), ("non_finite", c.non_finite), ("out_of_range", c.out_of_range)] {
+            for (k, n) in [
+                ("received", c.received),
+                ("missing", c.missing),
+                ("late", c.late),
+                ("non_finite", c.non_finite),
+                ("out_of_range", c.out_of_range),
+            ] {
                 v.push((format!("{name}.{k}"), n.to_string()));
             }
         };
@@ -1207,7 +1226,10 @@ mod served_schema_tests {
         assert!(by("lockstep").check_set(&Json::Bool(false)).is_err());
         assert!(!by("rate_hz").read_only);
         // rate_hz: (0, 2e9] Hz, from period_ns (a whole number of ns, at least 1).
-        assert_eq!((by("rate_hz").min, by("rate_hz").max), (Some(Bound { value: 0.0, exclusive: true }), Some(Bound { value: 2e9, exclusive: false })));
+        assert_eq!(
+            (by("rate_hz").min, by("rate_hz").max),
+            (Some(Bound { value: 0.0, exclusive: true }), Some(Bound { value: 2e9, exclusive: false }))
+        );
         assert_eq!(by("kp_v_per_n").unit.as_deref(), Some("V/N"));
         let pol = by("inputs.state.policy");
         assert_eq!((pol.kind, pol.default.as_str()), (Kind::String, Some("safe")));

@@ -11,8 +11,8 @@ pub mod policy;
 pub mod schema;
 
 pub use controller::{
-    Answer, Backend, Binder, Controller, Engine, In, InputKind, InputParams, InputSpec, Io, LogLine, Out,
-    OutputKind, OutputSpec, RealtimeParams, RunParams, Served, Tick,
+    Answer, Backend, Binder, Controller, Engine, In, InputKind, InputParams, InputSpec, Io, LogLine, Out, OutputKind, OutputSpec,
+    RealtimeParams, RunParams, Served, Tick,
 };
 pub use policy::{non_finite_field, Fault, InputCounters, Policy};
 pub use schema::{Kind as ParamKind, ParamDecl};

@@ -188,8 +188,8 @@ impl<T> Due<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tendon_msgs::ns_to_time;
     use tendon_msgs::msg::SeaCommand;
+    use tendon_msgs::ns_to_time;
 
     #[test]
     fn due_items_apply_at_the_first_tick_at_or_after_their_stamp_in_arrival_order() {

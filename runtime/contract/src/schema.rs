@@ -70,17 +70,11 @@ impl Kind {
 
     /// Numbers (or arrays of them): the kinds a range applies to.
     pub fn is_numeric(self) -> bool {
-        matches!(
-            self,
-            Kind::Integer | Kind::Double | Kind::IntegerArray | Kind::DoubleArray
-        )
+        matches!(self, Kind::Integer | Kind::Double | Kind::IntegerArray | Kind::DoubleArray)
     }
 
     pub fn is_array(self) -> bool {
-        matches!(
-            self,
-            Kind::BoolArray | Kind::IntegerArray | Kind::DoubleArray | Kind::StringArray
-        )
+        matches!(self, Kind::BoolArray | Kind::IntegerArray | Kind::DoubleArray | Kind::StringArray)
     }
 }
 
@@ -144,16 +138,8 @@ impl ParamDecl {
                 fmt_num(hi.value),
                 if hi.exclusive { ")" } else { "]" }
             ),
-            (Some(lo), None) => format!(
-                "{} {}",
-                if lo.exclusive { ">" } else { ">=" },
-                fmt_num(lo.value)
-            ),
-            (None, Some(hi)) => format!(
-                "{} {}",
-                if hi.exclusive { "<" } else { "<=" },
-                fmt_num(hi.value)
-            ),
+            (Some(lo), None) => format!("{} {}", if lo.exclusive { ">" } else { ">=" }, fmt_num(lo.value)),
+            (None, Some(hi)) => format!("{} {}", if hi.exclusive { "<" } else { "<=" }, fmt_num(hi.value)),
             (None, None) => String::new(),
         }
     }
@@ -167,11 +153,7 @@ impl ParamDecl {
         }
         let r = self.range_text();
         if !r.is_empty() {
-            parts.push(if self.kind.is_array() {
-                format!("each element {r}")
-            } else {
-                format!("range {r}")
-            });
+            parts.push(if self.kind.is_array() { format!("each element {r}") } else { format!("range {r}") });
         }
         if !self.choices.is_empty() {
             let names: Vec<&str> = self.choices.iter().map(|c| c.value.as_str()).collect();
@@ -187,10 +169,7 @@ impl ParamDecl {
     }
 
     fn unit_suffix(&self) -> String {
-        self.unit
-            .as_ref()
-            .map(|u| format!(" {u}"))
-            .unwrap_or_default()
+        self.unit.as_ref().map(|u| format!(" {u}")).unwrap_or_default()
     }
 
     /// Is `v` (already in the parameter's JSON kind) inside the declaration? The reason names the
@@ -200,27 +179,12 @@ impl ParamDecl {
         // An empty list fits any array kind.
         let empty_list = v.as_array().is_some_and(Vec::is_empty) && self.kind.is_array();
         if kind != Some(self.kind) && !empty_list {
-            return Err(format!(
-                "{} must be {}, got {}",
-                self.name,
-                self.kind.name(),
-                kind.map_or("a group or null", Kind::name)
-            ));
+            return Err(format!("{} must be {}, got {}", self.name, self.kind.name(), kind.map_or("a group or null", Kind::name)));
         }
         let outside = |x: f64| {
-            self.min.is_some_and(|b| {
-                if b.exclusive {
-                    x <= b.value
-                } else {
-                    x < b.value
-                }
-            }) || self.max.is_some_and(|b| {
-                if b.exclusive {
-                    x >= b.value
-                } else {
-                    x > b.value
-                }
-            }) || !x.is_finite()
+            self.min.is_some_and(|b| if b.exclusive { x <= b.value } else { x < b.value })
+                || self.max.is_some_and(|b| if b.exclusive { x >= b.value } else { x > b.value })
+                || !x.is_finite()
         };
         let values: Vec<&Json> = match v {
             Json::Array(a) => a.iter().collect(),
@@ -229,11 +193,7 @@ impl ParamDecl {
         for (i, x) in values.iter().enumerate() {
             if let Some(f) = x.as_f64().filter(|_| self.kind.is_numeric()) {
                 if (self.min.is_some() || self.max.is_some()) && outside(f) {
-                    let at = if self.kind.is_array() {
-                        format!("[{i}]")
-                    } else {
-                        String::new()
-                    };
+                    let at = if self.kind.is_array() { format!("[{i}]") } else { String::new() };
                     return Err(format!(
                         "{}{at} = {}{} is outside its range {}{}",
                         self.name,
@@ -247,11 +207,7 @@ impl ParamDecl {
             if let (Some(s), false) = (x.as_str(), self.choices.is_empty()) {
                 if !self.choices.iter().any(|c| c.value == s) {
                     let names: Vec<&str> = self.choices.iter().map(|c| c.value.as_str()).collect();
-                    return Err(format!(
-                        "{} = '{s}' is not one of: {}",
-                        self.name,
-                        names.join(", ")
-                    ));
+                    return Err(format!("{} = '{s}' is not one of: {}", self.name, names.join(", ")));
                 }
             }
         }
@@ -284,10 +240,9 @@ pub fn flatten(v: &Json) -> BTreeMap<String, Json> {
         };
         match v {
             Json::Object(m) => m.iter().for_each(|(k, v)| rec(&key(k), v, out)),
-            Json::Array(a) if a.iter().any(|x| x.is_object() || x.is_array()) => a
-                .iter()
-                .enumerate()
-                .for_each(|(i, v)| rec(&key(&i.to_string()), v, out)),
+            Json::Array(a) if a.iter().any(|x| x.is_object() || x.is_array()) => {
+                a.iter().enumerate().for_each(|(i, v)| rec(&key(&i.to_string()), v, out))
+            }
             Json::Null => {}
             leaf => {
                 out.insert(prefix.to_string(), leaf.clone());
@@ -311,9 +266,7 @@ pub fn unflatten(flat: &BTreeMap<String, Json>) -> Json {
                 m.insert((*p).to_string(), v.clone());
                 break;
             }
-            cur = m
-                .entry((*p).to_string())
-                .or_insert_with(|| Json::Object(Map::new()));
+            cur = m.entry((*p).to_string()).or_insert_with(|| Json::Object(Map::new()));
         }
     }
     fn arrays(v: Json) -> Json {
@@ -323,12 +276,7 @@ pub fn unflatten(flat: &BTreeMap<String, Json>) -> Json {
                 let indexed = n > 0 && (0..n).all(|i| m.contains_key(&i.to_string()));
                 if indexed {
                     let mut m = m;
-                    Json::Array(
-                        (0..n)
-                            .filter_map(|i| m.remove(&i.to_string()))
-                            .map(arrays)
-                            .collect(),
-                    )
+                    Json::Array((0..n).filter_map(|i| m.remove(&i.to_string())).map(arrays).collect())
                 } else {
                     Json::Object(m.into_iter().map(|(k, v)| (k, arrays(v))).collect())
                 }
@@ -345,11 +293,7 @@ pub fn unflatten(flat: &BTreeMap<String, Json>) -> Json {
 
 /// The root schema of `P`, subschemas inlined (no `$ref` left for types without recursion).
 pub fn schema_of<P: JsonSchema>() -> Json {
-    SchemaSettings::draft2020_12()
-        .with(|s| s.inline_subschemas = true)
-        .into_generator()
-        .into_root_schema_for::<P>()
-        .to_value()
+    SchemaSettings::draft2020_12().with(|s| s.inline_subschemas = true).into_generator().into_root_schema_for::<P>().to_value()
 }
 
 /// The declarations of `P` with `defaults` as the values (one per leaf of [`flatten`]).
@@ -365,12 +309,9 @@ pub fn declarations_from(schema: &Json, value: &Json) -> Result<Vec<ParamDecl>, 
     flatten(value)
         .into_iter()
         .map(|(name, default)| {
-            let kind = Kind::of(&default)
-                .ok_or_else(|| format!("{name}: {default} is not a parameter value"))?;
+            let kind = Kind::of(&default).ok_or_else(|| format!("{name}: {default} is not a parameter value"))?;
             let path: Vec<&str> = name.split('.').collect();
-            let found = walker
-                .leaf(schema, value, &path)
-                .ok_or_else(|| format!("{name}: not in the schema"))?;
+            let found = walker.leaf(schema, value, &path).ok_or_else(|| format!("{name}: not in the schema"))?;
             // A number's unit: `x-unit`, else its name's suffix, else its group's
             // (`hip_amplitude_rad.front_left` is in rad).
             let unit = match found.unit {
@@ -429,12 +370,7 @@ impl<'a> Walker<'a> {
 
     /// The branches of `oneOf` / `anyOf` / `allOf`, if any.
     fn branches(&self, s: &'a Json) -> Vec<&'a Json> {
-        ["oneOf", "anyOf", "allOf"]
-            .iter()
-            .filter_map(|k| s.get(*k).and_then(Json::as_array))
-            .flatten()
-            .map(|b| self.deref(b))
-            .collect()
+        ["oneOf", "anyOf", "allOf"].iter().filter_map(|k| s.get(*k).and_then(Json::as_array)).flatten().map(|b| self.deref(b)).collect()
     }
 
     /// Could `v` be an instance of `s`? Loose (types, consts, enums, object keys): enough to pick the
@@ -459,14 +395,10 @@ impl<'a> Walker<'a> {
         };
         match s.get("type") {
             Some(Json::String(t)) if !ty_ok(t) => return false,
-            Some(Json::Array(ts)) if !ts.iter().filter_map(Json::as_str).any(ty_ok) => {
-                return false
-            }
+            Some(Json::Array(ts)) if !ts.iter().filter_map(Json::as_str).any(ty_ok) => return false,
             _ => {}
         }
-        if let (Some(props), Some(obj)) =
-            (s.get("properties").and_then(Json::as_object), v.as_object())
-        {
+        if let (Some(props), Some(obj)) = (s.get("properties").and_then(Json::as_object), v.as_object()) {
             let closed = s.get("additionalProperties") == Some(&Json::Bool(false));
             for (k, x) in obj {
                 match props.get(k) {
@@ -509,31 +441,17 @@ impl<'a> Walker<'a> {
         let tags: Vec<Choice> = branches
             .iter()
             .filter_map(|b| {
-                let c = self
-                    .deref(b.get("properties")?.get(key)?)
-                    .get("const")?
-                    .as_str()?;
-                Some(Choice {
-                    value: c.to_string(),
-                    description: str_of(b, "description").unwrap_or_default().to_string(),
-                })
+                let c = self.deref(b.get("properties")?.get(key)?).get("const")?.as_str()?;
+                Some(Choice { value: c.to_string(), description: str_of(b, "description").unwrap_or_default().to_string() })
             })
             .collect();
-        let tags = if tags.len() == branches.len() {
-            tags
-        } else {
-            Vec::new()
-        };
-        branches
-            .iter()
-            .filter(|b| self.matches(b, v))
-            .find_map(|b| self.child(b, v, key))
-            .map(|(c, mut ch)| {
-                if ch.is_empty() {
-                    ch = tags;
-                }
-                (c, ch)
-            })
+        let tags = if tags.len() == branches.len() { tags } else { Vec::new() };
+        branches.iter().filter(|b| self.matches(b, v)).find_map(|b| self.child(b, v, key)).map(|(c, mut ch)| {
+            if ch.is_empty() {
+                ch = tags;
+            }
+            (c, ch)
+        })
     }
 
     /// Walks `path` from `s` (whose value is `v`) and reads the leaf's declaration.
@@ -544,23 +462,15 @@ impl<'a> Walker<'a> {
         // `readOnly` on a group (a whole struct) holds for every parameter in it.
         let mut inherited_read_only = false;
         for key in path {
-            if let Some(d) =
-                str_of(s, "description").or_else(|| str_of(self.deref(s), "description"))
-            {
+            if let Some(d) = str_of(s, "description").or_else(|| str_of(self.deref(s), "description")) {
                 parent_desc = d.to_string();
             }
-            inherited_read_only |= [s, self.deref(s)]
-                .iter()
-                .any(|l| l.get("readOnly") == Some(&Json::Bool(true)));
+            inherited_read_only |= [s, self.deref(s)].iter().any(|l| l.get("readOnly") == Some(&Json::Bool(true)));
             let (c, choices) = self.child(s, &v, key)?;
             tag_choices = choices;
             v = match &v {
                 Json::Object(m) => m.get(*key).cloned().unwrap_or(Json::Null),
-                Json::Array(a) => key
-                    .parse::<usize>()
-                    .ok()
-                    .and_then(|i| a.get(i).cloned())
-                    .unwrap_or(Json::Null),
+                Json::Array(a) => key.parse::<usize>().ok().and_then(|i| a.get(i).cloned()).unwrap_or(Json::Null),
                 _ => Json::Null,
             };
             s = c;
@@ -570,13 +480,7 @@ impl<'a> Walker<'a> {
         Some(found)
     }
 
-    fn read(
-        &self,
-        outer: &'a Json,
-        v: &Json,
-        tag_choices: Vec<Choice>,
-        parent_desc: String,
-    ) -> Found {
+    fn read(&self, outer: &'a Json, v: &Json, tag_choices: Vec<Choice>, parent_desc: String) -> Found {
         // Metadata from the outermost schema that has it: the field's own keywords sit beside a
         // `$ref` or around the inlined type.
         let mut layers = vec![outer, self.deref(outer)];
@@ -593,9 +497,7 @@ impl<'a> Walker<'a> {
         let mut f = Found {
             description: first_str("description").unwrap_or_default(),
             unit: first_str("x-unit"),
-            read_only: layers
-                .iter()
-                .any(|l| l.get("readOnly") == Some(&Json::Bool(true))),
+            read_only: layers.iter().any(|l| l.get("readOnly") == Some(&Json::Bool(true))),
             constraints: first_str("x-constraints").unwrap_or_default(),
             ..Found::default()
         };
@@ -606,39 +508,17 @@ impl<'a> Walker<'a> {
                 num_layers.push(self.deref(it));
             }
         }
-        let num = |k: &str| {
-            num_layers
-                .iter()
-                .find_map(|l| l.get(k).and_then(Json::as_f64))
-        };
+        let num = |k: &str| num_layers.iter().find_map(|l| l.get(k).and_then(Json::as_f64));
         f.min = match (num("minimum"), num("exclusiveMinimum")) {
-            (Some(a), Some(b)) if b >= a => Some(Bound {
-                value: b,
-                exclusive: true,
-            }),
-            (Some(a), _) => Some(Bound {
-                value: a,
-                exclusive: false,
-            }),
-            (None, Some(b)) => Some(Bound {
-                value: b,
-                exclusive: true,
-            }),
+            (Some(a), Some(b)) if b >= a => Some(Bound { value: b, exclusive: true }),
+            (Some(a), _) => Some(Bound { value: a, exclusive: false }),
+            (None, Some(b)) => Some(Bound { value: b, exclusive: true }),
             (None, None) => None,
         };
         f.max = match (num("maximum"), num("exclusiveMaximum")) {
-            (Some(a), Some(b)) if b <= a => Some(Bound {
-                value: b,
-                exclusive: true,
-            }),
-            (Some(a), _) => Some(Bound {
-                value: a,
-                exclusive: false,
-            }),
-            (None, Some(b)) => Some(Bound {
-                value: b,
-                exclusive: true,
-            }),
+            (Some(a), Some(b)) if b <= a => Some(Bound { value: b, exclusive: true }),
+            (Some(a), _) => Some(Bound { value: a, exclusive: false }),
+            (None, Some(b)) => Some(Bound { value: b, exclusive: true }),
             (None, None) => None,
         };
         // Choices: a string enum (`enum`, or `oneOf` of documented `const`s), or a tag's.
@@ -646,14 +526,7 @@ impl<'a> Walker<'a> {
         if f.choices.is_empty() && v.is_string() {
             for l in &layers {
                 if let Some(e) = l.get("enum").and_then(Json::as_array) {
-                    f.choices = e
-                        .iter()
-                        .filter_map(Json::as_str)
-                        .map(|s| Choice {
-                            value: s.into(),
-                            description: String::new(),
-                        })
-                        .collect();
+                    f.choices = e.iter().filter_map(Json::as_str).map(|s| Choice { value: s.into(), description: String::new() }).collect();
                     break;
                 }
                 let consts: Vec<Choice> = self
@@ -661,10 +534,7 @@ impl<'a> Walker<'a> {
                     .iter()
                     .filter_map(|b| {
                         let c = b.get("const")?.as_str()?;
-                        Some(Choice {
-                            value: c.into(),
-                            description: str_of(b, "description").unwrap_or_default().into(),
-                        })
+                        Some(Choice { value: c.into(), description: str_of(b, "description").unwrap_or_default().into() })
                     })
                     .collect();
                 if !consts.is_empty() {
@@ -739,11 +609,7 @@ pub fn unit_from_name(name: &str) -> Option<String> {
         if tail.contains(&"per") && den.is_empty() {
             continue;
         }
-        let n = if num.is_empty() {
-            "1".to_string()
-        } else {
-            num.join(" ")
-        };
+        let n = if num.is_empty() { "1".to_string() } else { num.join(" ") };
         return Some(match den.len() {
             0 => n,
             1 => format!("{n}/{}", den[0]),
@@ -759,11 +625,7 @@ pub fn unit_from_name(name: &str) -> Option<String> {
 
 /// A value just inside or outside a bound (relative step 1e-6, at least 1e-6).
 fn nudge(b: f64, up: bool, integer: bool) -> f64 {
-    let d = if integer {
-        1.0
-    } else {
-        (b.abs() * 1e-6).max(1e-6)
-    };
+    let d = if integer { 1.0 } else { (b.abs() * 1e-6).max(1e-6) };
     if up {
         b + d
     } else {
@@ -800,42 +662,23 @@ pub fn range_probe<P: JsonSchema + Serialize + DeserializeOwned>(
         let v = if integer {
             Json::from(x as i64)
         } else {
-            Number::from_f64(x)
-                .map(Json::Number)
-                .ok_or_else(|| format!("{x} is not finite"))?
+            Number::from_f64(x).map(Json::Number).ok_or_else(|| format!("{x} is not finite"))?
         };
         f.insert(name.to_string(), v);
         let p: P = serde_json::from_value(unflatten(&f)).map_err(|e| e.to_string())?;
         validate(&p)
     };
     let mut out = RangeProbe::default();
-    for d in decls
-        .iter()
-        .filter(|d| matches!(d.kind, Kind::Integer | Kind::Double))
-    {
+    for d in decls.iter().filter(|d| matches!(d.kind, Kind::Integer | Kind::Double)) {
         let int = d.kind == Kind::Integer;
         let inside = format!("it is inside the declared range {}", d.range_text());
         let outside = format!("it is outside the declared range {}", d.range_text());
-        let mut probe = |x: f64, must_accept: bool, why: &str| match (
-            try_value(&d.name, x, int),
-            must_accept,
-        ) {
-            (Ok(()), false) => out.schema_only.push(format!(
-                "{}: {} accepted, but {why} (only the schema refuses it)",
-                d.name,
-                fmt_num(x)
-            )),
-            (Err(e), true) if !d.constraints.is_empty() => out.cross_field.push(format!(
-                "{}: {} refused ({e}), {why} (cross-field: {})",
-                d.name,
-                fmt_num(x),
-                d.constraints
-            )),
-            (Err(e), true) => out.errors.push(format!(
-                "{}: {} refused ({e}), but {why}",
-                d.name,
-                fmt_num(x)
-            )),
+        let mut probe = |x: f64, must_accept: bool, why: &str| match (try_value(&d.name, x, int), must_accept) {
+            (Ok(()), false) => out.schema_only.push(format!("{}: {} accepted, but {why} (only the schema refuses it)", d.name, fmt_num(x))),
+            (Err(e), true) if !d.constraints.is_empty() => {
+                out.cross_field.push(format!("{}: {} refused ({e}), {why} (cross-field: {})", d.name, fmt_num(x), d.constraints))
+            }
+            (Err(e), true) => out.errors.push(format!("{}: {} refused ({e}), but {why}", d.name, fmt_num(x))),
             _ => {}
         };
         match d.min {
@@ -897,9 +740,7 @@ fn default_text(v: &Json) -> String {
 /// A Markdown table of `decls` (name, type, default, unit, range, description); read-only
 /// parameters are marked, and enum choices listed with their meaning.
 pub fn markdown_table(decls: &[ParamDecl]) -> String {
-    let mut s = String::from(
-        "| Parameter | Type | Default | Unit | Range | Description |\n|---|---|---|---|---|---|\n",
-    );
+    let mut s = String::from("| Parameter | Type | Default | Unit | Range | Description |\n|---|---|---|---|---|---|\n");
     for d in decls {
         let mut desc = md_escape(&d.description);
         if !d.choices.is_empty() {
@@ -912,17 +753,10 @@ pub fn markdown_table(decls: &[ParamDecl]) -> String {
                     why => format!("`{}`: {}", c.value, md_escape(why)),
                 })
                 .collect();
-            desc = format!(
-                "{desc} One of: {}.",
-                list.join(if documented { "; " } else { ", " })
-            )
-            .trim()
-            .to_string();
+            desc = format!("{desc} One of: {}.", list.join(if documented { "; " } else { ", " })).trim().to_string();
         }
         if !d.constraints.is_empty() {
-            desc = format!("{desc} ({})", md_escape(&d.constraints))
-                .trim()
-                .to_string();
+            desc = format!("{desc} ({})", md_escape(&d.constraints)).trim().to_string();
         }
         if d.read_only {
             desc = format!("**Read-only.** {desc}").trim().to_string();
@@ -1017,11 +851,7 @@ mod tests {
                 rate_hz: 1000.0,
                 lockstep: true,
                 mode: Mode::Push,
-                inner: Inner {
-                    kp_v_per_m: 2000.0,
-                    count: 3,
-                    times_s: vec![0.0, 1.0],
-                },
+                inner: Inner { kp_v_per_m: 2000.0, count: 3, times_s: vec![0.0, 1.0] },
                 load: Load::Mass { mass_kg: 2.0 },
                 temp_s: 300.0,
             }
@@ -1047,9 +877,7 @@ mod tests {
     }
 
     fn decl<'a>(d: &'a [ParamDecl], n: &str) -> &'a ParamDecl {
-        d.iter()
-            .find(|d| d.name == n)
-            .unwrap_or_else(|| panic!("no {n}"))
+        d.iter().find(|d| d.name == n).unwrap_or_else(|| panic!("no {n}"))
     }
 
     #[test]
@@ -1058,98 +886,32 @@ mod tests {
         let names: Vec<&str> = d.iter().map(|d| d.name.as_str()).collect();
         assert_eq!(
             names,
-            [
-                "inner.count",
-                "inner.kp_v_per_m",
-                "inner.times_s",
-                "load.kind",
-                "load.mass_kg",
-                "lockstep",
-                "mode",
-                "rate_hz",
-                "temp_s"
-            ]
+            ["inner.count", "inner.kp_v_per_m", "inner.times_s", "load.kind", "load.mass_kg", "lockstep", "mode", "rate_hz", "temp_s"]
         );
         let kp = decl(&d, "inner.kp_v_per_m");
-        assert_eq!(
-            (kp.kind, kp.description.as_str(), kp.unit.as_deref()),
-            (Kind::Double, "Proportional gain.", Some("V/m"))
-        );
-        assert_eq!(
-            (kp.min, kp.max),
-            (
-                Some(Bound {
-                    value: 0.0,
-                    exclusive: false
-                }),
-                Some(Bound {
-                    value: 1e5,
-                    exclusive: false
-                })
-            )
-        );
+        assert_eq!((kp.kind, kp.description.as_str(), kp.unit.as_deref()), (Kind::Double, "Proportional gain.", Some("V/m")));
+        assert_eq!((kp.min, kp.max), (Some(Bound { value: 0.0, exclusive: false }), Some(Bound { value: 1e5, exclusive: false })));
         assert_eq!(kp.range_text(), "[0, 100000]");
         let rate = decl(&d, "rate_hz");
-        assert_eq!(
-            (rate.min, rate.max, rate.unit.as_deref()),
-            (
-                Some(Bound {
-                    value: 0.0,
-                    exclusive: true
-                }),
-                None,
-                Some("Hz")
-            )
-        );
+        assert_eq!((rate.min, rate.max, rate.unit.as_deref()), (Some(Bound { value: 0.0, exclusive: true }), None, Some("Hz")));
         assert_eq!(rate.range_text(), "> 0");
         assert!(decl(&d, "lockstep").read_only && !rate.read_only);
         let count = decl(&d, "inner.count");
-        assert_eq!(
-            (
-                count.kind,
-                count.min.map(|b| b.value),
-                count.max.map(|b| b.value)
-            ),
-            (Kind::Integer, Some(1.0), Some(10.0))
-        );
-        assert_eq!(
-            decl(&d, "inner.times_s").min,
-            Some(Bound {
-                value: 0.0,
-                exclusive: false
-            })
-        );
+        assert_eq!((count.kind, count.min.map(|b| b.value), count.max.map(|b| b.value)), (Kind::Integer, Some(1.0), Some(10.0)));
+        assert_eq!(decl(&d, "inner.times_s").min, Some(Bound { value: 0.0, exclusive: false }));
         // An explicit unit wins over the name's suffix.
         assert_eq!(decl(&d, "temp_s").unit.as_deref(), Some("K"));
         // Enum: its variants and their docs; a tag: every variant, the field's doc.
         let mode = decl(&d, "mode");
         assert_eq!(
-            mode.choices
-                .iter()
-                .map(|c| (c.value.as_str(), c.description.as_str()))
-                .collect::<Vec<_>>(),
+            mode.choices.iter().map(|c| (c.value.as_str(), c.description.as_str())).collect::<Vec<_>>(),
             [("pull", "Pulls."), ("push", "Pushes.")]
         );
         let kind = decl(&d, "load.kind");
-        assert_eq!(
-            kind.choices
-                .iter()
-                .map(|c| c.value.as_str())
-                .collect::<Vec<_>>(),
-            ["clamped", "mass"]
-        );
+        assert_eq!(kind.choices.iter().map(|c| c.value.as_str()).collect::<Vec<_>>(), ["clamped", "mass"]);
         assert_eq!(kind.description, "What x3 is tied to.");
         let m = decl(&d, "load.mass_kg");
-        assert_eq!(
-            (m.description.as_str(), m.min),
-            (
-                "M, kg.",
-                Some(Bound {
-                    value: 0.0,
-                    exclusive: true
-                })
-            )
-        );
+        assert_eq!((m.description.as_str(), m.min), ("M, kg.", Some(Bound { value: 0.0, exclusive: true })));
     }
 
     #[test]
@@ -1157,52 +919,25 @@ mod tests {
         let d = declarations(&P::default()).unwrap_or_default();
         let kp = decl(&d, "inner.kp_v_per_m");
         assert!(kp.check(&Json::from(0.0)).is_ok() && kp.check(&Json::from(1e5)).is_ok());
-        assert_eq!(
-            kp.check(&Json::from(-1.0)).err().as_deref(),
-            Some("inner.kp_v_per_m = -1 V/m is outside its range [0, 100000] V/m")
-        );
+        assert_eq!(kp.check(&Json::from(-1.0)).err().as_deref(), Some("inner.kp_v_per_m = -1 V/m is outside its range [0, 100000] V/m"));
         assert!(kp.check(&Json::from(100000.5)).is_err());
         let rate = decl(&d, "rate_hz");
-        assert_eq!(
-            rate.check(&Json::from(0.0)).err().as_deref(),
-            Some("rate_hz = 0 Hz is outside its range > 0 Hz")
-        );
+        assert_eq!(rate.check(&Json::from(0.0)).err().as_deref(), Some("rate_hz = 0 Hz is outside its range > 0 Hz"));
         assert!(rate.check(&Json::from(1e-9)).is_ok());
-        assert!(rate
-            .check(&Json::from("fast"))
-            .err()
-            .unwrap_or_default()
-            .contains("must be double"));
+        assert!(rate.check(&Json::from("fast")).err().unwrap_or_default().contains("must be double"));
         let t = decl(&d, "inner.times_s");
         assert_eq!(
             t.check(&serde_json::json!([0.0, -0.5])).err().as_deref(),
             Some("inner.times_s[1] = -0.5 s is outside its range >= 0 s")
         );
         assert!(t.check(&serde_json::json!([])).is_ok());
-        assert_eq!(
-            decl(&d, "mode")
-                .check(&Json::from("pulls"))
-                .err()
-                .as_deref(),
-            Some("mode = 'pulls' is not one of: pull, push")
-        );
+        assert_eq!(decl(&d, "mode").check(&Json::from("pulls")).err().as_deref(), Some("mode = 'pulls' is not one of: pull, push"));
         let c = decl(&d, "inner.count");
-        assert!(
-            c.check(&Json::from(10)).is_ok()
-                && c.check(&Json::from(11)).is_err()
-                && c.check(&Json::from(0)).is_err()
-        );
+        assert!(c.check(&Json::from(10)).is_ok() && c.check(&Json::from(11)).is_err() && c.check(&Json::from(0)).is_err());
         // Read-only: fine at start (a params file may set it), refused as a set.
         let l = decl(&d, "lockstep");
         assert!(l.check(&Json::Bool(false)).is_ok());
-        assert_eq!(
-            l.check_set(&Json::Bool(false))
-                .err()
-                .unwrap_or_default()
-                .split(':')
-                .next(),
-            Some("lockstep is read-only")
-        );
+        assert_eq!(l.check_set(&Json::Bool(false)).err().unwrap_or_default().split(':').next(), Some("lockstep is read-only"));
     }
 
     #[test]
@@ -1219,11 +954,7 @@ mod tests {
         };
         let m = range_mismatches(&P::default(), strict).unwrap_or_default();
         assert_eq!(m.len(), 2, "{m:?}");
-        assert!(
-            m[0].starts_with("inner.count: 10 refused")
-                && m[1].starts_with("inner.kp_v_per_m: 0 refused"),
-            "{m:?}"
-        );
+        assert!(m[0].starts_with("inner.count: 10 refused") && m[1].starts_with("inner.kp_v_per_m: 0 refused"), "{m:?}");
         // A validate looser than the declaration: a note, not an error (only the schema refuses).
         let loose = |p: &P| {
             if p.inner.kp_v_per_m < -5.0 {
@@ -1233,20 +964,8 @@ mod tests {
             }
         };
         let probe = range_probe(&P::default(), loose).unwrap_or_default();
-        assert!(
-            probe
-                .schema_only
-                .iter()
-                .any(|n| n.starts_with("inner.kp_v_per_m: -0.000001 accepted")),
-            "{probe:?}"
-        );
-        assert!(
-            !probe
-                .errors
-                .iter()
-                .any(|n| n.starts_with("inner.kp_v_per_m")),
-            "{probe:?}"
-        );
+        assert!(probe.schema_only.iter().any(|n| n.starts_with("inner.kp_v_per_m: -0.000001 accepted")), "{probe:?}");
+        assert!(!probe.errors.iter().any(|n| n.starts_with("inner.kp_v_per_m")), "{probe:?}");
         // And an undeclared bound: temp_s has none, this validate refuses -1e9.
         let bounded = |p: &P| {
             if p.temp_s < 0.0 {
@@ -1256,10 +975,7 @@ mod tests {
             }
         };
         let m = range_mismatches(&P::default(), bounded).unwrap_or_default();
-        assert_eq!(
-            m,
-            ["temp_s: -1000000000 refused (cold), but no minimum is declared"]
-        );
+        assert_eq!(m, ["temp_s: -1000000000 refused (cold), but no minimum is declared"]);
     }
 
     #[test]
@@ -1298,12 +1014,7 @@ mod tests {
     #[test]
     fn read_only_on_a_struct_holds_for_every_parameter_in_it() {
         let d = declarations(&Frozen::default()).unwrap_or_default();
-        assert_eq!(
-            d.iter()
-                .map(|d| (d.name.as_str(), d.read_only))
-                .collect::<Vec<_>>(),
-            [("a1_n_per_m", true), ("inner.x_m", true)]
-        );
+        assert_eq!(d.iter().map(|d| (d.name.as_str(), d.read_only)).collect::<Vec<_>>(), [("a1_n_per_m", true), ("inner.x_m", true)]);
         assert_eq!(d[0].unit.as_deref(), Some("N/m"));
     }
 
@@ -1319,17 +1030,8 @@ mod tests {
     fn markdown_marks_read_only_and_lists_choices() {
         let d = declarations(&P::default()).unwrap_or_default();
         let md = markdown_table(&d);
-        assert!(
-            md.contains("| `lockstep` | boolean | `true` |  |  | **Read-only.** Lockstep QoS. |"),
-            "{md}"
-        );
-        assert!(
-            md.contains("| `rate_hz` | double | `1000.0` | Hz | > 0 | Control rate. |"),
-            "{md}"
-        );
-        assert!(
-            md.contains("One of: `pull`: Pulls; `push`: Pushes."),
-            "{md}"
-        );
+        assert!(md.contains("| `lockstep` | boolean | `true` |  |  | **Read-only.** Lockstep QoS. |"), "{md}");
+        assert!(md.contains("| `rate_hz` | double | `1000.0` | Hz | > 0 | Control rate. |"), "{md}");
+        assert!(md.contains("One of: `pull`: Pulls; `push`: Pushes."), "{md}");
     }
 }

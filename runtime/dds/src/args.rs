@@ -34,9 +34,7 @@ impl RosArgs {
                 }
                 continue;
             }
-            let mut value_of = |flag: &str| {
-                it.next().ok_or_else(|| RuntimeError::BadArgs(format!("{flag} needs a value")))
-            };
+            let mut value_of = |flag: &str| it.next().ok_or_else(|| RuntimeError::BadArgs(format!("{flag} needs a value")));
             match a.as_str() {
                 "--" => in_ros = false,
                 "--ros-args" => {}
@@ -85,8 +83,18 @@ mod tests {
     #[test]
     fn parses_the_launcher_contract() {
         let a = RosArgs::parse(s(&[
-            "--own", "--ros-args", "-r", "__node:=plant", "-r", "__ns:=/sea", "--params-file", "/tmp/p.yaml",
-            "-r", "command:=/x/command", "-p", "gain:=2.5",
+            "--own",
+            "--ros-args",
+            "-r",
+            "__node:=plant",
+            "-r",
+            "__ns:=/sea",
+            "--params-file",
+            "/tmp/p.yaml",
+            "-r",
+            "command:=/x/command",
+            "-p",
+            "gain:=2.5",
         ]))
         .unwrap_or_default();
         assert_eq!(a.node_name.as_deref(), Some("plant"));

@@ -231,7 +231,11 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
                     if let Err(e) = o.publish_any(m) {
                         publish_failures += 1;
                         if publish_failures.is_power_of_two() {
-                            rt.warn(&format!("answer for t = {:.6} s not published on {}: {e} ({publish_failures} so far)", ans.t_ns as f64 / 1e9, o.topic()));
+                            rt.warn(&format!(
+                                "answer for t = {:.6} s not published on {}: {e} ({publish_failures} so far)",
+                                ans.t_ns as f64 / 1e9,
+                                o.topic()
+                            ));
                         }
                     }
                 }

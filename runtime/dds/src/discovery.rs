@@ -105,10 +105,7 @@ impl Graph {
 
 fn type_hash_of(user_data: &[u8]) -> Option<String> {
     let s = std::str::from_utf8(user_data).ok()?;
-    s.split(';')
-        .find_map(|kv| kv.trim().strip_prefix("typehash="))
-        .map(|h| h.trim_end_matches('\0').to_string())
-        .filter(|h| !h.is_empty())
+    s.split(';').find_map(|kv| kv.trim().strip_prefix("typehash=")).map(|h| h.trim_end_matches('\0').to_string()).filter(|h| !h.is_empty())
 }
 
 fn endpoint(guid: GUID, dds_type: &str, qos: &rustdds::QosPolicies, user_data: &[u8]) -> Endpoint {
@@ -129,10 +126,7 @@ fn push_type(v: &mut Vec<String>, t: &str) {
 
 /// `pkg/srv/Type_Request` / `_Response` → `pkg/srv/Type`.
 fn service_type(t: &str) -> String {
-    t.strip_suffix("_Request")
-        .or_else(|| t.strip_suffix("_Response"))
-        .unwrap_or(t)
-        .to_string()
+    t.strip_suffix("_Request").or_else(|| t.strip_suffix("_Response")).unwrap_or(t).to_string()
 }
 
 /// The graph as `dp`'s discovery sees it now.

@@ -9,15 +9,8 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use ros2_client::{
-    builtin_topics::ros_discovery,
-    entities_info::ParticipantEntitiesInfo,
-    Context, Gid,
-};
-use rustdds::{
-    no_key::DataReader, policy, CDRDeserializerAdapter, DomainParticipant, QosPolicyBuilder, ReadCondition, TopicKind,
-    GUID,
-};
+use ros2_client::{builtin_topics::ros_discovery, entities_info::ParticipantEntitiesInfo, Context, Gid};
+use rustdds::{no_key::DataReader, policy, CDRDeserializerAdapter, DomainParticipant, QosPolicyBuilder, ReadCondition, TopicKind, GUID};
 
 use crate::RuntimeError;
 
@@ -84,9 +77,8 @@ impl NodeGraph {
             .create_topic(ros_discovery::TOPIC_NAME.to_string(), ros_discovery::TYPE_NAME.to_string(), &qos, TopicKind::NoKey)
             .map_err(|e| dds("topic", &e))?;
         let subscriber = participant.create_subscriber(&qos).map_err(|e| dds("subscriber", &e))?;
-        let reader = subscriber
-            .create_datareader_no_key_cdr::<ParticipantEntitiesInfo>(&topic, Some(qos))
-            .map_err(|e| dds("reader", &e))?;
+        let reader =
+            subscriber.create_datareader_no_key_cdr::<ParticipantEntitiesInfo>(&topic, Some(qos)).map_err(|e| dds("reader", &e))?;
         Ok(NodeGraph { participant, reader, nodes: BTreeMap::new() })
     }
 
@@ -140,8 +132,7 @@ impl NodeGraph {
     pub fn nodes(&mut self) -> Vec<NodeId> {
         self.refresh();
         let live = self.live_participants();
-        let mut out: Vec<NodeId> =
-            self.nodes.iter().filter(|(p, _)| live.contains(*p)).flat_map(|(_, n)| n.iter().cloned()).collect();
+        let mut out: Vec<NodeId> = self.nodes.iter().filter(|(p, _)| live.contains(*p)).flat_map(|(_, n)| n.iter().cloned()).collect();
         out.sort();
         out
     }

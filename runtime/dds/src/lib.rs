@@ -3,8 +3,8 @@
 pub mod args;
 pub mod clock;
 pub mod controller;
-pub mod graph;
 pub mod discovery;
+pub mod graph;
 /// The lockstep contract lives in the pure `tendon-contract` crate; re-exported for the nodes.
 pub use tendon_contract::lockstep;
 pub mod names;

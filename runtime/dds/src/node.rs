@@ -13,9 +13,7 @@ use std::{
     time::{Duration, Instant},
 };
 
-use ros2_client::{
-    log::LogLevel, rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile, Subscription,
-};
+use ros2_client::{log::LogLevel, rosout, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile, Subscription};
 use rustdds::{
     mio1::{Events, Interest, Poll, Token},
     DomainParticipantBuilder,
@@ -82,9 +80,7 @@ impl<T: RosMessage> std::fmt::Debug for Pub<T> {
 
 impl<T: RosMessage> Pub<T> {
     pub fn publish(&self, msg: T) -> Result<(), RuntimeError> {
-        self.inner
-            .publish(msg)
-            .map_err(|e| RuntimeError::Dds(format!("publish on {}: {e:?}", self.topic)))
+        self.inner.publish(msg).map_err(|e| RuntimeError::Dds(format!("publish on {}: {e:?}", self.topic)))
     }
     pub fn topic(&self) -> &str {
         &self.topic
@@ -134,12 +130,7 @@ pub fn domain_id() -> Result<u16, RuntimeError> {
     match std::env::var("ROS_DOMAIN_ID") {
         Err(_) => Ok(0),
         Ok(s) if s.trim().is_empty() => Ok(0),
-        Ok(s) => s
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .ok_or(RuntimeError::BadDomain(s)),
+        Ok(s) => s.trim().parse::<u16>().ok().filter(|d| *d <= 232).ok_or(RuntimeError::BadDomain(s)),
     }
 }
 
@@ -190,8 +181,7 @@ impl<P: NodeParams> Runtime<P> {
             overrides.extend(params::params_file_entries(f, &fqn)?);
         }
         for (k, v) in &args.params {
-            let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(v)
-                .map_err(|e| RuntimeError::BadArgs(format!("-p {k}:={v}: {e}")))?;
+            let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(v).map_err(|e| RuntimeError::BadArgs(format!("-p {k}:={v}: {e}")))?;
             overrides.push((k.clone(), params::yaml_to_json(&y).map_err(RuntimeError::BadArgs)?));
         }
         // use_sim_time belongs to ros2-client's own store; take it out of the typed set.
@@ -239,9 +229,7 @@ impl<P: NodeParams> Runtime<P> {
         let context = context()?;
         let node_name = NodeName::new(&namespace, &name)
             .map_err(|e| RuntimeError::BadName { name: fqn.clone(), reason: leak_reason(format!("{e:?}")) })?;
-        let mut node = context
-            .new_node(node_name, opts)
-            .map_err(|e| RuntimeError::Dds(format!("node {fqn}: {e:?}")))?;
+        let mut node = context.new_node(node_name, opts).map_err(|e| RuntimeError::Dds(format!("node {fqn}: {e:?}")))?;
         let spinner = node.spinner().map_err(|e| RuntimeError::Dds(format!("spinner: {e:?}")))?;
         let spinner = std::thread::Builder::new()
             .name("ros-spinner".into())
@@ -254,8 +242,7 @@ impl<P: NodeParams> Runtime<P> {
 
         let shutdown = Arc::new(AtomicBool::new(false));
         for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(sig, Arc::clone(&shutdown))
-                .map_err(|e| RuntimeError::Dds(format!("signal handler: {e}")))?;
+            signal_hook::flag::register(sig, Arc::clone(&shutdown)).map_err(|e| RuntimeError::Dds(format!("signal handler: {e}")))?;
         }
         let poll = Poll::new().map_err(|e| RuntimeError::Dds(format!("poll: {e}")))?;
         let log_level = match args.log_level.as_deref() {
@@ -291,10 +278,7 @@ impl<P: NodeParams> Runtime<P> {
             // wrong type name (NOTES pitfall 5), so it never matches a real ROS 2 clock publisher.
             let mut sub = rt.raw_subscription::<ClockMsg>("/clock", qos::clock())?;
             let t = rt.token();
-            rt.poll
-                .registry()
-                .register(&mut sub, t, Interest::READABLE)
-                .map_err(|e| RuntimeError::Dds(format!("register /clock: {e}")))?;
+            rt.poll.registry().register(&mut sub, t, Interest::READABLE).map_err(|e| RuntimeError::Dds(format!("register /clock: {e}")))?;
             rt.clock_sub = Some(sub);
         }
         Ok(rt)
@@ -368,19 +352,14 @@ impl<P: NodeParams> Runtime<P> {
     pub fn publisher<T: RosMessage>(&mut self, topic: &str, qos: QosProfile) -> Result<Pub<T>, RuntimeError> {
         let resolved = self.resolve(topic)?;
         let t = self.topic::<T>(&resolved, &qos)?;
-        let inner = self
-            .node
-            .create_publisher(&t, Some(qos))
-            .map_err(|e| RuntimeError::Dds(format!("publisher {resolved}: {e:?}")))?;
+        let inner = self.node.create_publisher(&t, Some(qos)).map_err(|e| RuntimeError::Dds(format!("publisher {resolved}: {e:?}")))?;
         Ok(Pub { inner, topic: resolved })
     }
 
     fn raw_subscription<T: RosMessage>(&mut self, topic: &str, qos: QosProfile) -> Result<Subscription<T>, RuntimeError> {
         let resolved = self.resolve(topic)?;
         let t = self.topic::<T>(&resolved, &qos)?;
-        self.node
-            .create_subscription(&t, Some(qos))
-            .map_err(|e| RuntimeError::Dds(format!("subscription {resolved}: {e:?}")))
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| RuntimeError::Dds(format!("subscription {resolved}: {e:?}")))
     }
 
     pub fn subscription<T: RosMessage>(&mut self, topic: &str, qos: QosProfile) -> Result<Sub<T>, RuntimeError> {

@@ -12,17 +12,17 @@ use std::{
 };
 
 use futures::{channel::oneshot, future::Either, FutureExt};
+pub use ros2_client::ParameterValue;
 use ros2_client::{
     parameters::raw,
     qos::History,
     rcl_interfaces::{
-        DescribeParametersRequest, DescribeParametersResponse, GetParametersRequest, GetParametersResponse,
-        ListParametersRequest, ListParametersResponse, SetParametersRequest, SetParametersResponse,
+        DescribeParametersRequest, DescribeParametersResponse, GetParametersRequest, GetParametersResponse, ListParametersRequest,
+        ListParametersResponse, SetParametersRequest, SetParametersResponse,
     },
     service::Client,
     Message, Name, Node, Parameter, QosProfile, ServiceMapping, ServiceTypeName,
 };
-pub use ros2_client::ParameterValue;
 
 use crate::{NodeParams, Runtime};
 
@@ -198,8 +198,7 @@ fn normalize(target: &str) -> Result<String, ParamClientError> {
     let ok = t.len() > 1
         && t[1..].split('/').all(|tok| {
             let mut c = tok.chars();
-            matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic() || ch == '_')
-                && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+            matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic() || ch == '_') && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
         });
     if ok {
         Ok(t)
@@ -274,7 +273,12 @@ impl ParamClient {
         let req = GetParametersRequest { names: names.to_vec() };
         let values = self.call(rt, &self.get, "get_parameters", req, timeout)?.values;
         if values.len() != names.len() {
-            return Err(ParamClientError::BadAnswer { node: self.node.clone(), service: "get_parameters", asked: names.len(), got: values.len() });
+            return Err(ParamClientError::BadAnswer {
+                node: self.node.clone(),
+                service: "get_parameters",
+                asked: names.len(),
+                got: values.len(),
+            });
         }
         Ok(values.into_iter().map(ParameterValue::from).collect())
     }
@@ -308,7 +312,12 @@ impl ParamClient {
         let req = DescribeParametersRequest { names: names.to_vec() };
         let values = self.call(rt, &self.describe, "describe_parameters", req, timeout)?.values;
         if values.len() != names.len() {
-            return Err(ParamClientError::BadAnswer { node: self.node.clone(), service: "describe_parameters", asked: names.len(), got: values.len() });
+            return Err(ParamClientError::BadAnswer {
+                node: self.node.clone(),
+                service: "describe_parameters",
+                asked: names.len(),
+                got: values.len(),
+            });
         }
         Ok(values.into_iter().map(from_raw).collect())
     }

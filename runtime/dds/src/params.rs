@@ -112,9 +112,7 @@ pub fn from_json(v: &Json) -> Option<ParameterValue> {
         Json::Array(a) if a.iter().all(Json::is_i64) && !a.is_empty() => {
             ParameterValue::IntegerArray(a.iter().filter_map(Json::as_i64).collect())
         }
-        Json::Array(a) if a.iter().all(Json::is_number) => {
-            ParameterValue::DoubleArray(a.iter().filter_map(Json::as_f64).collect())
-        }
+        Json::Array(a) if a.iter().all(Json::is_number) => ParameterValue::DoubleArray(a.iter().filter_map(Json::as_f64).collect()),
         Json::Array(a) if a.iter().all(Json::is_string) => {
             ParameterValue::StringArray(a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
         }
@@ -132,9 +130,9 @@ fn overlay(flat: &mut BTreeMap<String, Json>, name: &str, value: Json, node: &st
         (Json::Number(o), Json::Number(n)) if o.is_f64() && !n.is_f64() => {
             n.as_f64().and_then(Number::from_f64).map_or(value, Json::Number)
         }
-        (Json::Array(o), Json::Array(n)) if o.iter().any(Json::is_f64) || o.is_empty() => Json::Array(
-            n.iter().map(|x| x.as_f64().and_then(Number::from_f64).map_or(x.clone(), Json::Number)).collect(),
-        ),
+        (Json::Array(o), Json::Array(n)) if o.iter().any(Json::is_f64) || o.is_empty() => {
+            Json::Array(n.iter().map(|x| x.as_f64().and_then(Number::from_f64).map_or(x.clone(), Json::Number)).collect())
+        }
         _ => value,
     };
     if json_kind(old) != json_kind(&value) {
@@ -183,15 +181,11 @@ pub fn yaml_to_json(v: &serde_yaml_ng::Value) -> Result<Json, String> {
                     Json::from(u)
                 } else {
                     let f = n.as_f64().unwrap_or(f64::NAN);
-                    Number::from_f64(f)
-                        .map(Json::Number)
-                        .ok_or_else(|| format!("{}: {f} is not a finite number", at(path)))?
+                    Number::from_f64(f).map(Json::Number).ok_or_else(|| format!("{}: {f} is not a finite number", at(path)))?
                 }
             }
             Y::String(s) => Json::String(s.clone()),
-            Y::Sequence(a) => Json::Array(
-                a.iter().enumerate().map(|(i, x)| rec(x, &format!("{path}[{i}]"))).collect::<Result<_, _>>()?,
-            ),
+            Y::Sequence(a) => Json::Array(a.iter().enumerate().map(|(i, x)| rec(x, &format!("{path}[{i}]"))).collect::<Result<_, _>>()?),
             Y::Mapping(m) => {
                 let mut out = Map::new();
                 for (k, x) in m {
@@ -214,10 +208,10 @@ pub fn yaml_to_json(v: &serde_yaml_ng::Value) -> Result<Json, String> {
 
 /// The parameters of a node file entry that apply to `fqn`: `/**` first, then the exact name, rcl's order.
 pub fn params_file_entries(path: &Path, fqn: &str) -> Result<Vec<(String, Json)>, RuntimeError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
-    let doc: serde_yaml_ng::Value = serde_yaml_ng::from_str(&text)
-        .map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
+    let doc: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(&text).map_err(|e| RuntimeError::ParamsFile { path: path.display().to_string(), reason: e.to_string() })?;
     let json = yaml_to_json(&doc).map_err(|reason| RuntimeError::ParamsFile { path: path.display().to_string(), reason })?;
     let Json::Object(top) = json else {
         return Err(RuntimeError::ParamsFile { path: path.display().to_string(), reason: "top level must be a map of node names".into() });
@@ -342,8 +336,7 @@ impl<P: NodeParams> ParamShared<P> {
     pub fn build(node: &str, overrides: Vec<(String, Json)>) -> Result<Arc<Self>, RuntimeError> {
         let invalid = |reason: String| RuntimeError::InvalidParameters { node: node.to_string(), reason };
         let defaults = serde_json::to_value(P::default()).map_err(|e| invalid(e.to_string()))?;
-        let decls: BTreeMap<String, ParamDecl> =
-            declarations::<P>().map_err(invalid)?.into_iter().map(|d| (d.name.clone(), d)).collect();
+        let decls: BTreeMap<String, ParamDecl> = declarations::<P>().map_err(invalid)?.into_iter().map(|d| (d.name.clone(), d)).collect();
         let mut flat = flatten(&defaults);
         for (name, value) in overrides {
             overlay(&mut flat, &name, value, node)?;
@@ -445,7 +438,11 @@ mod tests {
     }
     impl NodeParams for P {
         fn validate(&self) -> Result<(), String> {
-            if self.gain.is_finite() && self.gain > 0.0 { Ok(()) } else { Err(format!("gain must be finite and > 0, got {}", self.gain)) }
+            if self.gain.is_finite() && self.gain > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("gain must be finite and > 0, got {}", self.gain))
+            }
         }
     }
 
@@ -504,7 +501,10 @@ mod tests {
         let Ok(s) = ParamShared::<P>::build("n", vec![]) else { panic!("build") };
         // The descriptor says (0, 10]: 10 is accepted, 10.5 and 0 are refused with the range named.
         assert!(s.apply("gain", &ParameterValue::Double(10.0)).is_ok());
-        assert_eq!(s.apply("gain", &ParameterValue::Double(10.5)).err().as_deref(), Some("gain = 10.5 V/N is outside its range (0, 10] V/N"));
+        assert_eq!(
+            s.apply("gain", &ParameterValue::Double(10.5)).err().as_deref(),
+            Some("gain = 10.5 V/N is outside its range (0, 10] V/N")
+        );
         assert!(s.apply("gain", &ParameterValue::Double(0.0)).is_err());
         assert_eq!(s.get().gain, 10.0);
         assert!(s.apply("segments.0.mass_kg", &ParameterValue::Double(0.4)).is_err());

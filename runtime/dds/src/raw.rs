@@ -418,9 +418,7 @@ impl RawSubscription {
         let t = dp
             .create_topic(dds_topic.to_string(), dds_type.to_string(), &policies, TopicKind::NoKey)
             .map_err(|e| RuntimeError::Dds(format!("topic {dds_topic}: {e:?}")))?;
-        let sub = dp
-            .create_subscriber(&policies)
-            .map_err(|e| RuntimeError::Dds(format!("subscriber {dds_topic}: {e:?}")))?;
+        let sub = dp.create_subscriber(&policies).map_err(|e| RuntimeError::Dds(format!("subscriber {dds_topic}: {e:?}")))?;
         let mut reader = sub
             .create_simple_datareader_no_key::<RawCdr, RawDeserializer>(&t, Some(policies))
             .map_err(|e| RuntimeError::Dds(format!("reader {dds_topic}: {e:?}")))?;
@@ -579,9 +577,7 @@ impl RawPublisher {
         let t = dp
             .create_topic(dds_topic.to_string(), dds_type.to_string(), &policies, TopicKind::NoKey)
             .map_err(|e| RuntimeError::Dds(format!("topic {dds_topic}: {e:?}")))?;
-        let p = dp
-            .create_publisher(&policies)
-            .map_err(|e| RuntimeError::Dds(format!("publisher {dds_topic}: {e:?}")))?;
+        let p = dp.create_publisher(&policies).map_err(|e| RuntimeError::Dds(format!("publisher {dds_topic}: {e:?}")))?;
         let err = |e| RuntimeError::Dds(format!("writer {dds_topic}: {e:?}"));
         let writer = if big_endian {
             RawWriter::Be(p.create_datawriter_no_key(&t, Some(policies)).map_err(err)?)

@@ -149,12 +149,8 @@ impl ImposedMotion {
                 pos("rms_m", self.rms_m)?;
                 pos("period_s", self.period_s)?;
                 pos("f_max_hz", self.f_max_hz)?;
-                if !(self.f_min_hz.is_finite() && self.f_min_hz >= 0.0 && self.f_min_hz <= self.f_max_hz)
-                {
-                    return Err(format!(
-                        "f_min_hz must be in [0, f_max_hz], got {}",
-                        self.f_min_hz
-                    ));
+                if !(self.f_min_hz.is_finite() && self.f_min_hz >= 0.0 && self.f_min_hz <= self.f_max_hz) {
+                    return Err(format!("f_min_hz must be in [0, f_max_hz], got {}", self.f_min_hz));
                 }
                 if self.lines().is_empty() {
                     return Err("multisine has no line in [f_min_hz, f_max_hz]".into());
@@ -168,9 +164,7 @@ impl ImposedMotion {
     pub fn sweep_frequencies_hz(&self) -> Vec<f64> {
         let n = self.sweep_points.max(2) as usize;
         let (lo, hi) = (self.sweep_start_hz, self.sweep_stop_hz);
-        (0..n)
-            .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
-            .collect()
+        (0..n).map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64)).collect()
     }
 
     /// The stepped-sine schedule (empty for other kinds).
@@ -184,12 +178,7 @@ impl ImposedMotion {
             let period = 1.0 / f;
             let settle = (self.settle_s / period).round() * period;
             let cycles = (self.measure_cycles as f64).max((self.min_measure_s / period).ceil());
-            let seg = Segment {
-                frequency_hz: f,
-                start_s: t,
-                measure_start_s: t + settle,
-                end_s: t + settle + cycles * period,
-            };
+            let seg = Segment { frequency_hz: f, start_s: t, measure_start_s: t + settle, end_s: t + settle + cycles * period };
             t = seg.end_s;
             out.push(seg);
         }
@@ -234,11 +223,7 @@ impl ImposedMotion {
             }
             ImposedKind::SteppedSine => {
                 let segs = self.segments();
-                let seg = segs
-                    .iter()
-                    .find(|s| t_s < s.end_s)
-                    .or(segs.last())
-                    .copied();
+                let seg = segs.iter().find(|s| t_s < s.end_s).or(segs.last()).copied();
                 let Some(seg) = seg else {
                     return (self.offset_m, 0.0);
                 };
@@ -267,10 +252,7 @@ mod tests {
 
     #[test]
     fn stepped_sine_is_continuous_and_whole_cycles() {
-        let m = ImposedMotion {
-            kind: ImposedKind::SteppedSine,
-            ..ImposedMotion::default()
-        };
+        let m = ImposedMotion { kind: ImposedKind::SteppedSine, ..ImposedMotion::default() };
         m.validate().unwrap();
         let segs = m.segments();
         assert_eq!(segs.len(), 14);
@@ -285,10 +267,7 @@ mod tests {
 
     #[test]
     fn multisine_rms_and_velocity() {
-        let m = ImposedMotion {
-            kind: ImposedKind::Multisine,
-            ..ImposedMotion::default()
-        };
+        let m = ImposedMotion { kind: ImposedKind::Multisine, ..ImposedMotion::default() };
         m.validate().unwrap();
         let n = 50_000;
         let dt = m.period_s / n as f64;

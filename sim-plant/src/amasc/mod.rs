@@ -67,15 +67,10 @@ pub mod imposed;
 pub mod model;
 pub mod pulley;
 
-pub use fit::{
-    FitError, FitReport, LoadCellExperiment, LoadCellSample, Poly14Fit, PulleyFit, ThreeTermFit,
-};
+pub use fit::{FitError, FitReport, LoadCellExperiment, LoadCellSample, Poly14Fit, PulleyFit, ThreeTermFit};
 pub use imposed::{ImposedKind, ImposedMotion, Segment};
 pub use model::{
-    AmascEffects, AmascError, AmascInput, AmascParams, AmascParamsError, AmascPlant, AmascState,
-    PlantMode, PretensionFriction, SpringNonlinearity, Stiction,
+    AmascEffects, AmascError, AmascInput, AmascParams, AmascParamsError, AmascPlant, AmascState, PlantMode, PretensionFriction,
+    SpringNonlinearity, Stiction,
 };
-pub use pulley::{
-    CableSpring, PulleyGeometry, SpringLaw, BENCH_FIBERGLASS_RATE_N_PER_M,
-    RUNNING_FIBERGLASS_RATE_N_PER_M,
-};
+pub use pulley::{CableSpring, PulleyGeometry, SpringLaw, BENCH_FIBERGLASS_RATE_N_PER_M, RUNNING_FIBERGLASS_RATE_N_PER_M};

@@ -66,10 +66,7 @@ pub struct PretensionFriction {
 
 impl Default for PretensionFriction {
     fn default() -> Self {
-        Self {
-            enabled: false,
-            force_per_pretension_n_per_m: 75.0,
-        }
+        Self { enabled: false, force_per_pretension_n_per_m: 75.0 }
     }
 }
 
@@ -93,12 +90,7 @@ pub struct Stiction {
 
 impl Default for Stiction {
     fn default() -> Self {
-        Self {
-            enabled: false,
-            static_n: 3.0,
-            coulomb_n: 2.0,
-            stribeck_velocity_m_per_s: 0.01,
-        }
+        Self { enabled: false, static_n: 3.0, coulomb_n: 2.0, stribeck_velocity_m_per_s: 0.01 }
     }
 }
 
@@ -116,10 +108,7 @@ pub struct SpringNonlinearity {
 impl Default for SpringNonlinearity {
     fn default() -> Self {
         // 10% stiffer than linear at y = 0.1 m with a1 = 3000: 3 c3 y² = 300.
-        Self {
-            enabled: false,
-            cubic_n_per_m3: 1.0e4,
-        }
+        Self { enabled: false, cubic_n_per_m3: 1.0e4 }
     }
 }
 
@@ -320,11 +309,7 @@ impl AmascParams {
     /// Bench values with the §4.3 running springs (`a1` ten times stiffer).
     pub fn running() -> Self {
         let mut p = Self::default();
-        if let SpringLaw::Pulley {
-            fiberglass_rate_n_per_m,
-            ..
-        } = &mut p.spring
-        {
+        if let SpringLaw::Pulley { fiberglass_rate_n_per_m, .. } = &mut p.spring {
             *fiberglass_rate_n_per_m = RUNNING_FIBERGLASS_RATE_N_PER_M;
         }
         p
@@ -343,10 +328,7 @@ impl AmascParams {
     /// The cable spring evaluator these params describe (cubic term included when enabled).
     pub fn cable_spring(&self) -> CableSpring {
         let nl = self.effects.spring_nonlinearity;
-        CableSpring {
-            law: self.spring,
-            cubic_n_per_m3: if nl.enabled { nl.cubic_n_per_m3 } else { 0.0 },
-        }
+        CableSpring { law: self.spring, cubic_n_per_m3: if nl.enabled { nl.cubic_n_per_m3 } else { 0.0 } }
     }
 
     /// Check every field; says which one is wrong and by how much.
@@ -356,14 +338,8 @@ impl AmascParams {
             ("motor_radius_m", self.motor_radius_m),
             ("leg_inertia_kg_m2", self.leg_inertia_kg_m2),
             ("leg_radius_m", self.leg_radius_m),
-            (
-                "pretension_rate_limit_m_per_s",
-                self.pretension_rate_limit_m_per_s,
-            ),
-            (
-                "effects.smoothing_velocity_m_per_s",
-                self.effects.smoothing_velocity_m_per_s,
-            ),
+            ("pretension_rate_limit_m_per_s", self.pretension_rate_limit_m_per_s),
+            ("effects.smoothing_velocity_m_per_s", self.effects.smoothing_velocity_m_per_s),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -374,15 +350,9 @@ impl AmascParams {
         let fr = self.effects.pretension_friction;
         let nl = self.effects.spring_nonlinearity;
         let non_negative = [
-            (
-                "motor_damping_n_m_s_per_rad",
-                self.motor_damping_n_m_s_per_rad,
-            ),
+            ("motor_damping_n_m_s_per_rad", self.motor_damping_n_m_s_per_rad),
             ("leg_damping_n_m_s_per_rad", self.leg_damping_n_m_s_per_rad),
-            (
-                "pretension_friction.force_per_pretension_n_per_m",
-                fr.force_per_pretension_n_per_m,
-            ),
+            ("pretension_friction.force_per_pretension_n_per_m", fr.force_per_pretension_n_per_m),
             ("stiction.static_n", st.static_n),
             ("stiction.coulomb_n", st.coulomb_n),
             ("spring_nonlinearity.cubic_n_per_m3", nl.cubic_n_per_m3),
@@ -393,38 +363,23 @@ impl AmascParams {
             }
         }
         if !(st.stribeck_velocity_m_per_s.is_finite() && st.stribeck_velocity_m_per_s > 0.0) {
-            return Err(AmascParamsError::NotPositive {
-                name: "stiction.stribeck_velocity_m_per_s",
-                value: st.stribeck_velocity_m_per_s,
-            });
+            return Err(AmascParamsError::NotPositive { name: "stiction.stribeck_velocity_m_per_s", value: st.stribeck_velocity_m_per_s });
         }
         if st.coulomb_n > st.static_n {
-            return Err(AmascParamsError::CoulombAboveStatic {
-                coulomb_n: st.coulomb_n,
-                static_n: st.static_n,
-            });
+            return Err(AmascParamsError::CoulombAboveStatic { coulomb_n: st.coulomb_n, static_n: st.static_n });
         }
         match self.spring {
-            SpringLaw::Pulley {
-                pulley,
-                fiberglass_rate_n_per_m,
-            } => {
+            SpringLaw::Pulley { pulley, fiberglass_rate_n_per_m } => {
                 if !pulley.is_valid() {
                     return Err(AmascParamsError::InvalidPulley(Box::new(pulley)));
                 }
                 if !(fiberglass_rate_n_per_m.is_finite() && fiberglass_rate_n_per_m > 0.0) {
-                    return Err(AmascParamsError::NotPositive {
-                        name: "spring.fiberglass_rate_n_per_m",
-                        value: fiberglass_rate_n_per_m,
-                    });
+                    return Err(AmascParamsError::NotPositive { name: "spring.fiberglass_rate_n_per_m", value: fiberglass_rate_n_per_m });
                 }
             }
             SpringLaw::Quadratic { k_n_per_m2 } => {
                 if !(k_n_per_m2.is_finite() && k_n_per_m2 > 0.0) {
-                    return Err(AmascParamsError::NotPositive {
-                        name: "spring.k_n_per_m2",
-                        value: k_n_per_m2,
-                    });
+                    return Err(AmascParamsError::NotPositive { name: "spring.k_n_per_m2", value: k_n_per_m2 });
                 }
             }
         }
@@ -445,11 +400,7 @@ impl AmascParams {
         }
         let limit_m = self.cable_spring().max_cable_extension_m();
         if 2.0 * max_m >= limit_m {
-            return Err(AmascParamsError::PretensionBeyondPulley {
-                max_m,
-                cable_m: 2.0 * max_m,
-                limit_m,
-            });
+            return Err(AmascParamsError::PretensionBeyondPulley { max_m, cable_m: 2.0 * max_m, limit_m });
         }
         Ok(())
     }
@@ -522,15 +473,8 @@ impl AmascPlant {
     /// Validates the params; starts at rest with `x3` at the range minimum.
     pub fn new(params: AmascParams) -> Result<Self, AmascError> {
         params.validate()?;
-        let state = AmascState {
-            pretension_m: params.pretension_range_m[0],
-            ..AmascState::default()
-        };
-        Ok(Self {
-            spring: params.cable_spring(),
-            params,
-            state,
-        })
+        let state = AmascState { pretension_m: params.pretension_range_m[0], ..AmascState::default() };
+        Ok(Self { spring: params.cable_spring(), params, state })
     }
 
     /// Parameters in use.
@@ -556,10 +500,7 @@ impl AmascPlant {
             ("leg_angle_rad", state.leg_angle_rad),
             ("leg_velocity_rad_per_s", state.leg_velocity_rad_per_s),
             ("pretension_m", state.pretension_m),
-            (
-                "pretension_velocity_m_per_s",
-                state.pretension_velocity_m_per_s,
-            ),
+            ("pretension_velocity_m_per_s", state.pretension_velocity_m_per_s),
         ];
         for (field, value) in fields {
             if !value.is_finite() {
@@ -575,11 +516,7 @@ impl AmascPlant {
     fn check_pretension(&self, x3_m: f64) -> Result<(), AmascError> {
         let [min_m, max_m] = self.params.pretension_range_m;
         if !(min_m..=max_m).contains(&x3_m) {
-            return Err(AmascError::PretensionOutOfRange {
-                requested_m: x3_m,
-                min_m,
-                max_m,
-            });
+            return Err(AmascError::PretensionOutOfRange { requested_m: x3_m, min_m, max_m });
         }
         Ok(())
     }
@@ -598,18 +535,12 @@ impl AmascPlant {
 
     /// `F_eff` at the current state for the active mode, N.
     pub fn spring_force_n(&self) -> f64 {
-        self.f_eff(
-            self.state.pretension_m,
-            self.state.deflection_m(&self.params),
-        )
+        self.f_eff(self.state.pretension_m, self.state.deflection_m(&self.params))
     }
 
     /// Force the pretension actuator must hold now, `F_z(x3+Δx) + F_z(x3−Δx)`, N.
     pub fn pretension_holding_force_n(&self) -> f64 {
-        self.spring.holding_force_n(
-            self.state.pretension_m,
-            self.state.deflection_m(&self.params),
-        )
+        self.spring.holding_force_n(self.state.pretension_m, self.state.deflection_m(&self.params))
     }
 
     /// Kinetic energy of motor and leg plus the potential of both springs, J.
@@ -618,15 +549,12 @@ impl AmascPlant {
     pub fn energy_j(&self) -> f64 {
         let p = &self.params;
         let s = &self.state;
-        let kin =
-            0.5 * p.motor_inertia_kg_m2 * s.motor_velocity_rad_per_s * s.motor_velocity_rad_per_s
-                + 0.5 * p.leg_inertia_kg_m2 * s.leg_velocity_rad_per_s * s.leg_velocity_rad_per_s;
+        let kin = 0.5 * p.motor_inertia_kg_m2 * s.motor_velocity_rad_per_s * s.motor_velocity_rad_per_s
+            + 0.5 * p.leg_inertia_kg_m2 * s.leg_velocity_rad_per_s * s.leg_velocity_rad_per_s;
         let dx = s.deflection_m(p);
         let pot = match p.mode {
             PlantMode::Linear { k_eff } => 0.5 * k_eff.k_eff_n_per_m(s.pretension_m) * dx * dx,
-            PlantMode::Full | PlantMode::Bench | PlantMode::LegImposed => {
-                self.spring.pair_energy_j(s.pretension_m, dx)
-            }
+            PlantMode::Full | PlantMode::Bench | PlantMode::LegImposed => self.spring.pair_energy_j(s.pretension_m, dx),
         };
         kin + pot
     }
@@ -635,9 +563,7 @@ impl AmascPlant {
     fn f_eff(&self, x3_m: f64, dx_m: f64) -> f64 {
         match self.params.mode {
             PlantMode::Linear { k_eff } => k_eff.k_eff_n_per_m(x3_m) * dx_m,
-            PlantMode::Full | PlantMode::Bench | PlantMode::LegImposed => {
-                self.spring.f_eff_n(x3_m, dx_m)
-            }
+            PlantMode::Full | PlantMode::Bench | PlantMode::LegImposed => self.spring.f_eff_n(x3_m, dx_m),
         }
     }
 
@@ -654,16 +580,12 @@ impl AmascPlant {
         }
         let a2 = match p.mode {
             PlantMode::LegImposed => 0.0,
-            _ => {
-                (d.external_torque_n_m - p.leg_damping_n_m_s_per_rad * w2 - p.leg_radius_m * f)
-                    / p.leg_inertia_kg_m2
-            }
+            _ => (d.external_torque_n_m - p.leg_damping_n_m_s_per_rad * w2 - p.leg_radius_m * f) / p.leg_inertia_kg_m2,
         };
         let a1 = match p.mode {
             PlantMode::Bench => 0.0,
             PlantMode::Full | PlantMode::Linear { .. } | PlantMode::LegImposed => {
-                (d.motor_torque_n_m - p.motor_damping_n_m_s_per_rad * w1 + p.motor_radius_m * f)
-                    / p.motor_inertia_kg_m2
+                (d.motor_torque_n_m - p.motor_damping_n_m_s_per_rad * w1 + p.motor_radius_m * f) / p.motor_inertia_kg_m2
             }
         };
         [w1, a1, w2, a2, d.pretension_velocity_m_per_s]
@@ -701,19 +623,14 @@ impl AmascPlant {
         };
         let (th1, w1) = match self.params.mode {
             PlantMode::Bench => (input.motor_angle_rad, input.motor_velocity_rad_per_s),
-            PlantMode::Full | PlantMode::Linear { .. } | PlantMode::LegImposed => {
-                (s.motor_angle_rad, s.motor_velocity_rad_per_s)
-            }
+            PlantMode::Full | PlantMode::Linear { .. } | PlantMode::LegImposed => (s.motor_angle_rad, s.motor_velocity_rad_per_s),
         };
         let (th2, w2) = match self.params.mode {
             PlantMode::LegImposed => (input.leg_angle_rad, input.leg_velocity_rad_per_s),
             _ => (s.leg_angle_rad, s.leg_velocity_rad_per_s),
         };
         let y0 = [th1, w1, th2, w2, s.pretension_m];
-        self.check_cables(
-            y0[4],
-            y0[2] * self.params.leg_radius_m - y0[0] * self.params.motor_radius_m,
-        )?;
+        self.check_cables(y0[4], y0[2] * self.params.leg_radius_m - y0[0] * self.params.motor_radius_m)?;
 
         let k1 = self.deriv(&y0, &drive);
         let k2 = self.deriv(&axpy(&y0, 0.5 * dt_s, &k1), &drive);
@@ -726,22 +643,13 @@ impl AmascPlant {
         // The pretension trajectory is exact; keep it free of rounding so it stays in range.
         y[4] = s.pretension_m + move_m;
 
-        let names = [
-            "motor_angle_rad",
-            "motor_velocity_rad_per_s",
-            "leg_angle_rad",
-            "leg_velocity_rad_per_s",
-            "pretension_m",
-        ];
+        let names = ["motor_angle_rad", "motor_velocity_rad_per_s", "leg_angle_rad", "leg_velocity_rad_per_s", "pretension_m"];
         for (field, value) in names.into_iter().zip(y) {
             if !value.is_finite() {
                 return Err(AmascError::NonFiniteState { field, value });
             }
         }
-        self.check_cables(
-            y[4],
-            y[2] * self.params.leg_radius_m - y[0] * self.params.motor_radius_m,
-        )?;
+        self.check_cables(y[4], y[2] * self.params.leg_radius_m - y[0] * self.params.motor_radius_m)?;
         self.state = AmascState {
             motor_angle_rad: y[0],
             motor_velocity_rad_per_s: y[1],
@@ -756,13 +664,7 @@ impl AmascPlant {
 
 #[inline]
 fn axpy(y: &Vec5, h: f64, k: &Vec5) -> Vec5 {
-    [
-        y[0] + h * k[0],
-        y[1] + h * k[1],
-        y[2] + h * k[2],
-        y[3] + h * k[3],
-        y[4] + h * k[4],
-    ]
+    [y[0] + h * k[0], y[1] + h * k[1], y[2] + h * k[2], y[3] + h * k[3], y[4] + h * k[4]]
 }
 
 #[cfg(test)]
@@ -773,91 +675,41 @@ mod tests {
     #[test]
     fn table3_masses() {
         let p = AmascParams::default();
-        assert!(
-            (p.motor_mass_kg() - 59.6).abs() < 0.05,
-            "M1 = {}",
-            p.motor_mass_kg()
-        );
-        assert!(
-            (p.leg_mass_kg() - 8.5).abs() < 1e-9,
-            "M2 = {}",
-            p.leg_mass_kg()
-        );
+        assert!((p.motor_mass_kg() - 59.6).abs() < 0.05, "M1 = {}", p.motor_mass_kg());
+        assert!((p.leg_mass_kg() - 8.5).abs() < 1e-9, "M2 = {}", p.leg_mass_kg());
         p.validate().unwrap();
         AmascParams::running().validate().unwrap();
     }
 
     #[test]
     fn validate_reports_numbers() {
-        let p = AmascParams {
-            pretension_range_m: [0.0, 0.2],
-            ..AmascParams::default()
-        };
+        let p = AmascParams { pretension_range_m: [0.0, 0.2], ..AmascParams::default() };
         match p.validate() {
-            Err(AmascParamsError::PretensionBeyondPulley {
-                cable_m, limit_m, ..
-            }) => {
+            Err(AmascParamsError::PretensionBeyondPulley { cable_m, limit_m, .. }) => {
                 assert!((cable_m - 0.4).abs() < 1e-12 && limit_m < 0.36);
             }
             other => panic!("{other:?}"),
         }
-        let p = AmascParams {
-            leg_inertia_kg_m2: -1.0,
-            ..AmascParams::default()
-        };
-        assert_eq!(
-            p.validate(),
-            Err(AmascParamsError::NotPositive {
-                name: "leg_inertia_kg_m2",
-                value: -1.0
-            })
-        );
+        let p = AmascParams { leg_inertia_kg_m2: -1.0, ..AmascParams::default() };
+        assert_eq!(p.validate(), Err(AmascParamsError::NotPositive { name: "leg_inertia_kg_m2", value: -1.0 }));
     }
 
     #[test]
     fn nan_input_and_bad_pretension_leave_state_untouched() {
         let mut plant = AmascPlant::new(AmascParams::default()).unwrap();
         let before = *plant.state();
-        let bad = AmascInput {
-            motor_torque_n_m: f64::NAN,
-            ..AmascInput::default()
-        };
-        assert!(matches!(
-            plant.step(&bad, 1e-3),
-            Err(AmascError::NonFiniteInput {
-                field: "motor_torque_n_m",
-                ..
-            })
-        ));
-        let far = AmascInput {
-            pretension_command_m: 0.5,
-            ..AmascInput::default()
-        };
-        assert_eq!(
-            plant.step(&far, 1e-3),
-            Err(AmascError::PretensionOutOfRange {
-                requested_m: 0.5,
-                min_m: 0.0,
-                max_m: 0.12
-            })
-        );
-        assert!(matches!(
-            plant.step(&AmascInput::default(), 0.0),
-            Err(AmascError::BadTimeStep { .. })
-        ));
+        let bad = AmascInput { motor_torque_n_m: f64::NAN, ..AmascInput::default() };
+        assert!(matches!(plant.step(&bad, 1e-3), Err(AmascError::NonFiniteInput { field: "motor_torque_n_m", .. })));
+        let far = AmascInput { pretension_command_m: 0.5, ..AmascInput::default() };
+        assert_eq!(plant.step(&far, 1e-3), Err(AmascError::PretensionOutOfRange { requested_m: 0.5, min_m: 0.0, max_m: 0.12 }));
+        assert!(matches!(plant.step(&AmascInput::default(), 0.0), Err(AmascError::BadTimeStep { .. })));
         assert_eq!(*plant.state(), before);
     }
 
     #[test]
     fn params_roundtrip_json_and_reject_unknown() {
         let p = AmascParams {
-            mode: PlantMode::Linear {
-                k_eff: ThreeTermFit {
-                    a0_n_per_m: 1.0,
-                    a1_n_per_m2: 2.0,
-                    a2_n_per_m3: 3.0,
-                },
-            },
+            mode: PlantMode::Linear { k_eff: ThreeTermFit { a0_n_per_m: 1.0, a1_n_per_m2: 2.0, a2_n_per_m3: 3.0 } },
             ..AmascParams::default()
         };
         let text = serde_json::to_string(&p).unwrap();
@@ -868,33 +720,17 @@ mod tests {
         let ok = r#"{"effects": {"pretension_friction": {"enabled": true, "force_per_pretension_n_per_m": 80.0}}}"#;
         let q: AmascParams = serde_json::from_str(ok).unwrap();
         assert!(q.effects.pretension_friction.enabled);
-        assert_eq!(
-            q.effects.pretension_friction.force_per_pretension_n_per_m,
-            80.0
-        );
+        assert_eq!(q.effects.pretension_friction.force_per_pretension_n_per_m, 80.0);
     }
 
     #[test]
     fn friction_dissipates_energy() {
-        let mut params = AmascParams {
-            motor_damping_n_m_s_per_rad: 0.0,
-            leg_damping_n_m_s_per_rad: 0.0,
-            ..AmascParams::default()
-        };
+        let mut params = AmascParams { motor_damping_n_m_s_per_rad: 0.0, leg_damping_n_m_s_per_rad: 0.0, ..AmascParams::default() };
         params.effects.stiction.enabled = true;
         let mut plant = AmascPlant::new(params).unwrap();
-        plant
-            .set_state(AmascState {
-                leg_angle_rad: 0.2,
-                pretension_m: 0.06,
-                ..AmascState::default()
-            })
-            .unwrap();
+        plant.set_state(AmascState { leg_angle_rad: 0.2, pretension_m: 0.06, ..AmascState::default() }).unwrap();
         let e0 = plant.energy_j();
-        let input = AmascInput {
-            pretension_command_m: 0.06,
-            ..AmascInput::default()
-        };
+        let input = AmascInput { pretension_command_m: 0.06, ..AmascInput::default() };
         for _ in 0..2000 {
             plant.step(&input, 1e-3).unwrap();
         }

@@ -60,13 +60,8 @@ impl Default for PulleyGeometry {
 
 impl PulleyGeometry {
     /// Table 2 of seed 001, verbatim.
-    pub const TABLE_2: Self = Self {
-        center_distance_c_m: 0.1,
-        round_radius_r_m: 0.05,
-        steepness_k: 0.244_648_9,
-        scale_a_m: 0.017_696,
-        phi0_rad: -10.2078,
-    };
+    pub const TABLE_2: Self =
+        Self { center_distance_c_m: 0.1, round_radius_r_m: 0.05, steepness_k: 0.244_648_9, scale_a_m: 0.017_696, phi0_rad: -10.2078 };
 
     /// `A e^{kz/r}` = spiral radius `R1` at the contact point, m.
     #[inline]
@@ -82,8 +77,7 @@ impl PulleyGeometry {
     /// `G(z)`, eq. (4): fiberglass deflection for cable extension `z`, m. NaN beyond the domain.
     #[inline]
     pub fn g_m(&self, z_m: f64) -> f64 {
-        self.round_radius_r_m
-            * (self.phi0_rad - (self.center_distance_c_m - self.r1(z_m)).ln() / self.steepness_k)
+        self.round_radius_r_m * (self.phi0_rad - (self.center_distance_c_m - self.r1(z_m)).ln() / self.steepness_k)
     }
 
     /// `G'(z)`, eq. (3): velocity ratio dy/dz (dimensionless).
@@ -146,10 +140,7 @@ pub enum SpringLaw {
 
 impl Default for SpringLaw {
     fn default() -> Self {
-        Self::Pulley {
-            pulley: PulleyGeometry::TABLE_2,
-            fiberglass_rate_n_per_m: BENCH_FIBERGLASS_RATE_N_PER_M,
-        }
+        Self::Pulley { pulley: PulleyGeometry::TABLE_2, fiberglass_rate_n_per_m: BENCH_FIBERGLASS_RATE_N_PER_M }
     }
 }
 
@@ -166,10 +157,7 @@ pub struct CableSpring {
 impl CableSpring {
     /// Linear fiberglass plate through the pulleys (`c3 = 0`).
     pub fn new(law: SpringLaw) -> Self {
-        Self {
-            law,
-            cubic_n_per_m3: 0.0,
-        }
+        Self { law, cubic_n_per_m3: 0.0 }
     }
 
     /// Largest cable extension `z` where the law is defined, m (∞ for the quadratic law).
@@ -187,10 +175,7 @@ impl CableSpring {
             return (0.0, 0.0, 0.0);
         }
         match self.law {
-            SpringLaw::Pulley {
-                pulley,
-                fiberglass_rate_n_per_m: a1,
-            } => {
+            SpringLaw::Pulley { pulley, fiberglass_rate_n_per_m: a1 } => {
                 let (g, g1, g2) = pulley.g_all(z_m);
                 // φ0 is printed to 6 digits, so G crosses 0 a few µm after z = 0: slack until then.
                 if g <= 0.0 {
@@ -202,9 +187,7 @@ impl CableSpring {
                 let u = 0.5 * a1 * g * g + 0.25 * c3 * g * g * g * g;
                 (fy * g1, dfy * g1 * g1 + fy * g2, u)
             }
-            SpringLaw::Quadratic { k_n_per_m2: k } => {
-                (k * z_m * z_m, 2.0 * k * z_m, k * z_m * z_m * z_m / 3.0)
-            }
+            SpringLaw::Quadratic { k_n_per_m2: k } => (k * z_m * z_m, 2.0 * k * z_m, k * z_m * z_m * z_m / 3.0),
         }
     }
 
@@ -267,10 +250,7 @@ mod tests {
         let g0 = p.g_m(0.0);
         assert!(g0.abs() < 5e-6, "G(0) = {g0} m");
         let phi0_exact = (p.center_distance_c_m - p.scale_a_m).ln() / p.steepness_k;
-        assert!(
-            (phi0_exact - p.phi0_rad).abs() < 1e-4,
-            "ln(C-A)/k = {phi0_exact}"
-        );
+        assert!((phi0_exact - p.phi0_rad).abs() < 1e-4, "ln(C-A)/k = {phi0_exact}");
         assert!((p.dg(0.0) - 0.017_696 / 0.082_304).abs() < 1e-12);
         let zmax = p.max_cable_extension_m();
         assert!((zmax - 0.3539).abs() < 1e-3, "z_max = {zmax}");
@@ -283,40 +263,21 @@ mod tests {
             let h = 1e-6;
             let fd1 = (p.g_m(z + h) - p.g_m(z - h)) / (2.0 * h);
             let fd2 = (p.dg(z + h) - p.dg(z - h)) / (2.0 * h);
-            assert!(
-                (fd1 - p.dg(z)).abs() < 1e-7 * (1.0 + fd1.abs()),
-                "G' at {z}: {fd1} vs {}",
-                p.dg(z)
-            );
-            assert!(
-                (fd2 - p.d2g_per_m(z)).abs() < 1e-6 * (1.0 + fd2.abs()),
-                "G'' at {z}"
-            );
+            assert!((fd1 - p.dg(z)).abs() < 1e-7 * (1.0 + fd1.abs()), "G' at {z}: {fd1} vs {}", p.dg(z));
+            assert!((fd2 - p.d2g_per_m(z)).abs() < 1e-6 * (1.0 + fd2.abs()), "G'' at {z}");
         }
     }
 
     #[test]
     fn force_stiffness_energy_are_consistent() {
-        for spring in [
-            bench(),
-            CableSpring {
-                cubic_n_per_m3: 2.0e5,
-                ..bench()
-            },
-        ] {
+        for spring in [bench(), CableSpring { cubic_n_per_m3: 2.0e5, ..bench() }] {
             for &z in &[0.005, 0.03, 0.08, 0.15, 0.25] {
                 let h = 1e-6;
                 let (f, k, _) = spring.eval(z);
                 let fd_k = (spring.force_n(z + h) - spring.force_n(z - h)) / (2.0 * h);
                 let fd_f = (spring.energy_j(z + h) - spring.energy_j(z - h)) / (2.0 * h);
-                assert!(
-                    (fd_k - k).abs() < 1e-6 * (1.0 + k.abs()),
-                    "dF/dz at {z}: {fd_k} vs {k}"
-                );
-                assert!(
-                    (fd_f - f).abs() < 1e-6 * (1.0 + f.abs()),
-                    "dU/dz at {z}: {fd_f} vs {f}"
-                );
+                assert!((fd_k - k).abs() < 1e-6 * (1.0 + k.abs()), "dF/dz at {z}: {fd_k} vs {k}");
+                assert!((fd_f - f).abs() < 1e-6 * (1.0 + f.abs()), "dU/dz at {z}: {fd_f} vs {f}");
             }
         }
     }

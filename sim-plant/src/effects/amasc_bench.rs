@@ -88,10 +88,7 @@ impl AmascBench {
         positive("motor_radius_m", p.motor_radius_m)?;
         positive("leg_radius_m", p.leg_radius_m)?;
         positive("fiberglass_rate_n_per_m", p.fiberglass_rate_n_per_m)?;
-        positive(
-            "friction_smoothing_velocity_m_per_s",
-            p.friction_smoothing_velocity_m_per_s,
-        )?;
+        positive("friction_smoothing_velocity_m_per_s", p.friction_smoothing_velocity_m_per_s)?;
         positive("max_substep_s", p.max_substep_s)?;
         no_duplicates("amasc", effects)?;
         let mut ap = AmascParams {
@@ -103,21 +100,12 @@ impl AmascBench {
             pretension_rate_limit_m_per_s: 1e3,
             ..AmascParams::default()
         };
-        if let SpringLaw::Pulley {
-            fiberglass_rate_n_per_m,
-            ..
-        } = &mut ap.spring
-        {
+        if let SpringLaw::Pulley { fiberglass_rate_n_per_m, .. } = &mut ap.spring {
             *fiberglass_rate_n_per_m = p.fiberglass_rate_n_per_m;
         }
         ap.effects.smoothing_velocity_m_per_s = p.friction_smoothing_velocity_m_per_s;
-        let mut b = AmascBench {
-            plant_params: ap,
-            delay_s: 0.0,
-            backlash_half_width_m: 0.0,
-            offset_rad: 0.0,
-            max_substep_s: p.max_substep_s,
-        };
+        let mut b =
+            AmascBench { plant_params: ap, delay_s: 0.0, backlash_half_width_m: 0.0, offset_rad: 0.0, max_substep_s: p.max_substep_s };
         let mut friction_seen = false;
         for e in effects {
             let fx = &mut b.plant_params.effects;
@@ -133,15 +121,10 @@ impl AmascBench {
                     friction_seen = true;
                     fx.stiction.enabled = true;
                     if let Some(v) = e.get_opt("smoothing_velocity_m_per_s")? {
-                        fx.smoothing_velocity_m_per_s =
-                            e.at_least("smoothing_velocity_m_per_s", v, 1e-5)?;
+                        fx.smoothing_velocity_m_per_s = e.at_least("smoothing_velocity_m_per_s", v, 1e-5)?;
                     }
                     if e.effect == "coulomb_friction" {
-                        e.check(
-                            "amasc",
-                            &["force_n", "smoothing_velocity_m_per_s"],
-                            &["deflection"],
-                        )?;
+                        e.check("amasc", &["force_n", "smoothing_velocity_m_per_s"], &["deflection"])?;
                         let f = e.at_least("force_n", e.get("force_n")?, 0.0)?;
                         fx.stiction.static_n = f;
                         fx.stiction.coulomb_n = f;
@@ -149,43 +132,29 @@ impl AmascBench {
                     } else {
                         e.check(
                             "amasc",
-                            &[
-                                "static_n",
-                                "coulomb_n",
-                                "stribeck_velocity_m_per_s",
-                                "smoothing_velocity_m_per_s",
-                            ],
+                            &["static_n", "coulomb_n", "stribeck_velocity_m_per_s", "smoothing_velocity_m_per_s"],
                             &["deflection"],
                         )?;
                         let fc = e.at_least("coulomb_n", e.get("coulomb_n")?, 0.0)?;
                         fx.stiction.coulomb_n = fc;
                         fx.stiction.static_n = e.at_least("static_n", e.get("static_n")?, fc)?;
                         let vs = e.get("stribeck_velocity_m_per_s")?;
-                        fx.stiction.stribeck_velocity_m_per_s =
-                            e.at_least("stribeck_velocity_m_per_s", vs, 1e-9)?;
+                        fx.stiction.stribeck_velocity_m_per_s = e.at_least("stribeck_velocity_m_per_s", vs, 1e-9)?;
                     }
                 }
                 "pretension_friction" => {
-                    e.check(
-                        "amasc",
-                        &["force_per_pretension_n_per_m", "smoothing_velocity_m_per_s"],
-                        &["deflection"],
-                    )?;
+                    e.check("amasc", &["force_per_pretension_n_per_m", "smoothing_velocity_m_per_s"], &["deflection"])?;
                     fx.pretension_friction.enabled = true;
                     if let Some(v) = e.get_opt("smoothing_velocity_m_per_s")? {
-                        fx.smoothing_velocity_m_per_s =
-                            e.at_least("smoothing_velocity_m_per_s", v, 1e-5)?;
+                        fx.smoothing_velocity_m_per_s = e.at_least("smoothing_velocity_m_per_s", v, 1e-5)?;
                     }
                     let c = e.get("force_per_pretension_n_per_m")?;
-                    fx.pretension_friction.force_per_pretension_n_per_m =
-                        e.at_least("force_per_pretension_n_per_m", c, 0.0)?;
+                    fx.pretension_friction.force_per_pretension_n_per_m = e.at_least("force_per_pretension_n_per_m", c, 0.0)?;
                 }
                 "viscous_damping" => {
                     e.check("amasc", &["damping_n_m_s_per_rad"], &["theta2"])?;
-                    let d = b.plant_params.leg_damping_n_m_s_per_rad
-                        + e.get("damping_n_m_s_per_rad")?;
-                    b.plant_params.leg_damping_n_m_s_per_rad =
-                        e.at_least("damping_n_m_s_per_rad (total)", d, 0.0)?;
+                    let d = b.plant_params.leg_damping_n_m_s_per_rad + e.get("damping_n_m_s_per_rad")?;
+                    b.plant_params.leg_damping_n_m_s_per_rad = e.at_least("damping_n_m_s_per_rad (total)", d, 0.0)?;
                 }
                 "spring_nonlinearity" => {
                     e.check("amasc", &["cubic_n_per_m3"], &["fiberglass_spring"])?;
@@ -194,8 +163,7 @@ impl AmascBench {
                 }
                 "backlash" => {
                     e.check("amasc", &["width_m"], &["deflection"])?;
-                    b.backlash_half_width_m =
-                        0.5 * e.at_least("width_m", e.get("width_m")?, 0.0)?;
+                    b.backlash_half_width_m = 0.5 * e.at_least("width_m", e.get("width_m")?, 0.0)?;
                 }
                 "time_delay" => {
                     e.check("amasc", &["delay_s"], &["theta1"])?;
@@ -205,20 +173,10 @@ impl AmascBench {
                     e.check("amasc", &["offset"], OUTPUTS)?;
                     b.offset_rad = e.get("offset")?;
                 }
-                other => {
-                    return Err(EffectError::NotApplicable {
-                        effect: other.to_string(),
-                        bench: "amasc",
-                    })
-                }
+                other => return Err(EffectError::NotApplicable { effect: other.to_string(), bench: "amasc" }),
             }
         }
-        b.plant_params
-            .validate()
-            .map_err(|err| EffectError::Plant {
-                t_s: 0.0,
-                reason: err.to_string(),
-            })?;
+        b.plant_params.validate().map_err(|err| EffectError::Plant { t_s: 0.0, reason: err.to_string() })?;
         Ok(b)
     }
 
@@ -237,8 +195,7 @@ impl AmascBench {
         if fs <= 0.0 {
             return f64::INFINITY;
         }
-        let lambda = p.leg_radius_m * p.leg_radius_m * fs
-            / (fx.smoothing_velocity_m_per_s * p.leg_inertia_kg_m2);
+        let lambda = p.leg_radius_m * p.leg_radius_m * fs / (fx.smoothing_velocity_m_per_s * p.leg_inertia_kg_m2);
         2.0 / lambda
     }
 
@@ -254,10 +211,7 @@ impl AmascBench {
     ) -> Result<Vec<[f64; 1]>, EffectError> {
         let p = &self.plant_params;
         let [lo, hi] = p.pretension_range_m;
-        let mut plant = AmascPlant::new(*p).map_err(|e| EffectError::Plant {
-            t_s: 0.0,
-            reason: e.to_string(),
-        })?;
+        let mut plant = AmascPlant::new(*p).map_err(|e| EffectError::Plant { t_s: 0.0, reason: e.to_string() })?;
         let mut out = Vec::with_capacity(t.len());
         if t.is_empty() {
             return Ok(out);
@@ -273,10 +227,7 @@ impl AmascBench {
                 pretension_m: x3.at(t0).clamp(lo, hi),
                 pretension_velocity_m_per_s: 0.0,
             })
-            .map_err(|e| EffectError::Plant {
-                t_s: t0,
-                reason: e.to_string(),
-            })?;
+            .map_err(|e| EffectError::Plant { t_s: t0, reason: e.to_string() })?;
         out.push([plant.state().leg_angle_rad + self.offset_rad]);
         let hmax = self.max_substep_s.min(self.friction_step_s());
         let (r1, r2) = (p.motor_radius_m, p.leg_radius_m);
@@ -305,10 +256,7 @@ impl AmascBench {
                     external_torque_n_m: ext,
                     ..AmascInput::default()
                 };
-                plant.step(&input, h).map_err(|e| EffectError::Plant {
-                    t_s: ta,
-                    reason: e.to_string(),
-                })?;
+                plant.step(&input, h).map_err(|e| EffectError::Plant { t_s: ta, reason: e.to_string() })?;
             }
             out.push([plant.state().leg_angle_rad + self.offset_rad]);
         }

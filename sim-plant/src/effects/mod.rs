@@ -34,10 +34,7 @@ pub use signal::{Hold, InputSignal};
 /// `smoothing_velocity_m_per_s` (friction laws) is an optional shape parameter beyond the issue's
 /// table: the velocity of the tanh that rounds the friction curve at zero speed.
 pub const VOCABULARY: &[(&str, &[&str])] = &[
-    (
-        "coulomb_friction",
-        &["force_n", "torque_nm", "smoothing_velocity_m_per_s"],
-    ),
+    ("coulomb_friction", &["force_n", "torque_nm", "smoothing_velocity_m_per_s"]),
     (
         "stiction",
         &[
@@ -50,19 +47,13 @@ pub const VOCABULARY: &[(&str, &[&str])] = &[
             "smoothing_velocity_m_per_s",
         ],
     ),
-    (
-        "viscous_damping",
-        &["damping_n_s_per_m", "damping_n_m_s_per_rad"],
-    ),
+    ("viscous_damping", &["damping_n_s_per_m", "damping_n_m_s_per_rad"]),
     ("backlash", &["width_m", "width_rad"]),
     ("saturation", &["force_limit_n", "torque_limit_nm"]),
     ("time_delay", &["delay_s"]),
     ("series_compliance", &["stiffness_n_per_m", "mass_kg"]),
     ("spring_nonlinearity", &["cubic_n_per_m3"]),
-    (
-        "pretension_friction",
-        &["force_per_pretension_n_per_m", "smoothing_velocity_m_per_s"],
-    ),
+    ("pretension_friction", &["force_per_pretension_n_per_m", "smoothing_velocity_m_per_s"]),
     ("sensor_offset", &["offset"]),
 ];
 
@@ -95,20 +86,9 @@ impl EffectSpec {
 
     /// A required parameter.
     pub fn get(&self, name: &'static str) -> Result<f64, EffectError> {
-        let v = *self
-            .params
-            .get(name)
-            .ok_or_else(|| EffectError::MissingParam {
-                effect: self.effect.clone(),
-                param: name,
-            })?;
+        let v = *self.params.get(name).ok_or_else(|| EffectError::MissingParam { effect: self.effect.clone(), param: name })?;
         if !v.is_finite() {
-            return Err(EffectError::BadParam {
-                effect: self.effect.clone(),
-                param: name.to_string(),
-                value: v,
-                reason: "not finite",
-            });
+            return Err(EffectError::BadParam { effect: self.effect.clone(), param: name.to_string(), value: v, reason: "not finite" });
         }
         Ok(v)
     }
@@ -123,19 +103,10 @@ impl EffectSpec {
     }
 
     /// Check the params are exactly among `allowed` and `acts_on` among `targets`.
-    pub fn check(
-        &self,
-        bench: &'static str,
-        allowed: &[&str],
-        targets: &[&str],
-    ) -> Result<(), EffectError> {
+    pub fn check(&self, bench: &'static str, allowed: &[&str], targets: &[&str]) -> Result<(), EffectError> {
         for k in self.params.keys() {
             if !allowed.contains(&k.as_str()) {
-                return Err(EffectError::UnknownParam {
-                    effect: self.effect.clone(),
-                    param: k.clone(),
-                    allowed: allowed.join(", "),
-                });
+                return Err(EffectError::UnknownParam { effect: self.effect.clone(), param: k.clone(), allowed: allowed.join(", ") });
             }
         }
         if !targets.contains(&self.acts_on.as_str()) {
@@ -166,11 +137,7 @@ impl EffectSpec {
                 effect: self.effect.clone(),
                 param: name.to_string(),
                 value,
-                reason: if min == 0.0 {
-                    "must be >= 0"
-                } else {
-                    "below its minimum"
-                },
+                reason: if min == 0.0 { "must be >= 0" } else { "below its minimum" },
             });
         }
         Ok(value)
@@ -185,33 +152,15 @@ pub enum EffectError {
     #[error("effect `{effect}` does not apply to the {bench} bench")]
     NotApplicable { effect: String, bench: &'static str },
     #[error("effect `{effect}`: unknown parameter `{param}` (allowed: {allowed})")]
-    UnknownParam {
-        effect: String,
-        param: String,
-        allowed: String,
-    },
+    UnknownParam { effect: String, param: String, allowed: String },
     #[error("effect `{effect}`: missing parameter `{param}`")]
     MissingParam { effect: String, param: &'static str },
     #[error("effect `{effect}`: parameter `{param}` = {value} {reason}")]
-    BadParam {
-        effect: String,
-        param: String,
-        value: f64,
-        reason: &'static str,
-    },
+    BadParam { effect: String, param: String, value: f64, reason: &'static str },
     #[error("{bench} bench: effect `{effect}` cannot act on `{acts_on}` (allowed: {allowed})")]
-    BadActsOn {
-        bench: &'static str,
-        effect: String,
-        acts_on: String,
-        allowed: String,
-    },
+    BadActsOn { bench: &'static str, effect: String, acts_on: String, allowed: String },
     #[error("{bench} bench: `{effect}` given twice on `{acts_on}`")]
-    Duplicate {
-        bench: &'static str,
-        effect: String,
-        acts_on: String,
-    },
+    Duplicate { bench: &'static str, effect: String, acts_on: String },
     #[error("bench parameter `{name}` = {value} must be finite and > 0")]
     BadBenchParam { name: &'static str, value: f64 },
     #[error("input `{name}`: {reason}")]
@@ -222,11 +171,7 @@ pub enum EffectError {
 
 /// Vocabulary list as one string (for errors).
 pub fn vocabulary_names() -> String {
-    VOCABULARY
-        .iter()
-        .map(|(n, _)| *n)
-        .collect::<Vec<_>>()
-        .join(", ")
+    VOCABULARY.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
 }
 
 /// Whether `name` is a vocabulary effect.
@@ -246,26 +191,13 @@ pub fn smooth_deadzone(x: f64, b: f64, eps: f64) -> f64 {
 }
 
 /// Reject duplicate (effect, acts_on) pairs.
-pub(crate) fn no_duplicates(
-    bench: &'static str,
-    effects: &[EffectSpec],
-) -> Result<(), EffectError> {
+pub(crate) fn no_duplicates(bench: &'static str, effects: &[EffectSpec]) -> Result<(), EffectError> {
     for (i, a) in effects.iter().enumerate() {
-        if effects[..i]
-            .iter()
-            .any(|b| b.effect == a.effect && b.acts_on == a.acts_on)
-        {
-            return Err(EffectError::Duplicate {
-                bench,
-                effect: a.effect.clone(),
-                acts_on: a.acts_on.clone(),
-            });
+        if effects[..i].iter().any(|b| b.effect == a.effect && b.acts_on == a.acts_on) {
+            return Err(EffectError::Duplicate { bench, effect: a.effect.clone(), acts_on: a.acts_on.clone() });
         }
         if !is_vocabulary(&a.effect) {
-            return Err(EffectError::UnknownEffect {
-                name: a.effect.clone(),
-                vocabulary: vocabulary_names(),
-            });
+            return Err(EffectError::UnknownEffect { name: a.effect.clone(), vocabulary: vocabulary_names() });
         }
     }
     Ok(())

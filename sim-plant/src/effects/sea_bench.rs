@@ -87,16 +87,10 @@ impl SeaBench {
         positive("cable_stiffness_n_per_m", p.cable_stiffness_n_per_m)?;
         positive("spring_stiffness_n_per_m", p.spring_stiffness_n_per_m)?;
         positive("motor_gain_n_per_v", p.motor_gain_n_per_v)?;
-        positive(
-            "friction_smoothing_velocity_m_per_s",
-            p.friction_smoothing_velocity_m_per_s,
-        )?;
+        positive("friction_smoothing_velocity_m_per_s", p.friction_smoothing_velocity_m_per_s)?;
         positive("max_substep_s", p.max_substep_s)?;
         if !(p.damping_n_s_per_m.is_finite() && p.damping_n_s_per_m >= 0.0) {
-            return Err(EffectError::BadBenchParam {
-                name: "damping_n_s_per_m",
-                value: p.damping_n_s_per_m,
-            });
+            return Err(EffectError::BadBenchParam { name: "damping_n_s_per_m", value: p.damping_n_s_per_m });
         }
         let mut sp = SeaParams {
             mass_kg: p.mass_kg,
@@ -116,21 +110,11 @@ impl SeaBench {
     /// its spring set, force limit, load and §4.2 friction): the same mapping as [`Self::new`], so
     /// a launch config can turn effects on without a model file. A friction effect replaces the
     /// plant's own Coulomb/Stribeck values; `max_substep_s` bounds the integration sub-step, s.
-    pub fn on_plant(
-        sp: SeaParams,
-        max_substep_s: f64,
-        effects: &[EffectSpec],
-    ) -> Result<Self, EffectError> {
+    pub fn on_plant(sp: SeaParams, max_substep_s: f64, effects: &[EffectSpec]) -> Result<Self, EffectError> {
         positive("max_substep_s", max_substep_s)?;
         no_duplicates("sea", effects)?;
-        let mut b = SeaBench {
-            plant_params: sp,
-            delay_s: 0.0,
-            backlash_half_width_m: 0.0,
-            cubic_n_per_m3: 0.0,
-            offsets: [0.0; 2],
-            max_substep_s,
-        };
+        let mut b =
+            SeaBench { plant_params: sp, delay_s: 0.0, backlash_half_width_m: 0.0, cubic_n_per_m3: 0.0, offsets: [0.0; 2], max_substep_s };
         let mut friction_seen = false;
         for e in effects {
             match e.effect.as_str() {
@@ -145,23 +129,13 @@ impl SeaBench {
                     friction_seen = true;
                     let fx = &mut b.plant_params.effects;
                     if let Some(v) = e.get_opt("smoothing_velocity_m_per_s")? {
-                        fx.coulomb_velocity_scale_m_per_s =
-                            e.at_least("smoothing_velocity_m_per_s", v, 1e-5)?;
+                        fx.coulomb_velocity_scale_m_per_s = e.at_least("smoothing_velocity_m_per_s", v, 1e-5)?;
                     }
                     if e.effect == "coulomb_friction" {
                         e.check("sea", &["force_n", "smoothing_velocity_m_per_s"], &["x1"])?;
                         fx.coulomb_friction_n = e.at_least("force_n", e.get("force_n")?, 0.0)?;
                     } else {
-                        e.check(
-                            "sea",
-                            &[
-                                "static_n",
-                                "coulomb_n",
-                                "stribeck_velocity_m_per_s",
-                                "smoothing_velocity_m_per_s",
-                            ],
-                            &["x1"],
-                        )?;
+                        e.check("sea", &["static_n", "coulomb_n", "stribeck_velocity_m_per_s", "smoothing_velocity_m_per_s"], &["x1"])?;
                         let fc = e.at_least("coulomb_n", e.get("coulomb_n")?, 0.0)?;
                         let fs = e.at_least("static_n", e.get("static_n")?, fc)?;
                         let vs = e.get("stribeck_velocity_m_per_s")?;
@@ -183,13 +157,11 @@ impl SeaBench {
                 "viscous_damping" => {
                     e.check("sea", &["damping_n_s_per_m"], &["x1"])?;
                     let d = b.plant_params.damping_n_s_per_m + e.get("damping_n_s_per_m")?;
-                    b.plant_params.damping_n_s_per_m =
-                        e.at_least("damping_n_s_per_m (total)", d, 0.0)?;
+                    b.plant_params.damping_n_s_per_m = e.at_least("damping_n_s_per_m (total)", d, 0.0)?;
                 }
                 "backlash" => {
                     e.check("sea", &["width_m"], &["x1"])?;
-                    b.backlash_half_width_m =
-                        0.5 * e.at_least("width_m", e.get("width_m")?, 0.0)?;
+                    b.backlash_half_width_m = 0.5 * e.at_least("width_m", e.get("width_m")?, 0.0)?;
                 }
                 "saturation" => {
                     e.check("sea", &["force_limit_n"], &["motor_force"])?;
@@ -221,11 +193,7 @@ impl SeaBench {
                     }
                     match e.get_opt("mass_kg")? {
                         Some(m) if m > 0.0 => {
-                            b.plant_params.load = SeaLoad::SecondOrder {
-                                mass_kg: m,
-                                damping_n_s_per_m: 0.0,
-                                stiffness_n_per_m: k,
-                            };
+                            b.plant_params.load = SeaLoad::SecondOrder { mass_kg: m, damping_n_s_per_m: 0.0, stiffness_n_per_m: k };
                         }
                         Some(m) => {
                             return Err(EffectError::BadParam {
@@ -251,20 +219,10 @@ impl SeaBench {
                     let i = if e.acts_on == "x1" { 0 } else { 1 };
                     b.offsets[i] = e.get("offset")?;
                 }
-                other => {
-                    return Err(EffectError::NotApplicable {
-                        effect: other.to_string(),
-                        bench: "sea",
-                    })
-                }
+                other => return Err(EffectError::NotApplicable { effect: other.to_string(), bench: "sea" }),
             }
         }
-        b.plant_params
-            .validate()
-            .map_err(|err| EffectError::Plant {
-                t_s: 0.0,
-                reason: err.to_string(),
-            })?;
+        b.plant_params.validate().map_err(|err| EffectError::Plant { t_s: 0.0, reason: err.to_string() })?;
         Ok(b)
     }
 
@@ -281,42 +239,23 @@ impl SeaBench {
 
     /// Outputs [x1, f_a] of a plant state.
     pub fn outputs(&self, c_tot: f64, s: &SeaPlantState) -> [f64; 2] {
-        let fa = if self.has_force_correction() {
-            self.spring_force_n(c_tot, s.x1_m - s.x3_m)
-        } else {
-            s.force_n
-        };
+        let fa = if self.has_force_correction() { self.spring_force_n(c_tot, s.x1_m - s.x3_m) } else { s.force_n };
         [s.x1_m + self.offsets[0], fa + self.offsets[1]]
     }
 
     /// A plant at x1 = `x1_m`, x1' = `v1_m_per_s` (the rest at zero).
     pub fn plant(&self, x1_m: f64, v1_m_per_s: f64) -> Result<SeaPlant, EffectError> {
-        let mut plant = SeaPlant::new(self.plant_params).map_err(|e| EffectError::Plant {
-            t_s: 0.0,
-            reason: e.to_string(),
-        })?;
-        plant.set_state(SeaPlantState {
-            x1_m,
-            v1_m_per_s,
-            ..SeaPlantState::default()
-        });
+        let mut plant = SeaPlant::new(self.plant_params).map_err(|e| EffectError::Plant { t_s: 0.0, reason: e.to_string() })?;
+        plant.set_state(SeaPlantState { x1_m, v1_m_per_s, ..SeaPlantState::default() });
         Ok(plant)
     }
 
     /// Advance `plant` from t to t + dt with the input `u_mean` (already delayed; mean over
     /// the interval) held, in sub-steps of at most the bench's and the friction's stable step.
-    pub fn advance(
-        &self,
-        plant: &mut SeaPlant,
-        t_s: f64,
-        dt_s: f64,
-        u: &dyn Fn(f64, f64) -> f64,
-    ) -> Result<(), EffectError> {
+    pub fn advance(&self, plant: &mut SeaPlant, t_s: f64, dt_s: f64, u: &dyn Fn(f64, f64) -> f64) -> Result<(), EffectError> {
         let c_tot = plant.params().c_tot();
         let fa = plant.state().force_n;
-        let hmax = self
-            .max_substep_s
-            .min(0.8 * plant.params().max_friction_step_at_force_s(fa.abs() + 50.0));
+        let hmax = self.max_substep_s.min(0.8 * plant.params().max_friction_step_at_force_s(fa.abs() + 50.0));
         let m = ((dt_s / hmax).ceil() as usize).max(1);
         let h = dt_s / m as f64;
         let km = self.plant_params.motor_gain_n_per_v;
@@ -328,23 +267,14 @@ impl SeaBench {
                 let delta = s.x1_m - s.x3_m;
                 uv += (c_tot * delta - self.spring_force_n(c_tot, delta)) / km;
             }
-            plant.step(uv, None, h).map_err(|e| EffectError::Plant {
-                t_s: ta,
-                reason: e.to_string(),
-            })?;
+            plant.step(uv, None, h).map_err(|e| EffectError::Plant { t_s: ta, reason: e.to_string() })?;
         }
         Ok(())
     }
 
     /// Replay: outputs [x1, f_a] at every `t[k]` for input `u`, starting from x1(t0) = `x1_0`,
     /// x1'(t0) = `v1_0` (in the plant's coordinates, i.e. without sensor offsets).
-    pub fn simulate(
-        &self,
-        t: &[f64],
-        u: InputSignal,
-        x1_0: f64,
-        v1_0: f64,
-    ) -> Result<Vec<[f64; 2]>, EffectError> {
+    pub fn simulate(&self, t: &[f64], u: InputSignal, x1_0: f64, v1_0: f64) -> Result<Vec<[f64; 2]>, EffectError> {
         let mut plant = self.plant(x1_0, v1_0)?;
         let c_tot = plant.params().c_tot();
         let mut out = Vec::with_capacity(t.len());
@@ -372,18 +302,7 @@ mod tests {
         let b = SeaBench::new(&SeaBenchParams::default(), &[]).unwrap_or_else(|e| panic!("{e}"));
         let t: Vec<f64> = (0..3000).map(|k| k as f64 * 1e-3).collect();
         let u = vec![1.0; t.len()];
-        let y = b
-            .simulate(
-                &t,
-                InputSignal {
-                    t: &t,
-                    v: &u,
-                    hold: Hold::Zoh,
-                },
-                0.0,
-                0.0,
-            )
-            .unwrap_or_else(|e| panic!("{e}"));
+        let y = b.simulate(&t, InputSignal { t: &t, v: &u, hold: Hold::Zoh }, 0.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
         let c_tot = 80e3 * 70.6e3 / 150.6e3;
         let last = y[y.len() - 1];
         assert!((last[0] - 60.0 / c_tot).abs() < 1e-7, "{last:?}");
@@ -395,23 +314,9 @@ mod tests {
         let p = SeaBenchParams::default();
         let e = SeaBench::new(&p, &[EffectSpec::new("magic", "x1", &[])]);
         assert!(matches!(e, Err(EffectError::UnknownEffect { .. })));
-        let e = SeaBench::new(
-            &p,
-            &[EffectSpec::new(
-                "pretension_friction",
-                "x1",
-                &[("force_per_pretension_n_per_m", 1.0)],
-            )],
-        );
+        let e = SeaBench::new(&p, &[EffectSpec::new("pretension_friction", "x1", &[("force_per_pretension_n_per_m", 1.0)])]);
         assert!(matches!(e, Err(EffectError::NotApplicable { .. })));
-        let e = SeaBench::new(
-            &p,
-            &[EffectSpec::new(
-                "coulomb_friction",
-                "x1",
-                &[("force_nm", 1.0)],
-            )],
-        );
+        let e = SeaBench::new(&p, &[EffectSpec::new("coulomb_friction", "x1", &[("force_nm", 1.0)])]);
         assert!(matches!(e, Err(EffectError::UnknownParam { .. })));
     }
 }

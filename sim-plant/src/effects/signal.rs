@@ -81,11 +81,7 @@ impl InputSignal<'_> {
                 let mut t0 = a;
                 let mut k = self.seg(a);
                 while t0 < b {
-                    let next = if k + 1 < self.t.len() && self.t[k + 1] > t0 {
-                        self.t[k + 1].min(b)
-                    } else {
-                        b
-                    };
+                    let next = if k + 1 < self.t.len() && self.t[k + 1] > t0 { self.t[k + 1].min(b) } else { b };
                     acc += 0.5 * (self.at(t0) + self.at(next)) * (next - t0);
                     t0 = next;
                     k += 1;
@@ -97,11 +93,7 @@ impl InputSignal<'_> {
                 let mut t0 = a;
                 let mut k = self.seg(a);
                 while t0 < b {
-                    let next = if k + 1 < self.t.len() && self.t[k + 1] > t0 {
-                        self.t[k + 1].min(b)
-                    } else {
-                        b
-                    };
+                    let next = if k + 1 < self.t.len() && self.t[k + 1] > t0 { self.t[k + 1].min(b) } else { b };
                     acc += self.at(t0) * (next - t0);
                     t0 = next;
                     k += 1;
@@ -120,18 +112,10 @@ mod tests {
     fn mean_of_held_signal_is_continuous_in_a_shift() {
         let t = [0.0, 1.0, 2.0, 3.0];
         let v = [0.0, 1.0, 0.0, 0.0];
-        let s = InputSignal {
-            t: &t,
-            v: &v,
-            hold: Hold::Zoh,
-        };
+        let s = InputSignal { t: &t, v: &v, hold: Hold::Zoh };
         assert!((s.mean(0.5, 1.5) - 0.5).abs() < 1e-12);
         assert!((s.mean(0.75, 1.75) - 0.75).abs() < 1e-12);
-        let l = InputSignal {
-            t: &t,
-            v: &v,
-            hold: Hold::Linear,
-        };
+        let l = InputSignal { t: &t, v: &v, hold: Hold::Linear };
         assert!((l.at(1.5) - 0.5).abs() < 1e-12);
         assert!((l.mean(0.0, 2.0) - 0.5).abs() < 1e-12);
         assert!((l.slope(1.2) + 1.0).abs() < 1e-12);

@@ -55,7 +55,7 @@ pub mod plant;
 pub mod terrain;
 
 pub use plant::{
-    EnergyLedger, EnergySplit, HopperError, HopperInput, HopperObservation, HopperParams,
-    HopperParamsError, HopperPlant, HopperState, KneeModel,
+    EnergyLedger, EnergySplit, HopperError, HopperInput, HopperObservation, HopperParams, HopperParamsError, HopperPlant, HopperState,
+    KneeModel,
 };
 pub use terrain::{Terrain, TerrainError, TerrainSegment};

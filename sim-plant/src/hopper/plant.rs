@@ -97,10 +97,7 @@ impl HopperParams {
             ("foot_mass_kg", self.foot_mass_kg),
             ("leg_rest_length_m", self.leg_rest_length_m),
             ("leg_min_length_m", self.leg_min_length_m),
-            (
-                "friction_smoothing_velocity_m_per_s",
-                self.friction_smoothing_velocity_m_per_s,
-            ),
+            ("friction_smoothing_velocity_m_per_s", self.friction_smoothing_velocity_m_per_s),
             ("event_tolerance_s", self.event_tolerance_s),
         ];
         for (name, value) in positive {
@@ -108,19 +105,13 @@ impl HopperParams {
                 return Err(HopperParamsError::OutOfRange { name, value });
             }
         }
-        for (name, value) in [
-            ("gravity_m_per_s2", self.gravity_m_per_s2),
-            ("leg_damping_n_s_per_m", self.leg_damping_n_s_per_m),
-        ] {
+        for (name, value) in [("gravity_m_per_s2", self.gravity_m_per_s2), ("leg_damping_n_s_per_m", self.leg_damping_n_s_per_m)] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(HopperParamsError::OutOfRange { name, value });
             }
         }
         if self.leg_min_length_m >= self.leg_rest_length_m {
-            return Err(HopperParamsError::OutOfRange {
-                name: "leg_min_length_m",
-                value: self.leg_min_length_m,
-            });
+            return Err(HopperParamsError::OutOfRange { name: "leg_min_length_m", value: self.leg_min_length_m });
         }
         if let KneeModel::Amasc(a) = &self.knee {
             a.validate()?;
@@ -425,11 +416,7 @@ impl HopperPlant {
             KneeModel::Ideal => 0.0,
         };
         let state = HopperState::dropped(&params, 0.1, x3);
-        Ok(Self {
-            params,
-            spring,
-            state,
-        })
+        Ok(Self { params, spring, state })
     }
 
     /// Parameters.
@@ -485,26 +472,12 @@ impl HopperPlant {
         let (fn_, ft) = match d.contact {
             Some(seg) => {
                 let f = seg.stiffness_n_per_m * (-y[ZF]) - seg.damping_n_s_per_m * y[VZF];
-                let ft = -seg.friction
-                    * f
-                    * (y[VXF] / p.friction_smoothing_velocity_m_per_s).tanh();
+                let ft = -seg.friction * f * (y[VXF] / p.friction_smoothing_velocity_m_per_s).tanh();
                 (f, ft)
             }
             None => (0.0, 0.0),
         };
-        Forces {
-            l,
-            u,
-            n,
-            e,
-            e_dot,
-            phi_dot,
-            dx,
-            f_eff,
-            axial,
-            fn_,
-            ft,
-        }
+        Forces { l, u, n, e, e_dot, phi_dot, dx, f_eff, axial, fn_, ft }
     }
 
     #[inline]
@@ -512,10 +485,7 @@ impl HopperPlant {
         let p = &self.params;
         let f = self.forces(y, d);
         let perp = d.hip_n_m / f.l;
-        let leg = [
-            f.axial * f.u[0] + perp * f.n[0],
-            f.axial * f.u[1] + perp * f.n[1],
-        ];
+        let leg = [f.axial * f.u[0] + perp * f.n[0], f.axial * f.u[1] + perp * f.n[1]];
         let g = p.gravity_m_per_s2;
         let mut dy = [0.0; N];
         dy[XB] = y[VXB];
@@ -531,9 +501,7 @@ impl HopperPlant {
         let mut knee_loss = p.leg_damping_n_s_per_m * f.e_dot * f.e_dot;
         if let (Some(sp), KneeModel::Amasc(a)) = (&self.spring, &p.knee) {
             dy[TH1] = y[W1];
-            dy[W1] = (d.motor_n_m - a.motor_damping_n_m_s_per_rad * y[W1]
-                + a.motor_radius_m * f.f_eff)
-                / a.motor_inertia_kg_m2;
+            dy[W1] = (d.motor_n_m - a.motor_damping_n_m_s_per_rad * y[W1] + a.motor_radius_m * f.f_eff) / a.motor_inertia_kg_m2;
             dy[X3] = d.x3_rate;
             dy[E_MOTOR] = d.motor_n_m * y[W1];
             dy[E_PRE] = sp.holding_force_n(y[X3], f.dx) * d.x3_rate;
@@ -604,11 +572,7 @@ impl HopperPlant {
             KneeModel::Amasc(a) => {
                 let [lo, hi] = a.pretension_range_m;
                 if input.pretension_command_m < lo || input.pretension_command_m > hi {
-                    return Err(HopperError::PretensionOutOfRange {
-                        requested_m: input.pretension_command_m,
-                        min_m: lo,
-                        max_m: hi,
-                    });
+                    return Err(HopperError::PretensionOutOfRange { requested_m: input.pretension_command_m, min_m: lo, max_m: hi });
                 }
                 let max_move = a.pretension_rate_limit_m_per_s * dt_s;
                 let mv = (input.pretension_command_m - st.pretension_m).clamp(-max_move, max_move);
@@ -617,15 +581,12 @@ impl HopperPlant {
             }
             KneeModel::Ideal => {
                 if input.ideal_stiffness_n_per_m < 0.0 {
-                    return Err(HopperError::NegativeStiffness {
-                        value: input.ideal_stiffness_n_per_m,
-                    });
+                    return Err(HopperError::NegativeStiffness { value: input.ideal_stiffness_n_per_m });
                 }
                 // Instant change: the spring-energy jump is actuator work.
                 let e = leg_length(&y) - self.params.leg_rest_length_m;
                 let before = 0.5 * st.ideal_stiffness_n_per_m * (e - st.ideal_setpoint_m).powi(2);
-                let after =
-                    0.5 * input.ideal_stiffness_n_per_m * (e - input.ideal_setpoint_m).powi(2);
+                let after = 0.5 * input.ideal_stiffness_n_per_m * (e - input.ideal_setpoint_m).powi(2);
                 st.ledger.ideal_knee_work_j += after - before;
                 st.ideal_stiffness_n_per_m = input.ideal_stiffness_n_per_m;
                 st.ideal_setpoint_m = input.ideal_setpoint_m;
@@ -710,8 +671,7 @@ impl HopperPlant {
         // Ground energy before (relaxing depression) and after (½ k z_f² of the new stance) may
         // differ (segment change); the difference is booked as contact loss so the ledger stays exact.
         let old = st.last_segment;
-        y[E_CONTACT] += 0.5 * old.stiffness_n_per_m * y[DG] * y[DG]
-            - 0.5 * seg.stiffness_n_per_m * y[ZF] * y[ZF];
+        y[E_CONTACT] += 0.5 * old.stiffness_n_per_m * y[DG] * y[DG] - 0.5 * seg.stiffness_n_per_m * y[ZF] * y[ZF];
         y[DG] = 0.0;
         st.contact = Some(seg);
         st.touchdowns += 1;
@@ -721,10 +681,7 @@ impl HopperPlant {
     fn check(&self, y: &Y) -> Result<(), HopperError> {
         let l = leg_length(y);
         if l < self.params.leg_min_length_m {
-            return Err(HopperError::LegCollapsed {
-                length_m: l,
-                min_m: self.params.leg_min_length_m,
-            });
+            return Err(HopperError::LegCollapsed { length_m: l, min_m: self.params.leg_min_length_m });
         }
         if let Some(sp) = &self.spring {
             let dx = l - self.params.leg_rest_length_m - y[TH1] * self.motor_radius();
@@ -798,8 +755,7 @@ impl HopperPlant {
         };
         EnergySplit {
             kinetic_j: kinetic,
-            potential_j: p.gravity_m_per_s2
-                * (p.body_mass_kg * s.body_position_m[1] + p.foot_mass_kg * s.foot_position_m[1]),
+            potential_j: p.gravity_m_per_s2 * (p.body_mass_kg * s.body_position_m[1] + p.foot_mass_kg * s.foot_position_m[1]),
             knee_spring_j: knee_spring,
             ground_spring_j: ground_spring,
         }

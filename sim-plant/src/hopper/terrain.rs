@@ -53,19 +53,9 @@ pub enum TerrainError {
 
 impl TerrainSegment {
     /// Rigid laboratory floor: 1e6 N/m, 2000 N s/m (ζ = 1 on the 1 kg foot: no foot rebound), μ = 0.8.
-    pub const RIGID: Self = Self {
-        x_start_m: f64::NEG_INFINITY,
-        stiffness_n_per_m: 1.0e6,
-        damping_n_s_per_m: 2000.0,
-        friction: 0.8,
-    };
+    pub const RIGID: Self = Self { x_start_m: f64::NEG_INFINITY, stiffness_n_per_m: 1.0e6, damping_n_s_per_m: 2000.0, friction: 0.8 };
     /// Soft ground: 3e4 N/m, 350 N s/m (ζ ≈ 1 on the 1 kg foot), μ = 0.8.
-    pub const SOFT: Self = Self {
-        x_start_m: f64::NEG_INFINITY,
-        stiffness_n_per_m: 3.0e4,
-        damping_n_s_per_m: 350.0,
-        friction: 0.8,
-    };
+    pub const SOFT: Self = Self { x_start_m: f64::NEG_INFINITY, stiffness_n_per_m: 3.0e4, damping_n_s_per_m: 350.0, friction: 0.8 };
 }
 
 impl Default for Terrain {
@@ -77,27 +67,13 @@ impl Default for Terrain {
 impl Terrain {
     /// One segment everywhere.
     pub fn uniform(segment: TerrainSegment) -> Self {
-        Self {
-            segments: vec![TerrainSegment {
-                x_start_m: f64::NEG_INFINITY,
-                ..segment
-            }],
-        }
+        Self { segments: vec![TerrainSegment { x_start_m: f64::NEG_INFINITY, ..segment }] }
     }
 
     /// `first` up to `x_change_m`, `second` after.
     pub fn step_change(first: TerrainSegment, x_change_m: f64, second: TerrainSegment) -> Self {
         Self {
-            segments: vec![
-                TerrainSegment {
-                    x_start_m: f64::NEG_INFINITY,
-                    ..first
-                },
-                TerrainSegment {
-                    x_start_m: x_change_m,
-                    ..second
-                },
-            ],
+            segments: vec![TerrainSegment { x_start_m: f64::NEG_INFINITY, ..first }, TerrainSegment { x_start_m: x_change_m, ..second }],
         }
     }
 
@@ -108,39 +84,20 @@ impl Terrain {
         }
         for (index, s) in self.segments.iter().enumerate() {
             let checks = [
-                (
-                    "stiffness_n_per_m",
-                    s.stiffness_n_per_m,
-                    s.stiffness_n_per_m > 0.0,
-                ),
-                (
-                    "damping_n_s_per_m",
-                    s.damping_n_s_per_m,
-                    s.damping_n_s_per_m >= 0.0,
-                ),
+                ("stiffness_n_per_m", s.stiffness_n_per_m, s.stiffness_n_per_m > 0.0),
+                ("damping_n_s_per_m", s.damping_n_s_per_m, s.damping_n_s_per_m >= 0.0),
                 ("friction", s.friction, s.friction >= 0.0),
             ];
             for (field, value, ok) in checks {
                 if !(value.is_finite() && ok) {
-                    return Err(TerrainError::BadField {
-                        index,
-                        field,
-                        value,
-                    });
+                    return Err(TerrainError::BadField { index, field, value });
                 }
             }
             if s.x_start_m.is_nan() || (index > 0 && s.x_start_m == f64::NEG_INFINITY) {
-                return Err(TerrainError::BadField {
-                    index,
-                    field: "x_start_m",
-                    value: s.x_start_m,
-                });
+                return Err(TerrainError::BadField { index, field: "x_start_m", value: s.x_start_m });
             }
             if index > 0 && s.x_start_m <= self.segments[index - 1].x_start_m {
-                return Err(TerrainError::NotSorted {
-                    index,
-                    x_start_m: s.x_start_m,
-                });
+                return Err(TerrainError::NotSorted { index, x_start_m: s.x_start_m });
             }
         }
         Ok(())

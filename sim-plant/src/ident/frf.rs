@@ -47,12 +47,7 @@ pub fn frf_h1(
 ) -> Result<Vec<FrfPoint>, IdentError> {
     check_positive("sample_rate_hz", sample_rate_hz)?;
     if u.len() != y.len() {
-        return Err(IdentError::LengthMismatch {
-            a_name: "u",
-            a_len: u.len(),
-            b_name: "y",
-            b_len: y.len(),
-        });
+        return Err(IdentError::LengthMismatch { a_name: "u", a_len: u.len(), b_name: "y", b_len: y.len() });
     }
     check_finite("u", u)?;
     check_finite("y", y)?;
@@ -64,23 +59,12 @@ pub fn frf_h1(
         });
     }
     if u.len() < segment_len {
-        return Err(IdentError::TooFewSamples {
-            what: "samples for one segment",
-            needed: segment_len,
-            got: u.len(),
-        });
+        return Err(IdentError::TooFewSamples { what: "samples for one segment", needed: segment_len, got: u.len() });
     }
     let all: Vec<usize> = (1..segment_len / 2).collect();
     let bins = bins.unwrap_or(&all);
-    if let Some(&b) = bins
-        .iter()
-        .find(|&&b| b == 0 || b >= segment_len.div_ceil(2))
-    {
-        return Err(IdentError::InvalidArgument {
-            name: "bins",
-            value: b as f64,
-            reason: "bins must be in 1..segment_len/2",
-        });
+    if let Some(&b) = bins.iter().find(|&&b| b == 0 || b >= segment_len.div_ceil(2)) {
+        return Err(IdentError::InvalidArgument { name: "bins", value: b as f64, reason: "bins must be in 1..segment_len/2" });
     }
     let w: Vec<f64> = (0..segment_len)
         .map(|n| match window {
@@ -124,22 +108,10 @@ pub fn frf_h1(
         .iter()
         .enumerate()
         .map(|(i, &k)| {
-            let h = if suu[i] > 0.0 {
-                syu[i] / suu[i]
-            } else {
-                Complex::new(0.0, 0.0)
-            };
+            let h = if suu[i] > 0.0 { syu[i] / suu[i] } else { Complex::new(0.0, 0.0) };
             let den = suu[i] * syy[i];
-            let coherence = if den > 0.0 {
-                (syu[i].norm_sqr() / den).min(1.0)
-            } else {
-                0.0
-            };
-            FrfPoint {
-                frequency_hz: k as f64 * df,
-                h,
-                coherence,
-            }
+            let coherence = if den > 0.0 { (syu[i].norm_sqr() / den).min(1.0) } else { 0.0 };
+            FrfPoint { frequency_hz: k as f64 * df, h, coherence }
         })
         .collect())
 }

@@ -13,19 +13,10 @@ fn variance(x: impl Iterator<Item = f64> + Clone) -> f64 {
 /// VAF = (1 − var(y − ŷ) / var(y)) · 100 %, eq. (5). 100 % = perfect; can be negative.
 pub fn vaf_percent(y: &[f64], y_hat: &[f64]) -> Result<f64, IdentError> {
     if y.len() != y_hat.len() {
-        return Err(IdentError::LengthMismatch {
-            a_name: "y",
-            a_len: y.len(),
-            b_name: "y_hat",
-            b_len: y_hat.len(),
-        });
+        return Err(IdentError::LengthMismatch { a_name: "y", a_len: y.len(), b_name: "y_hat", b_len: y_hat.len() });
     }
     if y.len() < 2 {
-        return Err(IdentError::TooFewSamples {
-            what: "samples",
-            needed: 2,
-            got: y.len(),
-        });
+        return Err(IdentError::TooFewSamples { what: "samples", needed: 2, got: y.len() });
     }
     check_finite("y", y)?;
     check_finite("y_hat", y_hat)?;
@@ -56,9 +47,7 @@ pub struct SineFit {
 impl SineFit {
     /// R(t).
     pub fn eval(&self, w_rad_per_s: f64, t_s: f64) -> f64 {
-        self.sin_coeff * (w_rad_per_s * t_s).sin()
-            + self.cos_coeff * (w_rad_per_s * t_s).cos()
-            + self.offset
+        self.sin_coeff * (w_rad_per_s * t_s).sin() + self.cos_coeff * (w_rad_per_s * t_s).cos() + self.offset
     }
 }
 
@@ -66,19 +55,10 @@ impl SineFit {
 pub fn sine_fit(t_s: &[f64], y: &[f64], frequency_hz: f64) -> Result<SineFit, IdentError> {
     check_positive("frequency_hz", frequency_hz)?;
     if t_s.len() != y.len() {
-        return Err(IdentError::LengthMismatch {
-            a_name: "t_s",
-            a_len: t_s.len(),
-            b_name: "y",
-            b_len: y.len(),
-        });
+        return Err(IdentError::LengthMismatch { a_name: "t_s", a_len: t_s.len(), b_name: "y", b_len: y.len() });
     }
     if y.len() < 3 {
-        return Err(IdentError::TooFewSamples {
-            what: "samples",
-            needed: 3,
-            got: y.len(),
-        });
+        return Err(IdentError::TooFewSamples { what: "samples", needed: 3, got: y.len() });
     }
     check_finite("t_s", t_s)?;
     check_finite("y", y)?;
@@ -93,16 +73,8 @@ pub fn sine_fit(t_s: &[f64], y: &[f64], frequency_hz: f64) -> Result<SineFit, Id
     let sol = ata
         .cholesky()
         .map(|c| c.solve(&atb))
-        .ok_or(IdentError::FitFailed {
-            reason: "singular sine regression (samples cover too little of a period)",
-        })?;
-    Ok(SineFit {
-        sin_coeff: sol[0],
-        cos_coeff: sol[1],
-        offset: sol[2],
-        amplitude: sol[0].hypot(sol[1]),
-        phase_rad: sol[1].atan2(sol[0]),
-    })
+        .ok_or(IdentError::FitFailed { reason: "singular sine regression (samples cover too little of a period)" })?;
+    Ok(SineFit { sin_coeff: sol[0], cos_coeff: sol[1], offset: sol[2], amplitude: sol[0].hypot(sol[1]), phase_rad: sol[1].atan2(sol[0]) })
 }
 
 /// Fidelity, eq. (6): `(1 − var(y − R)/var(y)) · 100 %` with R the RMS-optimal sine of

@@ -12,9 +12,7 @@ mod frf;
 mod metrics;
 mod multisine;
 
-pub use fit::{
-    fit_second_order_frf, fit_second_order_time, simulate_second_order, FitReport, SecondOrderModel,
-};
+pub use fit::{fit_second_order_frf, fit_second_order_time, simulate_second_order, FitReport, SecondOrderModel};
 pub use frf::{frf_h1, FrfPoint, Window};
 pub use metrics::{fidelity_percent, sine_fit, vaf_percent, SineFit};
 pub use multisine::{multisine, Multisine, MultisineSpec};
@@ -26,26 +24,13 @@ use thiserror::Error;
 pub enum IdentError {
     /// An argument is out of its range.
     #[error("{name} = {value} is out of range: {reason}")]
-    InvalidArgument {
-        name: &'static str,
-        value: f64,
-        reason: &'static str,
-    },
+    InvalidArgument { name: &'static str, value: f64, reason: &'static str },
     /// Two series that must be equally long are not.
     #[error("length mismatch: {a_name} has {a_len} samples, {b_name} has {b_len}")]
-    LengthMismatch {
-        a_name: &'static str,
-        a_len: usize,
-        b_name: &'static str,
-        b_len: usize,
-    },
+    LengthMismatch { a_name: &'static str, a_len: usize, b_name: &'static str, b_len: usize },
     /// Too little data for the operation.
     #[error("need at least {needed} {what}, got {got}")]
-    TooFewSamples {
-        what: &'static str,
-        needed: usize,
-        got: usize,
-    },
+    TooFewSamples { what: &'static str, needed: usize, got: usize },
     /// A sample is NaN or infinite.
     #[error("{name}[{index}] is not finite")]
     NonFinite { name: &'static str, index: usize },
@@ -68,10 +53,6 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), Ident
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(IdentError::InvalidArgument {
-            name,
-            value,
-            reason: "must be finite and > 0",
-        })
+        Err(IdentError::InvalidArgument { name, value, reason: "must be finite and > 0" })
     }
 }

@@ -34,22 +34,12 @@ pub struct MultisineSpec {
 impl MultisineSpec {
     /// 0.1–20 Hz, 10 s period, 1 kHz, 40 crest iterations, given RMS.
     pub fn band_0p1_to_20_hz(rms: f64) -> Self {
-        MultisineSpec {
-            f_min_hz: 0.1,
-            f_max_hz: 20.0,
-            period_s: 10.0,
-            sample_rate_hz: 1000.0,
-            rms,
-            crest_iterations: 40,
-        }
+        MultisineSpec { f_min_hz: 0.1, f_max_hz: 20.0, period_s: 10.0, sample_rate_hz: 1000.0, rms, crest_iterations: 40 }
     }
 
     /// 0.1–30 Hz, 10 s period, 1 kHz, 40 crest iterations, given RMS.
     pub fn band_0p1_to_30_hz(rms: f64) -> Self {
-        MultisineSpec {
-            f_max_hz: 30.0,
-            ..Self::band_0p1_to_20_hz(rms)
-        }
+        MultisineSpec { f_max_hz: 30.0, ..Self::band_0p1_to_20_hz(rms) }
     }
 }
 
@@ -72,10 +62,7 @@ impl Multisine {
     /// Excited frequencies, Hz.
     pub fn frequencies_hz(&self) -> Vec<f64> {
         let n = self.samples.len() as f64;
-        self.excited_bins
-            .iter()
-            .map(|&k| k as f64 * self.sample_rate_hz / n)
-            .collect()
+        self.excited_bins.iter().map(|&k| k as f64 * self.sample_rate_hz / n).collect()
     }
 
     /// The periodic signal at sample index `n` (wraps around the period).
@@ -97,35 +84,21 @@ pub fn multisine(spec: &MultisineSpec) -> Result<Multisine, IdentError> {
     check_positive("rms", spec.rms)?;
     check_positive("f_max_hz", spec.f_max_hz)?;
     if !(spec.f_min_hz.is_finite() && spec.f_min_hz >= 0.0 && spec.f_min_hz <= spec.f_max_hz) {
-        return Err(IdentError::InvalidArgument {
-            name: "f_min_hz",
-            value: spec.f_min_hz,
-            reason: "must be finite, >= 0 and <= f_max_hz",
-        });
+        return Err(IdentError::InvalidArgument { name: "f_min_hz", value: spec.f_min_hz, reason: "must be finite, >= 0 and <= f_max_hz" });
     }
     if 2.0 * spec.f_max_hz >= spec.sample_rate_hz {
-        return Err(IdentError::InvalidArgument {
-            name: "f_max_hz",
-            value: spec.f_max_hz,
-            reason: "must be below the Nyquist frequency",
-        });
+        return Err(IdentError::InvalidArgument { name: "f_max_hz", value: spec.f_max_hz, reason: "must be below the Nyquist frequency" });
     }
     let n = (spec.period_s * spec.sample_rate_hz).round() as usize;
     // Bins on the grid k / T; a small tolerance so 0.1 Hz · 10 s = 1 is not lost to rounding.
     let k_lo = ((spec.f_min_hz * spec.period_s) - 1e-9).ceil().max(1.0) as usize;
     let k_hi = ((spec.f_max_hz * spec.period_s) + 1e-9).floor() as usize;
     if k_hi < k_lo {
-        return Err(IdentError::TooFewSamples {
-            what: "excited lines",
-            needed: 1,
-            got: 0,
-        });
+        return Err(IdentError::TooFewSamples { what: "excited lines", needed: 1, got: 0 });
     }
     let bins: Vec<usize> = (k_lo..=k_hi).collect();
     let kk = bins.len() as f64;
-    let mut phases: Vec<f64> = (1..=bins.len())
-        .map(|k| -std::f64::consts::PI * (k as f64) * (k as f64 - 1.0) / kk)
-        .collect();
+    let mut phases: Vec<f64> = (1..=bins.len()).map(|k| -std::f64::consts::PI * (k as f64) * (k as f64 - 1.0) / kk).collect();
 
     let mut planner = FftPlanner::<f64>::new();
     let ifft = planner.plan_fft_inverse(n);
@@ -148,10 +121,7 @@ pub fn multisine(spec: &MultisineSpec) -> Result<Multisine, IdentError> {
         // Clip at the midpoint between rms·1.2 and the peak: aggressive enough to move
         // phases, mild enough not to flatten the spectrum.
         let level = 0.5 * (peak + 1.2 * rms).min(2.0 * peak);
-        let mut buf: Vec<Complex<f64>> = x
-            .iter()
-            .map(|&v| Complex::new(v.max(-level).min(level), 0.0))
-            .collect();
+        let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v.max(-level).min(level), 0.0)).collect();
         fft.process(&mut buf);
         for (ph, &k) in phases.iter_mut().zip(&bins) {
             *ph = buf[k].arg();

@@ -47,12 +47,7 @@ pub fn cost_of_transport(power_w: f64, mass_kg: f64, gravity_m_per_s2: f64, spee
 
 /// Metrics of `samples` (time-ordered) for gait frequency `frequency_hz`; `None` if fewer than
 /// two samples or zero duration.
-pub fn run_metrics(
-    samples: &[RunSample],
-    frequency_hz: f64,
-    mass_kg: f64,
-    gravity_m_per_s2: f64,
-) -> Option<RunMetrics> {
+pub fn run_metrics(samples: &[RunSample], frequency_hz: f64, mass_kg: f64, gravity_m_per_s2: f64) -> Option<RunMetrics> {
     let (first, last) = (samples.first()?, samples.last()?);
     let duration_s = last.time_s - first.time_s;
     if duration_s.is_nan() || duration_s <= 0.0 {
@@ -81,11 +76,7 @@ pub fn run_metrics(
             peaks.push(m);
         }
     }
-    let mean_peak_height_m = if peaks.is_empty() {
-        max_height_m
-    } else {
-        peaks.iter().sum::<f64>() / peaks.len() as f64
-    };
+    let mean_peak_height_m = if peaks.is_empty() { max_height_m } else { peaks.iter().sum::<f64>() / peaks.len() as f64 };
     Some(RunMetrics {
         duration_s,
         average_speed_m_per_s: v,
@@ -123,16 +114,9 @@ pub fn linear_fit(points: &[(f64, f64)]) -> Option<LinearFit> {
     }
     let slope = sxy / sxx;
     let intercept = my - slope * mx;
-    let ss_res: f64 = points
-        .iter()
-        .map(|p| (p.1 - (slope * p.0 + intercept)).powi(2))
-        .sum();
+    let ss_res: f64 = points.iter().map(|p| (p.1 - (slope * p.0 + intercept)).powi(2)).sum();
     let r_squared = if syy > 0.0 { 1.0 - ss_res / syy } else { 1.0 };
-    Some(LinearFit {
-        slope,
-        intercept,
-        r_squared,
-    })
+    Some(LinearFit { slope, intercept, r_squared })
 }
 
 #[cfg(test)]
@@ -153,9 +137,7 @@ mod tests {
                 }
             })
             .collect();
-        let Some(m) = run_metrics(&samples, 2.0, 0.396, 9.81) else {
-            panic!("metrics refused")
-        };
+        let Some(m) = run_metrics(&samples, 2.0, 0.396, 9.81) else { panic!("metrics refused") };
         assert!((m.average_speed_m_per_s - 0.5).abs() < 1e-12);
         assert!((m.average_positive_power_w - 1.0).abs() < 1e-12);
         assert!((m.cost_of_transport - 1.0 / (0.396 * 9.81 * 0.5)).abs() < 1e-12);
@@ -165,9 +147,7 @@ mod tests {
 
     #[test]
     fn line_fit_recovers_a_line() {
-        let Some(f) = linear_fit(&[(1.0, 0.1), (2.0, 0.2), (3.0, 0.3), (4.0, 0.4)]) else {
-            panic!("fit refused")
-        };
+        let Some(f) = linear_fit(&[(1.0, 0.1), (2.0, 0.2), (3.0, 0.3), (4.0, 0.4)]) else { panic!("fit refused") };
         assert!((f.slope - 0.1).abs() < 1e-12 && f.intercept.abs() < 1e-12);
         assert!((f.r_squared - 1.0).abs() < 1e-12);
         assert_eq!(linear_fit(&[(1.0, 0.0), (1.0, 1.0)]), None);

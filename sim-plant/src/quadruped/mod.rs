@@ -28,10 +28,6 @@ mod params;
 pub use metrics::{cost_of_transport, linear_fit, run_metrics, LinearFit, RunMetrics, RunSample};
 
 pub use model::{
-    energy, foot_positions_m, hip_offset_m, QuadrupedEnergy, QuadrupedError, QuadrupedInput,
-    QuadrupedPlant, QuadrupedState, NUM_LEGS,
+    energy, foot_positions_m, hip_offset_m, QuadrupedEnergy, QuadrupedError, QuadrupedInput, QuadrupedPlant, QuadrupedState, NUM_LEGS,
 };
-pub use params::{
-    BodyParams, ContactParams, LegGeometry, LegSprings, LegVariant, QuadrupedParams,
-    QuadrupedParamsError, ServoParams,
-};
+pub use params::{BodyParams, ContactParams, LegGeometry, LegSprings, LegVariant, QuadrupedParams, QuadrupedParamsError, ServoParams};

@@ -143,8 +143,7 @@ impl QuadrupedState {
         let mut z: f64 = 0.0;
         for i in 0..NUM_LEGS {
             let h = commands_rad[i];
-            let q = (leg.cable_ratio * commands_rad[NUM_LEGS + i])
-                .clamp(q0, q0 + leg.crank_travel_rad);
+            let q = (leg.cable_ratio * commands_rad[NUM_LEGS + i]).clamp(q0, q0 + leg.crank_travel_rad);
             s.hip_rad[i] = if h.is_finite() { h } else { 0.0 };
             s.knee_input_rad[i] = if q.is_finite() { q } else { q0 };
             s.crank_rad[i] = s.knee_input_rad[i];
@@ -208,22 +207,12 @@ fn leg_kinematics(p: &QuadrupedParams, s: &QuadrupedState, i: usize, sb: f64, cb
     let d_pitch = [-hx * sb + len * cg, hx * cb + len * sg];
     let d_hip = [len * cg, len * sg];
     let d_crank = [-r * sg, r * cg];
-    let (w, th, tc) = (
-        s.body_pitch_rate_rad_per_s,
-        s.hip_rate_rad_per_s[i],
-        s.crank_rate_rad_per_s[i],
-    );
+    let (w, th, tc) = (s.body_pitch_rate_rad_per_s, s.hip_rate_rad_per_s[i], s.crank_rate_rad_per_s[i]);
     let foot_vel = [
         s.body_vx_m_per_s + d_pitch[0] * w + d_hip[0] * th + d_crank[0] * tc,
         s.body_vz_m_per_s + d_pitch[1] * w + d_hip[1] * th + d_crank[1] * tc,
     ];
-    LegKin {
-        foot,
-        d_pitch,
-        d_hip,
-        d_crank,
-        foot_vel,
-    }
+    LegKin { foot, d_pitch, d_hip, d_crank, foot_vel }
 }
 
 /// Foot positions [x, z], m, per leg.
@@ -289,16 +278,9 @@ impl QuadrupedPlant {
     /// Standing on `commands_rad` (see [`QuadrupedState::standing`]), settled for `settle_s` with
     /// them held, then re-zeroed: t = 0, x = 0, work = 0. The plant node starts every run this way,
     /// so an in-process replay of its recorded commands reproduces the run bit for bit.
-    pub fn settled(
-        params: QuadrupedParams,
-        commands_rad: &[f64; 2 * NUM_LEGS],
-        settle_s: f64,
-    ) -> Result<Self, QuadrupedError> {
+    pub fn settled(params: QuadrupedParams, commands_rad: &[f64; 2 * NUM_LEGS], settle_s: f64) -> Result<Self, QuadrupedError> {
         let mut plant = Self::with_state(params, QuadrupedState::standing(&params, commands_rad))?;
-        let hold = QuadrupedInput {
-            joint_commands_rad: *commands_rad,
-            external_force_n: [0.0; 2],
-        };
+        let hold = QuadrupedInput { joint_commands_rad: *commands_rad, external_force_n: [0.0; 2] };
         plant.advance(&hold, settle_s)?;
         let mut s = plant.state;
         for a in s.anchor_x_m.iter_mut() {
@@ -314,12 +296,7 @@ impl QuadrupedPlant {
     /// A plant at a given state.
     pub fn with_state(params: QuadrupedParams, state: QuadrupedState) -> Result<Self, QuadrupedError> {
         params.validate()?;
-        Ok(Self {
-            inertia: Inertias::of(&params),
-            leg_springs: [params.springs; NUM_LEGS],
-            params,
-            state,
-        })
+        Ok(Self { inertia: Inertias::of(&params), leg_springs: [params.springs; NUM_LEGS], params, state })
     }
 
     /// Parameters.
@@ -385,12 +362,7 @@ impl QuadrupedPlant {
     /// One semi-implicit Euler step of `params.time_step_s` (velocities first, then positions
     /// with the new velocities). A refused or diverged step leaves the state unchanged.
     pub fn step(&mut self, input: &QuadrupedInput) -> Result<(), QuadrupedError> {
-        for (index, &value) in input
-            .joint_commands_rad
-            .iter()
-            .chain(input.external_force_n.iter())
-            .enumerate()
-        {
+        for (index, &value) in input.joint_commands_rad.iter().chain(input.external_force_n.iter()).enumerate() {
             if !value.is_finite() {
                 return Err(QuadrupedError::NonFiniteInput { index, value });
             }
@@ -406,9 +378,7 @@ impl QuadrupedPlant {
             && next.knee_input_rate_rad_per_s.iter().all(|v| v.is_finite())
             && next.crank_rate_rad_per_s.iter().all(|v| v.is_finite());
         if !finite {
-            return Err(QuadrupedError::Diverged {
-                time_s: self.state.time_s,
-            });
+            return Err(QuadrupedError::Diverged { time_s: self.state.time_s });
         }
         self.state = next;
         Ok(())
@@ -431,10 +401,7 @@ fn step_state(
     let (sb, cb) = s.body_pitch_rad.sin_cos();
 
     let mut next = *s;
-    let mut force = [
-        input.external_force_n[0],
-        input.external_force_n[1] - p.body.mass_kg * p.gravity_m_per_s2,
-    ];
+    let mut force = [input.external_force_n[0], input.external_force_n[1] - p.body.mass_kg * p.gravity_m_per_s2];
     let mut moment = 0.0;
     let mut positive_power = 0.0;
 
@@ -446,8 +413,7 @@ fn step_state(
         let mut f = [0.0, 0.0];
         if k.foot[1] < 0.0 {
             let pen = -k.foot[1];
-            let f_n = (c.normal_stiffness_n_per_m * pen - c.normal_damping_n_s_per_m * k.foot_vel[1])
-                .max(0.0);
+            let f_n = (c.normal_stiffness_n_per_m * pen - c.normal_damping_n_s_per_m * k.foot_vel[1]).max(0.0);
             let anchor = if s.in_contact[i] { s.anchor_x_m[i] } else { k.foot[0] };
             let f_spring = -c.tangential_stiffness_n_per_m * (k.foot[0] - anchor);
             let trial = f_spring - c.tangential_damping_n_s_per_m * k.foot_vel[0];
@@ -476,11 +442,7 @@ fn step_state(
         let (q_in, w_in) = (s.knee_input_rad[i], s.knee_input_rate_rad_per_s[i]);
         let (q_c, w_c) = (s.crank_rad[i], s.crank_rate_rad_per_s[i]);
         let d_s = q_c - q_in;
-        let series = if d_s >= 0.0 {
-            springs.series_torque_nm(d_s, w_c - w_in)
-        } else {
-            limit_torque(p, d_s, w_c - w_in)
-        };
+        let series = if d_s >= 0.0 { springs.series_torque_nm(d_s, w_c - w_in) } else { limit_torque(p, d_s, w_c - w_in) };
         let d_p = q_in - q0;
         let parallel = if d_p >= 0.0 {
             springs.parallel_elastic_torque_nm(d_p) + springs.parallel_damping_nm_s_per_rad * w_in
@@ -496,26 +458,19 @@ fn step_state(
         };
 
         // Servos (hip direct, knee through the cable: θ_servo = θ_in / n, τ_in = τ_servo / n).
-        let tau_hip = p
-            .hip_servo
-            .torque_nm(input.joint_commands_rad[i] - s.hip_rad[i], s.hip_rate_rad_per_s[i]);
+        let tau_hip = p.hip_servo.torque_nm(input.joint_commands_rad[i] - s.hip_rad[i], s.hip_rate_rad_per_s[i]);
         let w_knee_servo = w_in / n;
-        let tau_knee = p.knee_servo.torque_nm(
-            input.joint_commands_rad[NUM_LEGS + i] - q_in / n,
-            w_knee_servo,
-        );
+        let tau_knee = p.knee_servo.torque_nm(input.joint_commands_rad[NUM_LEGS + i] - q_in / n, w_knee_servo);
         next.servo_torque_nm[i] = tau_hip;
         next.servo_torque_nm[NUM_LEGS + i] = tau_knee;
-        positive_power +=
-            (tau_hip * s.hip_rate_rad_per_s[i]).max(0.0) + (tau_knee * w_knee_servo).max(0.0);
+        positive_power += (tau_hip * s.hip_rate_rad_per_s[i]).max(0.0) + (tau_knee * w_knee_servo).max(0.0);
 
         let a_hip = (tau_hip + q_hip_contact) / inertia.hip;
         let a_in = (tau_knee / n + series - parallel) / inertia.input;
         let a_c = (-series + crank_limit + q_crank_contact) / inertia.crank;
 
         let hip_fric_dv = dt * p.hip_servo.static_friction_nm / inertia.hip;
-        let in_fric_dv =
-            dt * (p.knee_servo.static_friction_nm / n + leg.cable_friction_nm) / inertia.input;
+        let in_fric_dv = dt * (p.knee_servo.static_friction_nm / n + leg.cable_friction_nm) / inertia.input;
         next.hip_rate_rad_per_s[i] = apply_static_friction(s.hip_rate_rad_per_s[i] + dt * a_hip, hip_fric_dv);
         next.knee_input_rate_rad_per_s[i] = apply_static_friction(w_in + dt * a_in, in_fric_dv);
         next.crank_rate_rad_per_s[i] = w_c + dt * a_c;
@@ -582,9 +537,7 @@ fn energy_with_springs(p: &QuadrupedParams, leg_springs: &[LegSprings; NUM_LEGS]
         if k.foot[1] < 0.0 {
             e.contact_j += 0.5 * p.contact.normal_stiffness_n_per_m * k.foot[1].powi(2);
             if s.in_contact[i] {
-                e.contact_j += 0.5
-                    * p.contact.tangential_stiffness_n_per_m
-                    * (k.foot[0] - s.anchor_x_m[i]).powi(2);
+                e.contact_j += 0.5 * p.contact.tangential_stiffness_n_per_m * (k.foot[0] - s.anchor_x_m[i]).powi(2);
             }
         }
     }

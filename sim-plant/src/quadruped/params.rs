@@ -14,24 +14,14 @@ use thiserror::Error;
 pub enum QuadrupedParamsError {
     /// A value is NaN, infinite or outside its accepted range.
     #[error("{name} = {value} is outside [{min}, {max}]")]
-    OutOfRange {
-        name: &'static str,
-        value: f64,
-        min: f64,
-        max: f64,
-    },
+    OutOfRange { name: &'static str, value: f64, min: f64, max: f64 },
 }
 
 fn check(name: &'static str, value: f64, min: f64, max: f64) -> Result<(), QuadrupedParamsError> {
     if value.is_finite() && value >= min && value <= max {
         Ok(())
     } else {
-        Err(QuadrupedParamsError::OutOfRange {
-            name,
-            value,
-            min,
-            max,
-        })
+        Err(QuadrupedParamsError::OutOfRange { name, value, min, max })
     }
 }
 
@@ -60,13 +50,7 @@ pub struct BodyParams {
 
 impl Default for BodyParams {
     fn default() -> Self {
-        Self {
-            mass_kg: 0.396,
-            hip_spacing_m: 0.118,
-            footprint_length_m: 0.18,
-            footprint_width_m: 0.09,
-            height_m: 0.03,
-        }
+        Self { mass_kg: 0.396, hip_spacing_m: 0.118, footprint_length_m: 0.18, footprint_width_m: 0.09, height_m: 0.03 }
     }
 }
 
@@ -150,8 +134,7 @@ impl ServoParams {
 
     /// Output torque for an angle error and output speed, N m (see the type's doc).
     pub fn torque_nm(&self, error_rad: f64, speed_rad_per_s: f64) -> f64 {
-        let demand = self.position_gain_nm_per_rad * error_rad
-            - self.damping_gain_nm_s_per_rad * speed_rad_per_s;
+        let demand = self.position_gain_nm_per_rad * error_rad - self.damping_gain_nm_s_per_rad * speed_rad_per_s;
         let duty = (demand / self.stall_torque_nm).clamp(-1.0, 1.0);
         self.stall_torque_nm * duty - self.back_emf_damping_nm_s_per_rad() * speed_rad_per_s
     }
@@ -167,8 +150,24 @@ impl ServoParams {
     }
 }
 
-const HIP_SERVO_NAMES: [&str; 7] = ["hip_servo.gear_ratio", "hip_servo.stall_torque_nm", "hip_servo.no_load_speed_rad_per_s", "hip_servo.rotor_inertia_kg_m2", "hip_servo.position_gain_nm_per_rad", "hip_servo.damping_gain_nm_s_per_rad", "hip_servo.static_friction_nm"];
-const KNEE_SERVO_NAMES: [&str; 7] = ["knee_servo.gear_ratio", "knee_servo.stall_torque_nm", "knee_servo.no_load_speed_rad_per_s", "knee_servo.rotor_inertia_kg_m2", "knee_servo.position_gain_nm_per_rad", "knee_servo.damping_gain_nm_s_per_rad", "knee_servo.static_friction_nm"];
+const HIP_SERVO_NAMES: [&str; 7] = [
+    "hip_servo.gear_ratio",
+    "hip_servo.stall_torque_nm",
+    "hip_servo.no_load_speed_rad_per_s",
+    "hip_servo.rotor_inertia_kg_m2",
+    "hip_servo.position_gain_nm_per_rad",
+    "hip_servo.damping_gain_nm_s_per_rad",
+    "hip_servo.static_friction_nm",
+];
+const KNEE_SERVO_NAMES: [&str; 7] = [
+    "knee_servo.gear_ratio",
+    "knee_servo.stall_torque_nm",
+    "knee_servo.no_load_speed_rad_per_s",
+    "knee_servo.rotor_inertia_kg_m2",
+    "knee_servo.position_gain_nm_per_rad",
+    "knee_servo.damping_gain_nm_s_per_rad",
+    "knee_servo.static_friction_nm",
+];
 
 /// Leg geometry and the knee cable (§II-A, §II-B).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -284,68 +283,30 @@ pub struct LegSprings {
 impl LegSprings {
     /// Series spring torque for a deflection and its rate (≥ 0 side only), N m.
     pub fn series_torque_nm(&self, deflection_rad: f64, rate_rad_per_s: f64) -> f64 {
-        self.series_stiffness_nm_per_rad * deflection_rad
-            + self.series_damping_nm_s_per_rad * rate_rad_per_s
+        self.series_stiffness_nm_per_rad * deflection_rad + self.series_damping_nm_s_per_rad * rate_rad_per_s
     }
 
     /// Parallel spring elastic torque (≥ 0 side only), N m.
     pub fn parallel_elastic_torque_nm(&self, deflection_rad: f64) -> f64 {
-        let (hi, lo, d0) = (
-            self.parallel_initial_stiffness_nm_per_rad,
-            self.parallel_final_stiffness_nm_per_rad,
-            self.parallel_transition_rad,
-        );
+        let (hi, lo, d0) =
+            (self.parallel_initial_stiffness_nm_per_rad, self.parallel_final_stiffness_nm_per_rad, self.parallel_transition_rad);
         lo * deflection_rad + (hi - lo) * d0 * (deflection_rad / d0).tanh()
     }
 
     /// Parallel spring elastic energy (≥ 0 side only), J.
     pub fn parallel_energy_j(&self, deflection_rad: f64) -> f64 {
-        let (hi, lo, d0) = (
-            self.parallel_initial_stiffness_nm_per_rad,
-            self.parallel_final_stiffness_nm_per_rad,
-            self.parallel_transition_rad,
-        );
-        0.5 * lo * deflection_rad * deflection_rad
-            + (hi - lo) * d0 * d0 * (deflection_rad / d0).cosh().ln()
+        let (hi, lo, d0) =
+            (self.parallel_initial_stiffness_nm_per_rad, self.parallel_final_stiffness_nm_per_rad, self.parallel_transition_rad);
+        0.5 * lo * deflection_rad * deflection_rad + (hi - lo) * d0 * d0 * (deflection_rad / d0).cosh().ln()
     }
 
     fn validate(&self) -> Result<(), QuadrupedParamsError> {
-        check(
-            "springs.series_stiffness_nm_per_rad",
-            self.series_stiffness_nm_per_rad,
-            0.0,
-            1e3,
-        )?;
-        check(
-            "springs.series_damping_nm_s_per_rad",
-            self.series_damping_nm_s_per_rad,
-            0.0,
-            10.0,
-        )?;
-        check(
-            "springs.parallel_initial_stiffness_nm_per_rad",
-            self.parallel_initial_stiffness_nm_per_rad,
-            0.0,
-            1e3,
-        )?;
-        check(
-            "springs.parallel_final_stiffness_nm_per_rad",
-            self.parallel_final_stiffness_nm_per_rad,
-            0.0,
-            1e3,
-        )?;
-        check(
-            "springs.parallel_transition_rad",
-            self.parallel_transition_rad,
-            1e-6,
-            std::f64::consts::PI,
-        )?;
-        check(
-            "springs.parallel_damping_nm_s_per_rad",
-            self.parallel_damping_nm_s_per_rad,
-            0.0,
-            10.0,
-        )
+        check("springs.series_stiffness_nm_per_rad", self.series_stiffness_nm_per_rad, 0.0, 1e3)?;
+        check("springs.series_damping_nm_s_per_rad", self.series_damping_nm_s_per_rad, 0.0, 10.0)?;
+        check("springs.parallel_initial_stiffness_nm_per_rad", self.parallel_initial_stiffness_nm_per_rad, 0.0, 1e3)?;
+        check("springs.parallel_final_stiffness_nm_per_rad", self.parallel_final_stiffness_nm_per_rad, 0.0, 1e3)?;
+        check("springs.parallel_transition_rad", self.parallel_transition_rad, 1e-6, std::f64::consts::PI)?;
+        check("springs.parallel_damping_nm_s_per_rad", self.parallel_damping_nm_s_per_rad, 0.0, 10.0)
     }
 }
 
@@ -506,46 +467,21 @@ impl QuadrupedParams {
         check("body.height_m", b.height_m, 0.0, 10.0)?;
         let l = &self.leg;
         check("leg.extended_length_m", l.extended_length_m, 1e-6, 1.0)?;
-        check(
-            "leg.crank_travel_rad",
-            l.crank_travel_rad,
-            1e-6,
-            std::f64::consts::PI,
-        )?;
+        check("leg.crank_travel_rad", l.crank_travel_rad, 1e-6, std::f64::consts::PI)?;
         check("leg.stroke_m", l.stroke_m, 1e-6, l.extended_length_m)?;
         check("leg.cable_ratio", l.cable_ratio, 1e-6, 10.0)?;
         check("leg.cable_friction_nm", l.cable_friction_nm, 0.0, 10.0)?;
-        check(
-            "leg.knee_extended_servo_rad",
-            l.knee_extended_servo_rad,
-            -std::f64::consts::PI,
-            std::f64::consts::PI,
-        )?;
+        check("leg.knee_extended_servo_rad", l.knee_extended_servo_rad, -std::f64::consts::PI, std::f64::consts::PI)?;
         check("leg.leg_inertia_kg_m2", l.leg_inertia_kg_m2, 0.0, 1.0)?;
         check("leg.crank_inertia_kg_m2", l.crank_inertia_kg_m2, 1e-9, 1.0)?;
         check("leg.input_inertia_kg_m2", l.input_inertia_kg_m2, 0.0, 1.0)?;
-        check(
-            "leg.limit_stiffness_nm_per_rad",
-            l.limit_stiffness_nm_per_rad,
-            0.0,
-            1e5,
-        )?;
-        check(
-            "leg.limit_damping_nm_s_per_rad",
-            l.limit_damping_nm_s_per_rad,
-            0.0,
-            100.0,
-        )?;
+        check("leg.limit_stiffness_nm_per_rad", l.limit_stiffness_nm_per_rad, 0.0, 1e5)?;
+        check("leg.limit_damping_nm_s_per_rad", l.limit_damping_nm_s_per_rad, 0.0, 100.0)?;
         self.springs.validate()?;
         self.hip_servo.validate(&HIP_SERVO_NAMES)?;
         self.knee_servo.validate(&KNEE_SERVO_NAMES)?;
         // The hip DOF needs some inertia.
-        check(
-            "hip inertia (leg + armature)",
-            l.leg_inertia_kg_m2 + self.hip_servo.armature_kg_m2(),
-            1e-9,
-            1.0,
-        )?;
+        check("hip inertia (leg + armature)", l.leg_inertia_kg_m2 + self.hip_servo.armature_kg_m2(), 1e-9, 1.0)?;
         check(
             "knee input inertia (input + armature / ratio²)",
             l.input_inertia_kg_m2 + self.knee_servo.armature_kg_m2() / (l.cable_ratio * l.cable_ratio),
@@ -554,30 +490,10 @@ impl QuadrupedParams {
         )?;
         let c = &self.contact;
         check("contact.friction_coefficient", c.friction_coefficient, 0.0, 10.0)?;
-        check(
-            "contact.normal_stiffness_n_per_m",
-            c.normal_stiffness_n_per_m,
-            1e-6,
-            1e7,
-        )?;
-        check(
-            "contact.normal_damping_n_s_per_m",
-            c.normal_damping_n_s_per_m,
-            0.0,
-            1e4,
-        )?;
-        check(
-            "contact.tangential_stiffness_n_per_m",
-            c.tangential_stiffness_n_per_m,
-            1e-6,
-            1e7,
-        )?;
-        check(
-            "contact.tangential_damping_n_s_per_m",
-            c.tangential_damping_n_s_per_m,
-            0.0,
-            1e4,
-        )?;
+        check("contact.normal_stiffness_n_per_m", c.normal_stiffness_n_per_m, 1e-6, 1e7)?;
+        check("contact.normal_damping_n_s_per_m", c.normal_damping_n_s_per_m, 0.0, 1e4)?;
+        check("contact.tangential_stiffness_n_per_m", c.tangential_stiffness_n_per_m, 1e-6, 1e7)?;
+        check("contact.tangential_damping_n_s_per_m", c.tangential_damping_n_s_per_m, 0.0, 1e4)?;
         check("gravity_m_per_s2", self.gravity_m_per_s2, 0.0, 100.0)?;
         check("time_step_s", self.time_step_s, 1e-9, 1e-3)
     }

@@ -199,30 +199,17 @@ impl KneeGeometry {
     /// EG and ∠EGF from the actuator displacement x_d (Appendix 2).
     pub fn thigh_side(&self, x_d_m: f64) -> Result<ThighSide, VirtualLegError> {
         if !x_d_m.is_finite() {
-            return Err(VirtualLegError::OutOfRange {
-                name: "x_d_m",
-                value: x_d_m,
-            });
+            return Err(VirtualLegError::OutOfRange { name: "x_d_m", value: x_d_m });
         }
         let bf = self.bf_m();
         let bfa = (self.ba_m / bf).asin();
         let bd = self.actuator_base_m + x_d_m;
-        let dfb = acos_checked(
-            "triangle BDF",
-            (self.df_m * self.df_m + bf * bf - bd * bd) / (2.0 * self.df_m * bf),
-        )?;
+        let dfb = acos_checked("triangle BDF", (self.df_m * self.df_m + bf * bf - bd * bd) / (2.0 * self.df_m * bf))?;
         let efg = std::f64::consts::PI - bfa - dfb - self.angle_efd_rad;
         let (ef, fg) = (self.ef_m, self.thigh_m);
         let eg = (ef * ef + fg * fg - 2.0 * ef * fg * efg.cos()).sqrt();
-        let egf = acos_checked(
-            "triangle EFG",
-            (eg * eg + fg * fg - ef * ef) / (2.0 * eg * fg),
-        )?;
-        Ok(ThighSide {
-            eg_m: eg,
-            angle_egf_rad: egf,
-            angle_efg_rad: efg,
-        })
+        let egf = acos_checked("triangle EFG", (eg * eg + fg * fg - ef * ef) / (2.0 * eg * fg))?;
+        Ok(ThighSide { eg_m: eg, angle_egf_rad: egf, angle_efg_rad: efg })
     }
 
     /// x_l = EH from knee angle α and x_d (Appendix 1).
@@ -230,10 +217,7 @@ impl KneeGeometry {
         let t = self.thigh_side(x_d_m)?;
         let egh = std::f64::consts::PI - alpha_rad - t.angle_egf_rad - self.angle_hgi_rad;
         if !(0.0..=std::f64::consts::PI).contains(&egh) {
-            return Err(VirtualLegError::CannotClose {
-                what: "angle EGH outside [0, π]",
-                arg: egh,
-            });
+            return Err(VirtualLegError::CannotClose { what: "angle EGH outside [0, π]", arg: egh });
         }
         let (eg, hg) = (t.eg_m, self.hg_m);
         Ok((eg * eg + hg * hg - 2.0 * eg * hg * egh.cos()).sqrt())
@@ -243,20 +227,14 @@ impl KneeGeometry {
     pub fn beta_rad(&self, x_l_m: f64, x_d_m: f64) -> Result<f64, VirtualLegError> {
         let t = self.thigh_side(x_d_m)?;
         let hg = self.hg_m;
-        acos_checked(
-            "triangle EGH (beta)",
-            (x_l_m * x_l_m + hg * hg - t.eg_m * t.eg_m) / (2.0 * x_l_m * hg),
-        )
+        acos_checked("triangle EGH (beta)", (x_l_m * x_l_m + hg * hg - t.eg_m * t.eg_m) / (2.0 * x_l_m * hg))
     }
 
     /// α_knee from x_l and x_d (Appendix 2).
     pub fn knee_angle_rad(&self, x_l_m: f64, x_d_m: f64) -> Result<f64, VirtualLegError> {
         let t = self.thigh_side(x_d_m)?;
         let hg = self.hg_m;
-        let egh = acos_checked(
-            "triangle EGH (knee)",
-            (t.eg_m * t.eg_m + hg * hg - x_l_m * x_l_m) / (2.0 * t.eg_m * hg),
-        )?;
+        let egh = acos_checked("triangle EGH (knee)", (t.eg_m * t.eg_m + hg * hg - x_l_m * x_l_m) / (2.0 * t.eg_m * hg))?;
         Ok(std::f64::consts::PI - t.angle_egf_rad - egh - self.angle_hgi_rad)
     }
 
@@ -276,12 +254,7 @@ impl KneeGeometry {
     }
 
     /// T_sea(α, x_d) = F_sea · HG · sin β, N m (Appendix 1).
-    pub fn sea_torque_n_m(
-        &self,
-        vseu: &Vseu,
-        alpha_rad: f64,
-        x_d_m: f64,
-    ) -> Result<f64, VirtualLegError> {
+    pub fn sea_torque_n_m(&self, vseu: &Vseu, alpha_rad: f64, x_d_m: f64) -> Result<f64, VirtualLegError> {
         let xl = self.vseu_length_m(alpha_rad, x_d_m)?;
         let beta = self.beta_rad(xl, x_d_m)?;
         Ok(vseu.force_n(xl) * self.hg_m * beta.sin())
@@ -290,25 +263,14 @@ impl KneeGeometry {
     /// T_des(α, K) = K (l_0 − l(α)) GI sin(α/2), N m: the knee torque a virtual spring of
     /// stiffness K needs (eqs. 2–3).
     pub fn desired_torque_n_m(&self, alpha_rad: f64, k_virtual_n_per_m: f64) -> f64 {
-        k_virtual_n_per_m
-            * (self.rest_leg_length_m() - self.leg_length_m(alpha_rad))
-            * self.shank_m
-            * (0.5 * alpha_rad).sin()
+        k_virtual_n_per_m * (self.rest_leg_length_m() - self.leg_length_m(alpha_rad)) * self.shank_m * (0.5 * alpha_rad).sin()
     }
 
     /// F_virtual from the knee torque balance T_sea = F · GI · sin(α/2), N.
-    pub fn foot_force_n(
-        &self,
-        vseu: &Vseu,
-        alpha_rad: f64,
-        x_d_m: f64,
-    ) -> Result<f64, VirtualLegError> {
+    pub fn foot_force_n(&self, vseu: &Vseu, alpha_rad: f64, x_d_m: f64) -> Result<f64, VirtualLegError> {
         let s = (0.5 * alpha_rad).sin();
         if s <= 1e-6 {
-            return Err(VirtualLegError::OutOfRange {
-                name: "alpha_rad (straight leg carries no torque balance)",
-                value: alpha_rad,
-            });
+            return Err(VirtualLegError::OutOfRange { name: "alpha_rad (straight leg carries no torque balance)", value: alpha_rad });
         }
         Ok(self.sea_torque_n_m(vseu, alpha_rad, x_d_m)? / (self.shank_m * s))
     }
@@ -325,12 +287,7 @@ impl KneeGeometry {
     }
 
     /// K_virtual(x_d, x_l), eq. (7), N/m.
-    pub fn k_virtual_n_per_m(
-        &self,
-        vseu: &Vseu,
-        x_d_m: f64,
-        x_l_m: f64,
-    ) -> Result<f64, VirtualLegError> {
+    pub fn k_virtual_n_per_m(&self, vseu: &Vseu, x_d_m: f64, x_l_m: f64) -> Result<f64, VirtualLegError> {
         let alpha = self.knee_angle_rad(x_l_m, x_d_m)?;
         let beta = self.beta_rad(x_l_m, x_d_m)?;
         let eps = 0.5 * alpha;
@@ -428,26 +385,15 @@ impl VirtualLegParams {
             ("geometry.ef_m", g.ef_m),
             ("geometry.hg_m", g.hg_m),
             ("geometry.actuator_stroke_m", g.actuator_stroke_m),
-            (
-                "vseu.compression_stiffness_n_per_m",
-                self.vseu.compression_stiffness_n_per_m,
-            ),
-            (
-                "vseu.extension_stiffness_n_per_m",
-                self.vseu.extension_stiffness_n_per_m,
-            ),
+            ("vseu.compression_stiffness_n_per_m", self.vseu.compression_stiffness_n_per_m),
+            ("vseu.extension_stiffness_n_per_m", self.vseu.extension_stiffness_n_per_m),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(VirtualLegError::InvalidParam { name, value });
             }
         }
-        if self.legs == 0
-            || !(self.body_damping_n_s_per_m.is_finite() && self.body_damping_n_s_per_m >= 0.0)
-        {
-            return Err(VirtualLegError::InvalidParam {
-                name: "legs / body_damping_n_s_per_m",
-                value: self.body_damping_n_s_per_m,
-            });
+        if self.legs == 0 || !(self.body_damping_n_s_per_m.is_finite() && self.body_damping_n_s_per_m >= 0.0) {
+            return Err(VirtualLegError::InvalidParam { name: "legs / body_damping_n_s_per_m", value: self.body_damping_n_s_per_m });
         }
         Ok(())
     }
@@ -469,16 +415,11 @@ impl VirtualLegParams {
     pub fn static_height_m(&self, x_d_m: f64) -> Result<f64, VirtualLegError> {
         let g = &self.geometry;
         let w = self.body_mass_kg * GRAVITY_M_PER_S2;
-        let f = |a: f64| -> Result<f64, VirtualLegError> {
-            Ok(self.legs as f64 * g.foot_force_n(&self.vseu, a, x_d_m)? - w)
-        };
+        let f = |a: f64| -> Result<f64, VirtualLegError> { Ok(self.legs as f64 * g.foot_force_n(&self.vseu, a, x_d_m)? - w) };
         let (mut lo, mut hi) = (5f64.to_radians(), 80f64.to_radians());
         let (flo, fhi) = (f(lo)?, f(hi)?);
         if flo.signum() == fhi.signum() {
-            return Err(VirtualLegError::OutOfRange {
-                name: "x_d_m (no standing equilibrium in 5–80° knee)",
-                value: x_d_m,
-            });
+            return Err(VirtualLegError::OutOfRange { name: "x_d_m (no standing equilibrium in 5–80° knee)", value: x_d_m });
         }
         for _ in 0..100 {
             let mid = 0.5 * (lo + hi);
@@ -497,11 +438,7 @@ impl VirtualLegPlant {
     pub fn new_at_rest(params: VirtualLegParams, x_d_m: f64) -> Result<Self, VirtualLegError> {
         params.validate()?;
         let h = params.static_height_m(x_d_m)?;
-        Ok(VirtualLegPlant {
-            params,
-            x: Vector3::new(h, 0.0, x_d_m),
-            t_s: 0.0,
-        })
+        Ok(VirtualLegPlant { params, x: Vector3::new(h, 0.0, x_d_m), t_s: 0.0 })
     }
 
     /// Start at rest in the air: actuator at `x_d_m`, foot `clearance_m` above the ground
@@ -509,17 +446,10 @@ impl VirtualLegPlant {
     pub fn new_dropped(params: VirtualLegParams, x_d_m: f64, clearance_m: f64) -> Result<Self, VirtualLegError> {
         params.validate()?;
         if !(clearance_m.is_finite() && clearance_m >= 0.0) {
-            return Err(VirtualLegError::OutOfRange {
-                name: "clearance_m",
-                value: clearance_m,
-            });
+            return Err(VirtualLegError::OutOfRange { name: "clearance_m", value: clearance_m });
         }
         let h = params.geometry.free_leg_length_m(&params.vseu, x_d_m)? + clearance_m;
-        Ok(VirtualLegPlant {
-            params,
-            x: Vector3::new(h, 0.0, x_d_m),
-            t_s: 0.0,
-        })
+        Ok(VirtualLegPlant { params, x: Vector3::new(h, 0.0, x_d_m), t_s: 0.0 })
     }
 
     /// Parameters.
@@ -561,16 +491,10 @@ impl VirtualLegPlant {
     /// One RK4 step of `dt_s` with the servo set point `x_d_ref_m` held (clamped to the stroke).
     pub fn step(&mut self, x_d_ref_m: f64, dt_s: f64) -> Result<(), VirtualLegError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(VirtualLegError::OutOfRange {
-                name: "dt_s",
-                value: dt_s,
-            });
+            return Err(VirtualLegError::OutOfRange { name: "dt_s", value: dt_s });
         }
         if !x_d_ref_m.is_finite() {
-            return Err(VirtualLegError::OutOfRange {
-                name: "x_d_ref_m",
-                value: x_d_ref_m,
-            });
+            return Err(VirtualLegError::OutOfRange { name: "x_d_ref_m", value: x_d_ref_m });
         }
         let p = self.params;
         let target = x_d_ref_m.clamp(0.0, p.geometry.actuator_stroke_m);
@@ -586,11 +510,7 @@ impl VirtualLegPlant {
                 };
                 // The losses are in the legs: none in flight (free fall).
                 let c = if f > 0.0 { p.body_damping_n_s_per_m } else { 0.0 };
-                Vector3::new(
-                    x[1],
-                    (f - c * x[1]) / p.body_mass_kg - GRAVITY_M_PER_S2,
-                    (target - x[2]) / p.servo_time_constant_s,
-                )
+                Vector3::new(x[1], (f - c * x[1]) / p.body_mass_kg - GRAVITY_M_PER_S2, (target - x[2]) / p.servo_time_constant_s)
             },
             self.t_s,
             &self.x,

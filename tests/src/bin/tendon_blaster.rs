@@ -28,7 +28,8 @@ impl NodeParams for NoParams {
 fn main() -> anyhow::Result<()> {
     let mut rt = Runtime::<NoParams>::from_env("blaster")?;
     let args: Vec<String> = rt.node_args().to_vec();
-    let (mut topics, mut rate, mut dur, mut bytes, mut subs, mut settle, mut depth) = (10usize, 1000.0f64, 2.0f64, 100usize, 1usize, 1.0f64, 100usize);
+    let (mut topics, mut rate, mut dur, mut bytes, mut subs, mut settle, mut depth) =
+        (10usize, 1000.0f64, 2.0f64, 100usize, 1usize, 1.0f64, 100usize);
     let mut prefix = "/blast".to_string();
     let mut raw_type: Option<String> = None;
     let mut best_effort = false;
@@ -63,9 +64,8 @@ fn main() -> anyhow::Result<()> {
     // Raw writers (std_msgs/String CDR built here) so the end can wait for every reader's
     // acknowledgment: a writer that exits with unacknowledged samples loses them at the tail, where no
     // reader can see a sequence gap. Then any loss the recorder does not report is the recorder's.
-    let mut pubs: Vec<RawPublisher> = (0..topics)
-        .map(|i| RawPublisher::new(&rt, &format!("{prefix}/t{i}"), StringMsg::TYPE_NAME, &q))
-        .collect::<Result<_, _>>()?;
+    let mut pubs: Vec<RawPublisher> =
+        (0..topics).map(|i| RawPublisher::new(&rt, &format!("{prefix}/t{i}"), StringMsg::TYPE_NAME, &q)).collect::<Result<_, _>>()?;
     match rt.wait_until(Duration::from_secs(60), |_| pubs.iter_mut().all(|p| p.subscription_count() >= subs)) {
         Wait::Ready => {}
         Wait::Shutdown => return Ok(()),
@@ -135,7 +135,14 @@ fn string_cdr(s: &str) -> Vec<u8> {
 }
 
 /// One topic `<prefix>/raw` of type `type_name`, std_msgs/String CDR bytes, until `dur` s pass.
-fn raw(rt: &mut Runtime<NoParams>, prefix: &str, type_name: &str, q: &tendon_runtime::raw::QosProfile, dur: f64, rate: f64) -> anyhow::Result<()> {
+fn raw(
+    rt: &mut Runtime<NoParams>,
+    prefix: &str,
+    type_name: &str,
+    q: &tendon_runtime::raw::QosProfile,
+    dur: f64,
+    rate: f64,
+) -> anyhow::Result<()> {
     let mut p = tendon_runtime::raw::RawPublisher::new(rt, &format!("{prefix}/raw"), type_name, q)?;
     let start = Instant::now();
     let mut n = 0u64;

@@ -115,7 +115,14 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-fn publish_typed<T: RosMessage>(rt: &mut Runtime<NoParams>, topic: &str, yaml: &str, count: usize, interval_s: f64, linger_s: f64) -> anyhow::Result<()> {
+fn publish_typed<T: RosMessage>(
+    rt: &mut Runtime<NoParams>,
+    topic: &str,
+    yaml: &str,
+    count: usize,
+    interval_s: f64,
+    linger_s: f64,
+) -> anyhow::Result<()> {
     // Missing fields take the message's defaults: merge the given YAML over the default, in YAML (keeps .nan).
     let given: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).with_context(|| format!("'{yaml}' is not YAML"))?;
     let mut merged = serde_yaml_ng::to_value(T::default())?;

@@ -20,24 +20,11 @@ fn write_bag(dir: &std::path::Path, payloads: &[Vec<u8>]) {
     let defs = MapSource::new().with("std_msgs/msg/String", "string data\n");
     let mut w = BagWriter::create(dir, WriterOptions::default()).unwrap_or_else(|e| panic!("{e}"));
     let chans: Vec<_> = (0..10)
-        .map(|i| {
-            w.add_topic(
-                &TopicInfo::new(&format!("/t{i}"), "std_msgs/msg/String"),
-                &defs,
-            )
-            .unwrap_or_else(|e| panic!("{e}"))
-        })
+        .map(|i| w.add_topic(&TopicInfo::new(&format!("/t{i}"), "std_msgs/msg/String"), &defs).unwrap_or_else(|e| panic!("{e}")))
         .collect();
     for i in 0..N {
         let t = 1_000_000_000 + (i / 10) * 1_000_000 + i % 10;
-        w.write(
-            chans[(i % 10) as usize],
-            t,
-            t,
-            &payloads[(i % 64) as usize],
-            i as u32,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        w.write(chans[(i % 10) as usize], t, t, &payloads[(i % 64) as usize], i as u32).unwrap_or_else(|e| panic!("{e}"));
     }
     w.finish().unwrap_or_else(|e| panic!("{e}"));
 }
@@ -60,11 +47,7 @@ fn bench(c: &mut Criterion) {
     let bag = Bag::open(&read_dir).unwrap_or_else(|e| panic!("{e}"));
     g.bench_function("read", |b| {
         b.iter(|| {
-            let n = bag
-                .messages(&MessageFilter::default())
-                .unwrap_or_else(|e| panic!("{e}"))
-                .filter(|m| m.is_ok())
-                .count();
+            let n = bag.messages(&MessageFilter::default()).unwrap_or_else(|e| panic!("{e}")).filter(|m| m.is_ok()).count();
             assert_eq!(n as u64, N);
         })
     });

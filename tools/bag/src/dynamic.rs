@@ -16,10 +16,7 @@ use serde::ser::{SerializeMap, SerializeSeq};
 use serde::{Serialize, Serializer};
 
 use crate::error::DynamicError;
-use crate::msgdef::{
-    parse_sections, ArrayKind, BaseType, BuiltinSource, DefinitionSource, FieldDef, Primitive,
-    TypeName,
-};
+use crate::msgdef::{parse_sections, ArrayKind, BaseType, BuiltinSource, DefinitionSource, FieldDef, Primitive, TypeName};
 
 /// A decoded value; structs keep field order (unlike `serde_json::Map` without preserve_order).
 #[derive(Debug, Clone, PartialEq)]
@@ -66,13 +63,10 @@ impl Value {
             Value::Bool(b) => (*b).into(),
             Value::Int(i) => (*i).into(),
             Value::UInt(u) => (*u).into(),
-            Value::Float(f) => serde_json::Number::from_f64(*f)
-                .map_or(serde_json::Value::Null, serde_json::Value::Number),
+            Value::Float(f) => serde_json::Number::from_f64(*f).map_or(serde_json::Value::Null, serde_json::Value::Number),
             Value::String(t) => t.clone().into(),
             Value::Array(v) => serde_json::Value::Array(v.iter().map(Value::to_json).collect()),
-            Value::Struct(f) => {
-                serde_json::Value::Object(f.iter().map(|(k, v)| (k.clone(), v.to_json())).collect())
-            }
+            Value::Struct(f) => serde_json::Value::Object(f.iter().map(|(k, v)| (k.clone(), v.to_json())).collect()),
         }
     }
     /// A field of a struct by name.
@@ -125,11 +119,7 @@ impl MessageType {
     }
 
     /// Like [`Self::from_schema`], looking up types the text lacks in `fallback`.
-    pub fn from_schema_with(
-        name: &str,
-        text: &str,
-        fallback: &dyn DefinitionSource,
-    ) -> Result<Self, DynamicError> {
+    pub fn from_schema_with(name: &str, text: &str, fallback: &dyn DefinitionSource) -> Result<Self, DynamicError> {
         let root = TypeName::parse(name)?;
         let sections = split_schema(text)?;
         let mut types: BTreeMap<String, Vec<FieldDef>> = BTreeMap::new();
@@ -148,13 +138,7 @@ impl MessageType {
         }
         let root_full = root.full();
         let mut secs = parse_sections(&root, &root_text)?;
-        let role = if root.ns == "srv" {
-            ["_Event", "_Request", "_Response"]
-                .into_iter()
-                .find(|r| root.name.ends_with(r))
-        } else {
-            None
-        };
+        let role = if root.ns == "srv" { ["_Event", "_Request", "_Response"].into_iter().find(|r| root.name.ends_with(r)) } else { None };
         match (role, secs.len()) {
             (Some(role), n) if n >= 2 => {
                 let base = root.name.trim_end_matches(role);
@@ -166,20 +150,12 @@ impl MessageType {
                 types.insert(resp.clone(), resp_fields);
                 if role == "_Event" {
                     let nested = |n: &str, t: &str, array| -> Result<FieldDef, DynamicError> {
-                        Ok(FieldDef {
-                            name: n.into(),
-                            base: BaseType::Nested(TypeName::parse(t)?),
-                            array,
-                        })
+                        Ok(FieldDef { name: n.into(), base: BaseType::Nested(TypeName::parse(t)?), array })
                     };
                     types.insert(
                         root_full.clone(),
                         vec![
-                            nested(
-                                "info",
-                                "service_msgs/msg/ServiceEventInfo",
-                                ArrayKind::Single,
-                            )?,
+                            nested("info", "service_msgs/msg/ServiceEventInfo", ArrayKind::Single)?,
                             nested("request", &req, ArrayKind::Bounded(1))?,
                             nested("response", &resp, ArrayKind::Bounded(1))?,
                         ],
@@ -212,9 +188,7 @@ impl MessageType {
                 if types.contains_key(&full) {
                     continue;
                 }
-                let text = fallback
-                    .definition(&full)
-                    .ok_or_else(|| DynamicError::UnknownType(full.clone()))?;
+                let text = fallback.definition(&full).ok_or_else(|| DynamicError::UnknownType(full.clone()))?;
                 let mut s = parse_sections(&n, &text)?;
                 if s.is_empty() {
                     return Err(DynamicError::UnknownType(full));
@@ -223,10 +197,7 @@ impl MessageType {
                 todo.push(full);
             }
         }
-        Ok(Self {
-            root: root_full,
-            types,
-        })
+        Ok(Self { root: root_full, types })
     }
 
     pub fn root(&self) -> &str {
@@ -236,11 +207,7 @@ impl MessageType {
     /// Decodes one serialized message (with its encapsulation header).
     pub fn decode(&self, cdr: &[u8]) -> Result<Value, DynamicError> {
         if cdr.len() < 4 {
-            return Err(DynamicError::Truncated {
-                field: "encapsulation header".into(),
-                offset: 0,
-                need: 4 - cdr.len(),
-            });
+            return Err(DynamicError::Truncated { field: "encapsulation header".into(), offset: 0, need: 4 - cdr.len() });
         }
         let kind = u16::from_be_bytes([cdr[0], cdr[1]]);
         let (le, max_align) = match kind {
@@ -250,34 +217,17 @@ impl MessageType {
             0x0007 => (true, 4),
             k => return Err(DynamicError::Encapsulation(k)),
         };
-        let mut r = Reader {
-            buf: &cdr[4..],
-            pos: 0,
-            le,
-            max_align,
-        };
+        let mut r = Reader { buf: &cdr[4..], pos: 0, le, max_align };
         self.decode_struct(&self.root, &mut r, &self.root, 0)
     }
 
     fn fields(&self, t: &str) -> Result<&[FieldDef], DynamicError> {
-        self.types
-            .get(t)
-            .map(Vec::as_slice)
-            .ok_or_else(|| DynamicError::UnknownType(t.into()))
+        self.types.get(t).map(Vec::as_slice).ok_or_else(|| DynamicError::UnknownType(t.into()))
     }
 
-    fn decode_struct(
-        &self,
-        t: &str,
-        r: &mut Reader<'_>,
-        path: &str,
-        depth: usize,
-    ) -> Result<Value, DynamicError> {
+    fn decode_struct(&self, t: &str, r: &mut Reader<'_>, path: &str, depth: usize) -> Result<Value, DynamicError> {
         if depth > 64 {
-            return Err(DynamicError::Invalid {
-                field: path.into(),
-                reason: "nesting deeper than 64".into(),
-            });
+            return Err(DynamicError::Invalid { field: path.into(), reason: "nesting deeper than 64".into() });
         }
         let fields = self.fields(t)?;
         if fields.is_empty() {
@@ -294,11 +244,7 @@ impl MessageType {
                     let n = r.u32(&p)? as usize;
                     // Every element takes at least one byte: a larger count is corrupt data.
                     if n > r.remaining() {
-                        return Err(DynamicError::Truncated {
-                            field: p,
-                            offset: r.pos,
-                            need: n - r.remaining(),
-                        });
+                        return Err(DynamicError::Truncated { field: p, offset: r.pos, need: n - r.remaining() });
                     }
                     self.decode_many(&f.base, n, r, &p, depth)?
                 }
@@ -308,14 +254,7 @@ impl MessageType {
         Ok(Value::Struct(out))
     }
 
-    fn decode_many(
-        &self,
-        b: &BaseType,
-        n: usize,
-        r: &mut Reader<'_>,
-        p: &str,
-        depth: usize,
-    ) -> Result<Value, DynamicError> {
+    fn decode_many(&self, b: &BaseType, n: usize, r: &mut Reader<'_>, p: &str, depth: usize) -> Result<Value, DynamicError> {
         let mut v = Vec::with_capacity(n.min(r.remaining() + 1));
         for _ in 0..n {
             v.push(self.decode_one(b, r, p, depth)?);
@@ -323,13 +262,7 @@ impl MessageType {
         Ok(Value::Array(v))
     }
 
-    fn decode_one(
-        &self,
-        b: &BaseType,
-        r: &mut Reader<'_>,
-        p: &str,
-        depth: usize,
-    ) -> Result<Value, DynamicError> {
+    fn decode_one(&self, b: &BaseType, r: &mut Reader<'_>, p: &str, depth: usize) -> Result<Value, DynamicError> {
         use Primitive as P;
         let prim = match b {
             BaseType::Nested(t) => return self.decode_struct(&t.full(), r, p, depth + 1),
@@ -356,11 +289,7 @@ impl MessageType {
             P::WString(_) => {
                 let n = r.u32(p)? as usize;
                 if n.saturating_mul(2) > r.remaining() {
-                    return Err(DynamicError::Truncated {
-                        field: p.into(),
-                        offset: r.pos,
-                        need: n * 2 - r.remaining(),
-                    });
+                    return Err(DynamicError::Truncated { field: p.into(), offset: r.pos, need: n * 2 - r.remaining() });
                 }
                 let mut units = Vec::with_capacity(n);
                 for _ in 0..n {
@@ -377,9 +306,7 @@ impl MessageType {
     /// Encodes a JSON value (e.g. parsed from YAML) as little-endian CDR with header `00 01 00 00`.
     /// Missing fields are zero/empty; unknown fields and wrong types are errors.
     pub fn encode(&self, v: &serde_json::Value) -> Result<Vec<u8>, DynamicError> {
-        let mut w = Writer {
-            buf: vec![0, 1, 0, 0],
-        };
+        let mut w = Writer { buf: vec![0, 1, 0, 0] };
         self.encode_struct(&self.root, Some(v), &mut w, &self.root, 0)?;
         Ok(w.buf)
     }
@@ -389,51 +316,27 @@ impl MessageType {
         let v: serde_json::Value = if yaml.trim().is_empty() {
             serde_json::Value::Object(serde_json::Map::new())
         } else {
-            serde_yaml_ng::from_str(yaml).map_err(|e| DynamicError::Invalid {
-                field: self.root.clone(),
-                reason: format!("YAML: {e}"),
-            })?
+            serde_yaml_ng::from_str(yaml).map_err(|e| DynamicError::Invalid { field: self.root.clone(), reason: format!("YAML: {e}") })?
         };
         self.encode(&v)
     }
 
-    fn encode_struct(
-        &self,
-        t: &str,
-        v: Option<&serde_json::Value>,
-        w: &mut Writer,
-        path: &str,
-        depth: usize,
-    ) -> Result<(), DynamicError> {
+    fn encode_struct(&self, t: &str, v: Option<&serde_json::Value>, w: &mut Writer, path: &str, depth: usize) -> Result<(), DynamicError> {
         if depth > 64 {
-            return Err(DynamicError::Invalid {
-                field: path.into(),
-                reason: "nesting deeper than 64".into(),
-            });
+            return Err(DynamicError::Invalid { field: path.into(), reason: "nesting deeper than 64".into() });
         }
         let fields = self.fields(t)?;
         let obj = match v {
             None | Some(serde_json::Value::Null) => None,
             Some(serde_json::Value::Object(m)) => Some(m),
             Some(other) => {
-                return Err(DynamicError::WrongType {
-                    field: path.into(),
-                    expected: format!("a mapping for {t}"),
-                    got: other.to_string(),
-                })
+                return Err(DynamicError::WrongType { field: path.into(), expected: format!("a mapping for {t}"), got: other.to_string() })
             }
         };
         if let Some(m) = obj {
-            let unknown: Vec<String> = m
-                .keys()
-                .filter(|k| !fields.iter().any(|f| &f.name == *k))
-                .cloned()
-                .collect();
+            let unknown: Vec<String> = m.keys().filter(|k| !fields.iter().any(|f| &f.name == *k)).cloned().collect();
             if !unknown.is_empty() {
-                return Err(DynamicError::UnknownFields {
-                    type_name: t.into(),
-                    fields: unknown,
-                });
+                return Err(DynamicError::UnknownFields { type_name: t.into(), fields: unknown });
             }
         }
         if fields.is_empty() {
@@ -450,13 +353,7 @@ impl MessageType {
                         None | Some(serde_json::Value::Null) => Vec::new(),
                         Some(serde_json::Value::Array(a)) => a.iter().collect(),
                         // Byte strings as base64 are not supported; lists only.
-                        Some(other) => {
-                            return Err(DynamicError::WrongType {
-                                field: p,
-                                expected: "a list".into(),
-                                got: other.to_string(),
-                            })
-                        }
+                        Some(other) => return Err(DynamicError::WrongType { field: p, expected: "a list".into(), got: other.to_string() }),
                     };
                     match kind {
                         ArrayKind::Fixed(n) => {
@@ -494,14 +391,7 @@ impl MessageType {
         Ok(())
     }
 
-    fn encode_one(
-        &self,
-        b: &BaseType,
-        v: Option<&serde_json::Value>,
-        w: &mut Writer,
-        p: &str,
-        depth: usize,
-    ) -> Result<(), DynamicError> {
+    fn encode_one(&self, b: &BaseType, v: Option<&serde_json::Value>, w: &mut Writer, p: &str, depth: usize) -> Result<(), DynamicError> {
         use serde_json::Value as J;
         use Primitive as P;
         let prim = match b {
@@ -512,18 +402,11 @@ impl MessageType {
             None | Some(J::Null) => None,
             Some(x) => Some(x),
         };
-        let wrong = |expected: &str, got: &J| DynamicError::WrongType {
-            field: p.into(),
-            expected: expected.into(),
-            got: got.to_string(),
-        };
+        let wrong = |expected: &str, got: &J| DynamicError::WrongType { field: p.into(), expected: expected.into(), got: got.to_string() };
         let int = |lo: i128, hi: i128| -> Result<i128, DynamicError> {
             let Some(x) = v else { return Ok(0) };
             let n: Option<i128> = match x {
-                J::Number(n) => n
-                    .as_i64()
-                    .map(i128::from)
-                    .or_else(|| n.as_u64().map(i128::from)),
+                J::Number(n) => n.as_i64().map(i128::from).or_else(|| n.as_u64().map(i128::from)),
                 J::Bool(b) => Some(i128::from(*b)),
                 _ => None,
             };
@@ -536,9 +419,7 @@ impl MessageType {
         let float = || -> Result<f64, DynamicError> {
             match v {
                 None => Ok(0.0),
-                Some(J::Number(n)) => n
-                    .as_f64()
-                    .ok_or_else(|| wrong("a number", &J::Number(n.clone()))),
+                Some(J::Number(n)) => n.as_f64().ok_or_else(|| wrong("a number", &J::Number(n.clone()))),
                 Some(x) => Err(wrong("a number", x)),
             }
         };
@@ -565,17 +446,10 @@ impl MessageType {
                     Some(x) => return Err(wrong("a string", x)),
                 };
                 let wide = matches!(prim, P::WString(_));
-                let len = if wide {
-                    s.encode_utf16().count()
-                } else {
-                    s.len()
-                };
+                let len = if wide { s.encode_utf16().count() } else { s.len() };
                 if let Some(max) = bound {
                     if len > max as usize {
-                        return Err(wrong(
-                            &format!("a string of at most {max}"),
-                            &J::String(s.into()),
-                        ));
+                        return Err(wrong(&format!("a string of at most {max}"), &J::String(s.into())));
                     }
                 }
                 if wide {
@@ -608,14 +482,11 @@ impl<'a> Reader<'a> {
     fn read(&mut self, n: usize, align: usize, field: &str) -> Result<&'a [u8], DynamicError> {
         let a = align.min(self.max_align).max(1);
         let start = self.pos.div_ceil(a) * a;
-        let end = start
-            .checked_add(n)
-            .filter(|e| *e <= self.buf.len())
-            .ok_or_else(|| DynamicError::Truncated {
-                field: field.into(),
-                offset: self.pos + 4,
-                need: start.saturating_add(n).saturating_sub(self.buf.len()),
-            })?;
+        let end = start.checked_add(n).filter(|e| *e <= self.buf.len()).ok_or_else(|| DynamicError::Truncated {
+            field: field.into(),
+            offset: self.pos + 4,
+            need: start.saturating_add(n).saturating_sub(self.buf.len()),
+        })?;
         self.pos = end;
         Ok(&self.buf[start..end])
     }
@@ -659,23 +530,16 @@ mod tests {
 
     #[test]
     fn string_round_trip_bytes() {
-        let t = MessageType::from_schema("std_msgs/msg/String", "string data\n")
-            .unwrap_or_else(|e| panic!("{e}"));
-        let bytes = t
-            .encode_yaml("{data: hello}")
-            .unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(
-            bytes,
-            [0, 1, 0, 0, 6, 0, 0, 0, b'h', b'e', b'l', b'l', b'o', 0]
-        );
+        let t = MessageType::from_schema("std_msgs/msg/String", "string data\n").unwrap_or_else(|e| panic!("{e}"));
+        let bytes = t.encode_yaml("{data: hello}").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(bytes, [0, 1, 0, 0, 6, 0, 0, 0, b'h', b'e', b'l', b'l', b'o', 0]);
         let v = t.decode(&bytes).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(v.get("data"), Some(&Value::String("hello".into())));
     }
 
     #[test]
     fn unknown_field_is_named() {
-        let t = MessageType::from_schema("std_msgs/msg/String", "string data\n")
-            .unwrap_or_else(|e| panic!("{e}"));
+        let t = MessageType::from_schema("std_msgs/msg/String", "string data\n").unwrap_or_else(|e| panic!("{e}"));
         match t.encode_yaml("{dta: x}") {
             Err(DynamicError::UnknownFields { fields, .. }) => {
                 assert_eq!(fields, vec!["dta".to_string()])
@@ -686,8 +550,7 @@ mod tests {
 
     #[test]
     fn big_endian_decodes() {
-        let t = MessageType::from_schema("p/msg/T", "uint8 a\nfloat64 b\n")
-            .unwrap_or_else(|e| panic!("{e}"));
+        let t = MessageType::from_schema("p/msg/T", "uint8 a\nfloat64 b\n").unwrap_or_else(|e| panic!("{e}"));
         let mut b = vec![0, 0, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0];
         b.extend_from_slice(&2.5f64.to_be_bytes());
         let v = t.decode(&b).unwrap_or_else(|e| panic!("{e}"));

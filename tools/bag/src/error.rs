@@ -6,19 +6,11 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum DefinitionError {
     #[error("no definition found for `{type_name}` (needed by `{needed_by}`)")]
-    Missing {
-        type_name: String,
-        needed_by: String,
-    },
+    Missing { type_name: String, needed_by: String },
     #[error("type name `{0}` is not of the form pkg/Type or pkg/msg/Type")]
     BadTypeName(String),
     #[error("`{type_name}` line {line}: cannot parse `{text}`: {reason}")]
-    Parse {
-        type_name: String,
-        line: usize,
-        text: String,
-        reason: String,
-    },
+    Parse { type_name: String, line: usize, text: String, reason: String },
     #[error("dependency cycle or depth > {max_depth} while resolving `{type_name}`")]
     TooDeep { type_name: String, max_depth: usize },
 }
@@ -49,11 +41,7 @@ pub enum BagError {
         source: DefinitionError,
     },
     #[error("topic `{topic}` already added with type `{existing}`, now `{requested}`")]
-    TopicTypeConflict {
-        topic: String,
-        existing: String,
-        requested: String,
-    },
+    TopicTypeConflict { topic: String, existing: String, requested: String },
     #[error("unknown channel id {channel} (add_topic first)")]
     UnknownChannel { channel: u16 },
     #[error("bag already finished; write to topic `{topic}` refused")]
@@ -80,11 +68,7 @@ pub enum ReadError {
     #[error("{path}: no .mcap files")]
     NoFiles { path: PathBuf },
     #[error("{file} at offset {offset}: {reason}")]
-    Corrupt {
-        file: PathBuf,
-        offset: u64,
-        reason: String,
-    },
+    Corrupt { file: PathBuf, offset: u64, reason: String },
     #[error("topic regex `{pattern}`: {source}")]
     BadRegex {
         pattern: String,
@@ -111,11 +95,7 @@ pub enum RecoverError {
         source: mcap::McapError,
     },
     #[error("rewritten {file} failed verification: expected {expected} messages, read {found}")]
-    VerifyFailed {
-        file: PathBuf,
-        expected: u64,
-        found: u64,
-    },
+    VerifyFailed { file: PathBuf, expected: u64, found: u64 },
 }
 
 /// Dynamic CDR decoding/encoding.
@@ -128,24 +108,13 @@ pub enum DynamicError {
     #[error("schema is IDL (`{0}`); only ros2msg is supported by the dynamic codec")]
     IdlUnsupported(String),
     #[error("CDR: buffer ends at byte {offset} while reading `{field}` (need {need} more)")]
-    Truncated {
-        field: String,
-        offset: usize,
-        need: usize,
-    },
+    Truncated { field: String, offset: usize, need: usize },
     #[error("CDR: unknown encapsulation {0:#06x}")]
     Encapsulation(u16),
     #[error("CDR: `{field}`: {reason}")]
     Invalid { field: String, reason: String },
     #[error("unknown field(s) {fields:?} for `{type_name}`")]
-    UnknownFields {
-        type_name: String,
-        fields: Vec<String>,
-    },
+    UnknownFields { type_name: String, fields: Vec<String> },
     #[error("field `{field}`: expected {expected}, got {got}")]
-    WrongType {
-        field: String,
-        expected: String,
-        got: String,
-    },
+    WrongType { field: String, expected: String, got: String },
 }

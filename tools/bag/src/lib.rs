@@ -14,16 +14,9 @@ mod scan;
 pub mod writer;
 
 pub use error::{BagError, DefinitionError, DynamicError, ReadError, RecoverError};
-pub use metadata::{
-    BagMetadata, FileInformation, TopicInformation, TopicMetadata, METADATA_VERSION,
-};
-pub use msgdef::{
-    schema_text, type_hash, BuiltinSource, ChainSource, DefinitionSource, DirSource, MapSource,
-    TypeName,
-};
+pub use metadata::{BagMetadata, FileInformation, TopicInformation, TopicMetadata, METADATA_VERSION};
+pub use msgdef::{schema_text, type_hash, BuiltinSource, ChainSource, DefinitionSource, DirSource, MapSource, TypeName};
 pub use qos::{QosDuration, QosProfileDesc};
-pub use reader::{
-    Bag, BagInfo, BagMessage, FileState, FileSummary, MessageFilter, Messages, TopicSummary,
-};
+pub use reader::{Bag, BagInfo, BagMessage, FileState, FileSummary, MessageFilter, Messages, TopicSummary};
 pub use recover::{recover, FileOutcome, FileRecovery, RecoveryReport};
 pub use writer::{BagWriter, ChannelId, ChunkCompression, TopicCounts, TopicInfo, WriterOptions};

@@ -58,13 +58,9 @@ pub const NO_START: u64 = i64::MAX as u64;
 /// A YAML scalar the way yaml-cpp emits it: plain when unambiguous, else double-quoted.
 pub(crate) fn yaml_scalar(s: &str) -> String {
     let plain = !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '.' | '-'))
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '.' | '-'))
         && !s.starts_with(['-', '.'])
-        && !matches!(
-            s.to_ascii_lowercase().as_str(),
-            "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "y" | "n"
-        )
+        && !matches!(s.to_ascii_lowercase().as_str(), "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "y" | "n")
         && s.parse::<f64>().is_err();
     if plain {
         s.to_string()
@@ -85,17 +81,11 @@ impl BagMetadata {
             o.push('\n');
         };
         line(format!("version: {v}"));
-        line(format!(
-            "storage_identifier: {}",
-            yaml_scalar(&self.storage_identifier)
-        ));
+        line(format!("storage_identifier: {}", yaml_scalar(&self.storage_identifier)));
         line("duration:".into());
         line(format!("  nanoseconds: {}", self.duration_ns));
         line("starting_time:".into());
-        line(format!(
-            "  nanoseconds_since_epoch: {}",
-            self.starting_time_ns
-        ));
+        line(format!("  nanoseconds_since_epoch: {}", self.starting_time_ns));
         line(format!("message_count: {}", self.message_count));
         if self.topics_with_message_count.is_empty() {
             line("topics_with_message_count:".into());
@@ -107,10 +97,7 @@ impl BagMetadata {
                 line("  - topic_metadata:".into());
                 line(format!("      name: {}", yaml_scalar(&m.name)));
                 line(format!("      type: {}", yaml_scalar(&m.type_name)));
-                line(format!(
-                    "      serialization_format: {}",
-                    yaml_scalar(&m.serialization_format)
-                ));
+                line(format!("      serialization_format: {}", yaml_scalar(&m.serialization_format)));
                 if v >= 9 {
                     if m.offered_qos_profiles.is_empty() {
                         line("      offered_qos_profiles:".into());
@@ -124,28 +111,16 @@ impl BagMetadata {
                     }
                 } else {
                     let s = qos_to_yaml_string(&m.offered_qos_profiles, v);
-                    line(format!(
-                        "      offered_qos_profiles: {}",
-                        yaml_scalar_quoted(&s)
-                    ));
+                    line(format!("      offered_qos_profiles: {}", yaml_scalar_quoted(&s)));
                 }
                 if v >= 7 {
-                    line(format!(
-                        "      type_description_hash: {}",
-                        yaml_scalar(&m.type_description_hash)
-                    ));
+                    line(format!("      type_description_hash: {}", yaml_scalar(&m.type_description_hash)));
                 }
                 line(format!("    message_count: {}", t.message_count));
             }
         }
-        line(format!(
-            "compression_format: {}",
-            yaml_scalar(&self.compression_format)
-        ));
-        line(format!(
-            "compression_mode: {}",
-            yaml_scalar(&self.compression_mode)
-        ));
+        line(format!("compression_format: {}", yaml_scalar(&self.compression_format)));
+        line(format!("compression_mode: {}", yaml_scalar(&self.compression_mode)));
         line("relative_file_paths:".into());
         for p in &self.relative_file_paths {
             line(format!("  - {}", yaml_scalar(p)));
@@ -155,10 +130,7 @@ impl BagMetadata {
             for f in &self.files {
                 line(format!("  - path: {}", yaml_scalar(&f.path)));
                 line("    starting_time:".into());
-                line(format!(
-                    "      nanoseconds_since_epoch: {}",
-                    f.starting_time_ns
-                ));
+                line(format!("      nanoseconds_since_epoch: {}", f.starting_time_ns));
                 line("    duration:".into());
                 line(format!("      nanoseconds: {}", f.duration_ns));
                 line(format!("    message_count: {}", f.message_count));
@@ -189,14 +161,9 @@ impl BagMetadata {
 
     /// Parses a `metadata.yaml` (any version 1..=9; missing newer fields get defaults).
     pub fn from_yaml(text: &str, path: &Path) -> Result<Self, ReadError> {
-        let bad = |reason: String| ReadError::Metadata {
-            path: path.to_path_buf(),
-            reason,
-        };
+        let bad = |reason: String| ReadError::Metadata { path: path.to_path_buf(), reason };
         let root: Value = serde_yaml_ng::from_str(text).map_err(|e| bad(e.to_string()))?;
-        let info = root
-            .get("rosbag2_bagfile_information")
-            .ok_or_else(|| bad("no `rosbag2_bagfile_information` key".into()))?;
+        let info = root.get("rosbag2_bagfile_information").ok_or_else(|| bad("no `rosbag2_bagfile_information` key".into()))?;
         Self::from_value(info).map_err(bad)
     }
 
@@ -204,26 +171,18 @@ impl BagMetadata {
     pub fn from_value(info: &Value) -> Result<Self, String> {
         let u = |v: Option<&Value>| v.and_then(Value::as_u64).unwrap_or(0);
         let s = |v: Option<&Value>| v.and_then(Value::as_str).unwrap_or("").to_string();
-        let version = info
-            .get("version")
-            .and_then(Value::as_u64)
-            .ok_or("missing `version`")?;
+        let version = info.get("version").and_then(Value::as_u64).ok_or("missing `version`")?;
         let version = u32::try_from(version).map_err(|_| "bad version".to_string())?;
         let mut topics = Vec::new();
         if let Some(Value::Sequence(items)) = info.get("topics_with_message_count") {
             for t in items {
-                let m = t
-                    .get("topic_metadata")
-                    .ok_or("topic without `topic_metadata`")?;
+                let m = t.get("topic_metadata").ok_or("topic without `topic_metadata`")?;
                 topics.push(TopicInformation {
                     topic_metadata: TopicMetadata {
                         name: s(m.get("name")),
                         type_name: s(m.get("type")),
                         serialization_format: s(m.get("serialization_format")),
-                        offered_qos_profiles: m
-                            .get("offered_qos_profiles")
-                            .map(qos_from_yaml_value)
-                            .unwrap_or_default(),
+                        offered_qos_profiles: m.get("offered_qos_profiles").map(qos_from_yaml_value).unwrap_or_default(),
                         type_description_hash: s(m.get("type_description_hash")),
                     },
                     message_count: u(t.get("message_count")),
@@ -231,10 +190,7 @@ impl BagMetadata {
             }
         }
         let relative_file_paths = match info.get("relative_file_paths") {
-            Some(Value::Sequence(v)) => v
-                .iter()
-                .filter_map(|x| x.as_str().map(String::from))
-                .collect(),
+            Some(Value::Sequence(v)) => v.iter().filter_map(|x| x.as_str().map(String::from)).collect(),
             _ => Vec::new(),
         };
         let mut files = Vec::new();
@@ -242,9 +198,7 @@ impl BagMetadata {
             for f in v {
                 files.push(FileInformation {
                     path: s(f.get("path")),
-                    starting_time_ns: u(f
-                        .get("starting_time")
-                        .and_then(|x| x.get("nanoseconds_since_epoch"))),
+                    starting_time_ns: u(f.get("starting_time").and_then(|x| x.get("nanoseconds_since_epoch"))),
                     duration_ns: u(f.get("duration").and_then(|x| x.get("nanoseconds"))),
                     message_count: u(f.get("message_count")),
                 });
@@ -262,9 +216,7 @@ impl BagMetadata {
             version,
             storage_identifier: s(info.get("storage_identifier")),
             duration_ns: u(info.get("duration").and_then(|x| x.get("nanoseconds"))),
-            starting_time_ns: u(info
-                .get("starting_time")
-                .and_then(|x| x.get("nanoseconds_since_epoch"))),
+            starting_time_ns: u(info.get("starting_time").and_then(|x| x.get("nanoseconds_since_epoch"))),
             message_count: u(info.get("message_count")),
             topics_with_message_count: topics,
             compression_format: s(info.get("compression_format")),
@@ -307,12 +259,7 @@ mod tests {
             compression_format: String::new(),
             compression_mode: String::new(),
             relative_file_paths: vec!["x_0.mcap".into()],
-            files: vec![FileInformation {
-                path: "x_0.mcap".into(),
-                starting_time_ns: 7,
-                duration_ns: 5,
-                message_count: 3,
-            }],
+            files: vec![FileInformation { path: "x_0.mcap".into(), starting_time_ns: 7, duration_ns: 5, message_count: 3 }],
             custom_data: BTreeMap::from([("k".to_string(), "v: w".to_string())]),
             ros_distro: "kilted".into(),
         };
@@ -320,8 +267,7 @@ mod tests {
             let mut m = md.clone();
             m.version = v;
             let text = m.to_yaml();
-            let back = BagMetadata::from_yaml(&text, Path::new("x"))
-                .unwrap_or_else(|e| panic!("{e}\n{text}"));
+            let back = BagMetadata::from_yaml(&text, Path::new("x")).unwrap_or_else(|e| panic!("{e}\n{text}"));
             assert_eq!(back, m, "{text}");
         }
     }

@@ -39,9 +39,7 @@ pub struct DirSource {
 
 impl DirSource {
     pub fn new<P: Into<PathBuf>>(roots: impl IntoIterator<Item = P>) -> Self {
-        Self {
-            roots: roots.into_iter().map(Into::into).collect(),
-        }
+        Self { roots: roots.into_iter().map(Into::into).collect() }
     }
 }
 
@@ -50,10 +48,7 @@ impl DefinitionSource for DirSource {
         let t = TypeName::parse(type_name).ok()?;
         let ext = if t.ns == "msg" { "msg" } else { t.ns.as_str() };
         self.roots.iter().find_map(|root| {
-            let p = root
-                .join(&t.pkg)
-                .join(&t.ns)
-                .join(format!("{}.{}", t.name, ext));
+            let p = root.join(&t.pkg).join(&t.ns).join(format!("{}.{}", t.name, ext));
             std::fs::read_to_string(p).ok()
         })
     }
@@ -99,9 +94,7 @@ impl MapSource {
         self
     }
     pub fn insert(&mut self, type_name: &str, text: &str) {
-        let key = TypeName::parse(type_name)
-            .map(|t| t.full())
-            .unwrap_or_else(|_| type_name.to_string());
+        let key = TypeName::parse(type_name).map(|t| t.full()).unwrap_or_else(|_| type_name.to_string());
         self.map.insert(key, text.to_string());
     }
 }
@@ -142,8 +135,7 @@ pub struct TypeName {
 
 fn is_ident(s: &str) -> bool {
     let mut c = s.chars();
-    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic())
-        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic()) && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
 }
 
 impl TypeName {
@@ -158,11 +150,7 @@ impl TypeName {
         if !is_ident(pkg) || !is_ident(name) {
             return Err(DefinitionError::BadTypeName(s.to_string()));
         }
-        Ok(Self {
-            pkg: pkg.into(),
-            ns: ns.into(),
-            name: name.into(),
-        })
+        Ok(Self { pkg: pkg.into(), ns: ns.into(), name: name.into() })
     }
     /// `pkg/msg/Type`, the form used in MCAP schema names and type hashes.
     pub fn full(&self) -> String {
@@ -183,14 +171,7 @@ impl TypeName {
         }
         for role in ["_Request", "_Response", "_Event"] {
             if let Some(base) = self.name.strip_suffix(role) {
-                return Some((
-                    TypeName {
-                        pkg: self.pkg.clone(),
-                        ns: "srv".into(),
-                        name: base.into(),
-                    },
-                    role,
-                ));
+                return Some((TypeName { pkg: self.pkg.clone(), ns: "srv".into(), name: base.into() }, role));
             }
         }
         None
@@ -331,49 +312,32 @@ pub fn parse_sections(type_name: &TypeName, text: &str) -> Result<Vec<Section>, 
             text: raw.to_string(),
             reason: reason.to_string(),
         };
-        let (ty, rest) = line
-            .split_once(|c: char| c.is_whitespace())
-            .ok_or_else(|| err("expected `type name`"))?;
+        let (ty, rest) = line.split_once(|c: char| c.is_whitespace()).ok_or_else(|| err("expected `type name`"))?;
         let rest = rest.trim_start();
-        let name_len = rest
-            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-            .unwrap_or(rest.len());
+        let name_len = rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(rest.len());
         let name = &rest[..name_len];
         if name.is_empty() {
             return Err(err("missing field name"));
         }
         let after = rest[name_len..].trim_start();
         let (base_s, array) = split_array(ty).ok_or_else(|| err("bad array suffix"))?;
-        let section = sections
-            .last_mut()
-            .ok_or_else(|| err("internal: no section"))?;
+        let section = sections.last_mut().ok_or_else(|| err("internal: no section"))?;
         if let Some(value) = after.strip_prefix('=') {
-            let prim =
-                Primitive::parse(base_s).ok_or_else(|| err("constant of non-primitive type"))?;
+            let prim = Primitive::parse(base_s).ok_or_else(|| err("constant of non-primitive type"))?;
             let value = value.trim();
             let value = if matches!(prim, Primitive::String(_) | Primitive::WString(_)) {
                 value.to_string()
             } else {
                 value.split('#').next().unwrap_or("").trim().to_string()
             };
-            section.1.push(ConstantDef {
-                name: name.to_string(),
-                ty: prim,
-                value,
-            });
+            section.1.push(ConstantDef { name: name.to_string(), ty: prim, value });
             continue;
         }
         let base = match Primitive::parse(base_s) {
             Some(p) => BaseType::Primitive(p),
-            None => BaseType::Nested(
-                resolve_nested(base_s, &type_name.pkg).ok_or_else(|| err("bad type"))?,
-            ),
+            None => BaseType::Nested(resolve_nested(base_s, &type_name.pkg).ok_or_else(|| err("bad type"))?),
         };
-        section.0.push(FieldDef {
-            name: name.to_string(),
-            base,
-            array,
-        });
+        section.0.push(FieldDef { name: name.to_string(), base, array });
     }
     Ok(sections)
 }
@@ -400,11 +364,7 @@ fn resolve_nested(s: &str, pkg: &str) -> Option<TypeName> {
     if s.contains('/') {
         TypeName::parse(s).ok()
     } else if is_ident(s) {
-        Some(TypeName {
-            pkg: pkg.into(),
-            ns: "msg".into(),
-            name: s.into(),
-        })
+        Some(TypeName { pkg: pkg.into(), ns: "msg".into(), name: s.into() })
     } else {
         None
     }
@@ -422,11 +382,7 @@ pub fn parse_msg(type_name: &TypeName, text: &str) -> Result<MsgSpec, Definition
         });
     }
     let (fields, constants) = sections.remove(0);
-    Ok(MsgSpec {
-        type_name: type_name.clone(),
-        fields,
-        constants,
-    })
+    Ok(MsgSpec { type_name: type_name.clone(), fields, constants })
 }
 
 const MAX_DEPTH: usize = 50;
@@ -438,9 +394,7 @@ fn lookup_text(t: &TypeName, src: &dyn DefinitionSource) -> Option<String> {
         return src.definition(&t.full());
     };
     let event = format!("{}_Event", base.full());
-    let text = [t.full(), base.full(), event]
-        .iter()
-        .find_map(|n| src.definition(n))?;
+    let text = [t.full(), base.full(), event].iter().find_map(|n| src.definition(n))?;
     let is_srv = text.lines().any(|l| l.trim() == "---");
     if !is_srv || role == "_Event" {
         // rosbag2 stored the whole .srv text as the `_Event` schema (see the shared bag).
@@ -486,15 +440,9 @@ pub fn schema_text(type_name: &str, src: &dyn DefinitionSource) -> Result<String
         depth: usize,
     ) -> Result<String, DefinitionError> {
         if depth > MAX_DEPTH {
-            return Err(DefinitionError::TooDeep {
-                type_name: t.full(),
-                max_depth: MAX_DEPTH,
-            });
+            return Err(DefinitionError::TooDeep { type_name: t.full(), max_depth: MAX_DEPTH });
         }
-        let text = lookup_text(t, src).ok_or_else(|| DefinitionError::Missing {
-            type_name: t.full(),
-            needed_by: needed_by.to_string(),
-        })?;
+        let text = lookup_text(t, src).ok_or_else(|| DefinitionError::Missing { type_name: t.full(), needed_by: needed_by.to_string() })?;
         let mut out = text.clone();
         for dep in nested_deps(t, &text)? {
             if seen.insert(dep.clone()) {
@@ -543,56 +491,24 @@ fn describe(fields: &[FieldDef], type_name: String) -> TypeDesc {
     let mut fs: Vec<_> = fields.iter().map(field_desc).collect();
     if fs.is_empty() {
         // rosidl gives empty structs one dummy uint8 member.
-        fs.push((
-            "structure_needs_at_least_one_member".into(),
-            3,
-            0,
-            0,
-            String::new(),
-        ));
+        fs.push(("structure_needs_at_least_one_member".into(), 3, 0, 0, String::new()));
     }
-    TypeDesc {
-        type_name,
-        fields: fs,
-    }
+    TypeDesc { type_name, fields: fs }
 }
 
-fn individual(
-    t: &TypeName,
-    src: &dyn DefinitionSource,
-    needed_by: &str,
-) -> Result<TypeDesc, DefinitionError> {
-    let missing = || DefinitionError::Missing {
-        type_name: t.full(),
-        needed_by: needed_by.to_string(),
-    };
+fn individual(t: &TypeName, src: &dyn DefinitionSource, needed_by: &str) -> Result<TypeDesc, DefinitionError> {
+    let missing = || DefinitionError::Missing { type_name: t.full(), needed_by: needed_by.to_string() };
     if let Some((base, "_Event")) = t.service_part() {
         let text = lookup_text(t, src).ok_or_else(missing)?;
         if text.lines().any(|l| l.trim() == "---") {
             // Synthesised like rosidl: info, request[<=1], response[<=1].
             let nested = |name: &str, full: &str, array| -> Result<FieldDef, DefinitionError> {
-                Ok(FieldDef {
-                    name: name.into(),
-                    base: BaseType::Nested(TypeName::parse(full)?),
-                    array,
-                })
+                Ok(FieldDef { name: name.into(), base: BaseType::Nested(TypeName::parse(full)?), array })
             };
             let fields = vec![
-                nested(
-                    "info",
-                    "service_msgs/msg/ServiceEventInfo",
-                    ArrayKind::Single,
-                )?,
-                nested(
-                    "request",
-                    &format!("{}_Request", base.full()),
-                    ArrayKind::Bounded(1),
-                )?,
-                nested(
-                    "response",
-                    &format!("{}_Response", base.full()),
-                    ArrayKind::Bounded(1),
-                )?,
+                nested("info", "service_msgs/msg/ServiceEventInfo", ArrayKind::Single)?,
+                nested("request", &format!("{}_Request", base.full()), ArrayKind::Bounded(1))?,
+                nested("response", &format!("{}_Response", base.full()), ArrayKind::Bounded(1))?,
             ];
             return Ok(describe(&fields, t.full()));
         }
@@ -631,9 +547,7 @@ fn json_desc(d: &TypeDesc, out: &mut String) {
         }
         out.push_str("{\"name\": ");
         json_str(name, out);
-        out.push_str(&format!(
-            ", \"type\": {{\"type_id\": {id}, \"capacity\": {cap}, \"string_capacity\": {scap}, \"nested_type_name\": "
-        ));
+        out.push_str(&format!(", \"type\": {{\"type_id\": {id}, \"capacity\": {cap}, \"string_capacity\": {scap}, \"nested_type_name\": "));
         json_str(nested, out);
         out.push_str("}}");
     }
@@ -641,36 +555,21 @@ fn json_desc(d: &TypeDesc, out: &mut String) {
 }
 
 /// The canonical JSON that RIHS01 hashes (exposed for debugging and tests).
-pub fn type_description_json(
-    type_name: &str,
-    src: &dyn DefinitionSource,
-) -> Result<String, DefinitionError> {
+pub fn type_description_json(type_name: &str, src: &dyn DefinitionSource) -> Result<String, DefinitionError> {
     let root = TypeName::parse(type_name)?;
     let top = individual(&root, src, type_name)?;
     let mut refs: BTreeMap<String, TypeDesc> = BTreeMap::new();
-    let mut queue: Vec<(String, String)> = top
-        .fields
-        .iter()
-        .filter(|f| !f.4.is_empty())
-        .map(|f| (f.4.clone(), top.type_name.clone()))
-        .collect();
+    let mut queue: Vec<(String, String)> =
+        top.fields.iter().filter(|f| !f.4.is_empty()).map(|f| (f.4.clone(), top.type_name.clone())).collect();
     while let Some((name, needed_by)) = queue.pop() {
         if refs.contains_key(&name) || name == top.type_name {
             continue;
         }
         if refs.len() > 10_000 {
-            return Err(DefinitionError::TooDeep {
-                type_name: type_name.into(),
-                max_depth: 10_000,
-            });
+            return Err(DefinitionError::TooDeep { type_name: type_name.into(), max_depth: 10_000 });
         }
         let d = individual(&TypeName::parse(&name)?, src, &needed_by)?;
-        queue.extend(
-            d.fields
-                .iter()
-                .filter(|f| !f.4.is_empty())
-                .map(|f| (f.4.clone(), name.clone())),
-        );
+        queue.extend(d.fields.iter().filter(|f| !f.4.is_empty()).map(|f| (f.4.clone(), name.clone())));
         refs.insert(name, d);
     }
     let mut out = String::from("{\"type_description\": ");
@@ -716,9 +615,7 @@ mod tests {
     fn builtin_time_hash_matches_rosidl() {
         // From rosidl-generated C code: b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197
         assert_eq!(
-            type_hash("builtin_interfaces/msg/Time", &BuiltinSource)
-                .ok()
-                .as_deref(),
+            type_hash("builtin_interfaces/msg/Time", &BuiltinSource).ok().as_deref(),
             Some("RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197")
         );
     }
@@ -737,22 +634,13 @@ mod tests {
     #[test]
     fn constants_and_bounds_parse() {
         let t = TypeName::parse("p/msg/T").unwrap_or_else(|e| panic!("{e}"));
-        let spec = parse_msg(
-            &t,
-            "uint8 A = 3 # c\nstring<=5 s \"x\"\nint32[<=4] v\nHeader h\nFoo[2] f\n",
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let spec =
+            parse_msg(&t, "uint8 A = 3 # c\nstring<=5 s \"x\"\nint32[<=4] v\nHeader h\nFoo[2] f\n").unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(spec.constants.len(), 1);
         assert_eq!(spec.constants[0].value, "3");
         assert_eq!(spec.fields.len(), 4);
         assert_eq!(spec.fields[1].array, ArrayKind::Bounded(4));
-        assert_eq!(
-            spec.fields[2].base,
-            BaseType::Nested(TypeName::parse("std_msgs/Header").unwrap_or_else(|e| panic!("{e}")))
-        );
-        assert_eq!(
-            spec.fields[3].base,
-            BaseType::Nested(TypeName::parse("p/Foo").unwrap_or_else(|e| panic!("{e}")))
-        );
+        assert_eq!(spec.fields[2].base, BaseType::Nested(TypeName::parse("std_msgs/Header").unwrap_or_else(|e| panic!("{e}"))));
+        assert_eq!(spec.fields[3].base, BaseType::Nested(TypeName::parse("p/Foo").unwrap_or_else(|e| panic!("{e}"))));
     }
 }

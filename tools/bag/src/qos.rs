@@ -12,10 +12,7 @@ pub struct QosDuration {
 }
 
 impl QosDuration {
-    pub const INFINITE: Self = Self {
-        sec: 9_223_372_036,
-        nsec: 854_775_807,
-    };
+    pub const INFINITE: Self = Self { sec: 9_223_372_036, nsec: 854_775_807 };
     pub const ZERO: Self = Self { sec: 0, nsec: 0 };
 }
 
@@ -54,39 +51,13 @@ impl Default for QosProfileDesc {
     }
 }
 
-const HISTORY: &[(u8, &str)] = &[
-    (0, "system_default"),
-    (1, "keep_last"),
-    (2, "keep_all"),
-    (3, "unknown"),
-];
-const RELIABILITY: &[(u8, &str)] = &[
-    (0, "system_default"),
-    (1, "reliable"),
-    (2, "best_effort"),
-    (3, "unknown"),
-    (4, "best_available"),
-];
-const DURABILITY: &[(u8, &str)] = &[
-    (0, "system_default"),
-    (1, "transient_local"),
-    (2, "volatile"),
-    (3, "unknown"),
-    (4, "best_available"),
-];
-const LIVELINESS: &[(u8, &str)] = &[
-    (0, "system_default"),
-    (1, "automatic"),
-    (3, "manual_by_topic"),
-    (4, "unknown"),
-    (5, "best_available"),
-];
+const HISTORY: &[(u8, &str)] = &[(0, "system_default"), (1, "keep_last"), (2, "keep_all"), (3, "unknown")];
+const RELIABILITY: &[(u8, &str)] = &[(0, "system_default"), (1, "reliable"), (2, "best_effort"), (3, "unknown"), (4, "best_available")];
+const DURABILITY: &[(u8, &str)] = &[(0, "system_default"), (1, "transient_local"), (2, "volatile"), (3, "unknown"), (4, "best_available")];
+const LIVELINESS: &[(u8, &str)] = &[(0, "system_default"), (1, "automatic"), (3, "manual_by_topic"), (4, "unknown"), (5, "best_available")];
 
 fn name_of(table: &[(u8, &'static str)], v: u8) -> &'static str {
-    table
-        .iter()
-        .find(|(k, _)| *k == v)
-        .map_or("unknown", |(_, n)| n)
+    table.iter().find(|(k, _)| *k == v).map_or("unknown", |(_, n)| n)
 }
 
 fn parse_policy(table: &[(u8, &str)], v: Option<&Value>) -> u8 {
@@ -101,21 +72,10 @@ fn parse_policy(table: &[(u8, &str)], v: Option<&Value>) -> u8 {
 }
 
 fn parse_duration(v: Option<&Value>) -> QosDuration {
-    let get = |k: &str| {
-        v.and_then(|m| m.get(k))
-            .and_then(Value::as_u64)
-            .unwrap_or(0)
-    };
-    let d = QosDuration {
-        sec: get("sec"),
-        nsec: get("nsec"),
-    };
+    let get = |k: &str| v.and_then(|m| m.get(k)).and_then(Value::as_u64).unwrap_or(0);
+    let d = QosDuration { sec: get("sec"), nsec: get("nsec") };
     // Foxy-era "infinite" spellings, normalised like rosbag2 does on read.
-    let foxy = [
-        (0x7FFF_FFFF, 0xFFFF_FFFF),
-        (0x7FFF_FFFF, 0x7FFF_FFFF),
-        (9_223_372_036, 854_775_807),
-    ];
+    let foxy = [(0x7FFF_FFFF, 0xFFFF_FFFF), (0x7FFF_FFFF, 0x7FFF_FFFF), (9_223_372_036, 854_775_807)];
     if foxy.contains(&(d.sec, d.nsec)) {
         QosDuration::INFINITE
     } else {
@@ -134,10 +94,7 @@ impl QosProfileDesc {
             lifespan: parse_duration(v.get("lifespan")),
             liveliness: parse_policy(LIVELINESS, v.get("liveliness")),
             liveliness_lease_duration: parse_duration(v.get("liveliness_lease_duration")),
-            avoid_ros_namespace_conventions: v
-                .get("avoid_ros_namespace_conventions")
-                .and_then(Value::as_bool)
-                .unwrap_or(false),
+            avoid_ros_namespace_conventions: v.get("avoid_ros_namespace_conventions").and_then(Value::as_bool).unwrap_or(false),
         }
     }
 
@@ -151,39 +108,17 @@ impl QosProfileDesc {
             }
         };
         let dur = |name: &str, d: QosDuration, out: &mut String| {
-            out.push_str(&format!(
-                "{indent}  {name}:\n{indent}    sec: {}\n{indent}    nsec: {}\n",
-                d.sec, d.nsec
-            ));
+            out.push_str(&format!("{indent}  {name}:\n{indent}    sec: {}\n{indent}    nsec: {}\n", d.sec, d.nsec));
         };
-        out.push_str(&format!(
-            "{indent}- history: {}\n",
-            pol(HISTORY, self.history)
-        ));
+        out.push_str(&format!("{indent}- history: {}\n", pol(HISTORY, self.history)));
         out.push_str(&format!("{indent}  depth: {}\n", self.depth));
-        out.push_str(&format!(
-            "{indent}  reliability: {}\n",
-            pol(RELIABILITY, self.reliability)
-        ));
-        out.push_str(&format!(
-            "{indent}  durability: {}\n",
-            pol(DURABILITY, self.durability)
-        ));
+        out.push_str(&format!("{indent}  reliability: {}\n", pol(RELIABILITY, self.reliability)));
+        out.push_str(&format!("{indent}  durability: {}\n", pol(DURABILITY, self.durability)));
         dur("deadline", self.deadline, out);
         dur("lifespan", self.lifespan, out);
-        out.push_str(&format!(
-            "{indent}  liveliness: {}\n",
-            pol(LIVELINESS, self.liveliness)
-        ));
-        dur(
-            "liveliness_lease_duration",
-            self.liveliness_lease_duration,
-            out,
-        );
-        out.push_str(&format!(
-            "{indent}  avoid_ros_namespace_conventions: {}\n",
-            self.avoid_ros_namespace_conventions
-        ));
+        out.push_str(&format!("{indent}  liveliness: {}\n", pol(LIVELINESS, self.liveliness)));
+        dur("liveliness_lease_duration", self.liveliness_lease_duration, out);
+        out.push_str(&format!("{indent}  avoid_ros_namespace_conventions: {}\n", self.avoid_ros_namespace_conventions));
     }
 }
 
@@ -242,9 +177,7 @@ mod tests {
         assert_eq!(parsed[0].durability, 2);
         assert_eq!(qos_to_yaml_string(&parsed, 8), want);
         let v9 = qos_to_yaml_string(&parsed, 9);
-        assert!(v9.starts_with(
-            "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n"
-        ));
+        assert!(v9.starts_with("- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n"));
         assert_eq!(qos_from_yaml_str(&v9), parsed);
     }
 }

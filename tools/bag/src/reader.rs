@@ -9,9 +9,7 @@ use std::io::{Read, Seek};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::sans_io::indexed_reader::{
-    IndexedReadEvent, IndexedReader, IndexedReaderOptions, ReadOrder,
-};
+use mcap::sans_io::indexed_reader::{IndexedReadEvent, IndexedReader, IndexedReaderOptions, ReadOrder};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
 use crate::error::ReadError;
@@ -51,12 +49,7 @@ pub enum FileState {
     /// Summary and indexes read; messages streamed chunk by chunk.
     Indexed,
     /// The seeking read failed; read linearly. `reason` says where it broke.
-    Linear {
-        reason: String,
-        offset: u64,
-        bytes_unreadable: u64,
-        chunks_lost: u64,
-    },
+    Linear { reason: String, offset: u64, bytes_unreadable: u64, chunks_lost: u64 },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -128,21 +121,14 @@ pub struct Bag {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReadError + '_ {
-    move |source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    move |source| ReadError::Io { path: path.to_path_buf(), source }
 }
 
 /// The seeking read: footer → summary section. `Ok(None)` = valid file without summary.
 pub(crate) fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, String> {
     let mut file = File::open(path).map_err(|e| e.to_string())?;
     let len = file.metadata().map_err(|e| e.to_string())?.len();
-    let mut reader = SummaryReader::new_with_options(
-        SummaryReaderOptions::default()
-            .with_file_size(len)
-            .with_record_length_limit(1 << 30),
-    );
+    let mut reader = SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(len).with_record_length_limit(1 << 30));
     while let Some(event) = reader.next_event() {
         match event.map_err(|e| e.to_string())? {
             SummaryReadEvent::ReadRequest(need) => {
@@ -160,61 +146,36 @@ pub(crate) fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, String>
 
 /// Sorts `name_2.mcap` before `name_10.mcap`.
 fn file_order_key(p: &Path) -> (String, u64, String) {
-    let stem = p
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("")
-        .to_string();
+    let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("").to_string();
     let (base, idx) = match stem.rsplit_once('_') {
-        Some((b, i)) if i.chars().all(|c| c.is_ascii_digit()) && !i.is_empty() => {
-            (b.to_string(), i.parse().unwrap_or(0))
-        }
+        Some((b, i)) if i.chars().all(|c| c.is_ascii_digit()) && !i.is_empty() => (b.to_string(), i.parse().unwrap_or(0)),
         _ => (stem.clone(), 0),
     };
     (base, idx, stem)
 }
 
-fn channel_view(
-    topic: &str,
-    schema_name: &str,
-    metadata: &BTreeMap<String, String>,
-) -> ChannelView {
+fn channel_view(topic: &str, schema_name: &str, metadata: &BTreeMap<String, String>) -> ChannelView {
     ChannelView {
         topic: topic.into(),
         type_name: schema_name.into(),
-        qos: qos_from_yaml_str(
-            metadata
-                .get("offered_qos_profiles")
-                .map_or("", String::as_str),
-        )
-        .into(),
+        qos: qos_from_yaml_str(metadata.get("offered_qos_profiles").map_or("", String::as_str)).into(),
     }
 }
 
 impl OpenedFile {
-    fn open(
-        path: &Path,
-        warnings: &mut Vec<String>,
-    ) -> Result<(Self, Vec<TopicSummary>), ReadError> {
+    fn open(path: &Path, warnings: &mut Vec<String>) -> Result<(Self, Vec<TopicSummary>), ReadError> {
         let size_bytes = std::fs::metadata(path).map_err(io_err(path))?.len();
         let seeking = read_summary(path);
         let summary_ok = match &seeking {
             // A summary without chunk indexes cannot be streamed by the indexed reader.
-            Ok(Some(s)) => {
-                !s.chunk_indexes.is_empty()
-                    || s.stats.as_ref().is_some_and(|st| st.message_count == 0)
-            }
+            Ok(Some(s)) => !s.chunk_indexes.is_empty() || s.stats.as_ref().is_some_and(|st| st.message_count == 0),
             _ => false,
         };
         let mut topics = Vec::new();
         if summary_ok {
             if let Ok(Some(s)) = seeking {
                 let mut channels = BTreeMap::new();
-                let counts = s
-                    .stats
-                    .as_ref()
-                    .map(|st| st.channel_message_counts.clone())
-                    .unwrap_or_default();
+                let counts = s.stats.as_ref().map(|st| st.channel_message_counts.clone()).unwrap_or_default();
                 let mut ids: Vec<_> = s.channels.keys().copied().collect();
                 ids.sort_unstable();
                 for id in ids {
@@ -224,40 +185,24 @@ impl OpenedFile {
                     let (sname, senc, sdata) = c
                         .schema
                         .as_ref()
-                        .map_or((String::new(), String::new(), Vec::new()), |sc| {
-                            (sc.name.clone(), sc.encoding.clone(), sc.data.to_vec())
-                        });
+                        .map_or((String::new(), String::new(), Vec::new()), |sc| (sc.name.clone(), sc.encoding.clone(), sc.data.to_vec()));
                     channels.insert(id, channel_view(&c.topic, &sname, &c.metadata));
                     topics.push(TopicSummary {
                         name: c.topic.clone(),
                         type_name: sname,
                         serialization_format: c.message_encoding.clone(),
                         message_count: counts.get(&id).copied().unwrap_or(0),
-                        offered_qos_profiles: qos_from_yaml_str(
-                            c.metadata
-                                .get("offered_qos_profiles")
-                                .map_or("", String::as_str),
-                        ),
-                        type_description_hash: c
-                            .metadata
-                            .get("topic_type_hash")
-                            .cloned()
-                            .unwrap_or_default(),
+                        offered_qos_profiles: qos_from_yaml_str(c.metadata.get("offered_qos_profiles").map_or("", String::as_str)),
+                        type_description_hash: c.metadata.get("topic_type_hash").cloned().unwrap_or_default(),
                         schema: String::from_utf8_lossy(&sdata).into_owned(),
                         schema_encoding: senc,
                     });
                 }
-                let mut comp: Vec<String> = s
-                    .chunk_indexes
-                    .iter()
-                    .map(|c| c.compression.clone())
-                    .collect();
+                let mut comp: Vec<String> = s.chunk_indexes.iter().map(|c| c.compression.clone()).collect();
                 comp.sort();
                 comp.dedup();
                 let (start, end) = match &s.stats {
-                    Some(st) if st.message_count > 0 => {
-                        (Some(st.message_start_time), Some(st.message_end_time))
-                    }
+                    Some(st) if st.message_count > 0 => (Some(st.message_start_time), Some(st.message_end_time)),
                     _ => (None, None),
                 };
                 let library = header_library(path).unwrap_or_default();
@@ -271,14 +216,7 @@ impl OpenedFile {
                     chunk_compression: comp,
                     state: FileState::Indexed,
                 };
-                return Ok((
-                    Self {
-                        summary,
-                        mcap_summary: Some(s),
-                        channels,
-                    },
-                    topics,
-                ));
+                return Ok((Self { summary, mcap_summary: Some(s), channels }, topics));
             }
         }
         let why = match seeking {
@@ -287,10 +225,7 @@ impl OpenedFile {
             Ok(Some(_)) => "summary without chunk indexes".into(),
         };
         let scan = scan_file(path, false)?;
-        let (offset, reason) = scan
-            .first_problem
-            .clone()
-            .unwrap_or((scan.file_len, why.clone()));
+        let (offset, reason) = scan.first_problem.clone().unwrap_or((scan.file_len, why.clone()));
         warnings.push(format!(
             "{}: read linearly ({why}): {} messages recovered, {} bytes unreadable, {} chunks lost (first problem at byte {offset}: {reason})",
             path.display(),
@@ -308,21 +243,9 @@ impl OpenedFile {
             end_ns: scan.start.map(|_| scan.end),
             library: scan.library.clone(),
             chunk_compression: Vec::new(),
-            state: FileState::Linear {
-                reason,
-                offset,
-                bytes_unreadable: scan.bytes_unreadable,
-                chunks_lost: scan.chunks_lost,
-            },
+            state: FileState::Linear { reason, offset, bytes_unreadable: scan.bytes_unreadable, chunks_lost: scan.chunks_lost },
         };
-        Ok((
-            Self {
-                summary,
-                mcap_summary: None,
-                channels,
-            },
-            topics,
-        ))
+        Ok((Self { summary, mcap_summary: None, channels }, topics))
     }
 }
 
@@ -338,19 +261,9 @@ fn views_from_scan(scan: &ScanResult) -> (BTreeMap<u16, ChannelView>, Vec<TopicS
             type_name: sname.to_string(),
             serialization_format: c.message_encoding.clone(),
             message_count: scan.counts.get(id).copied().unwrap_or(0),
-            offered_qos_profiles: qos_from_yaml_str(
-                c.metadata
-                    .get("offered_qos_profiles")
-                    .map_or("", String::as_str),
-            ),
-            type_description_hash: c
-                .metadata
-                .get("topic_type_hash")
-                .cloned()
-                .unwrap_or_default(),
-            schema: schema
-                .map(|s| String::from_utf8_lossy(&s.data).into_owned())
-                .unwrap_or_default(),
+            offered_qos_profiles: qos_from_yaml_str(c.metadata.get("offered_qos_profiles").map_or("", String::as_str)),
+            type_description_hash: c.metadata.get("topic_type_hash").cloned().unwrap_or_default(),
+            schema: schema.map(|s| String::from_utf8_lossy(&s.data).into_owned()).unwrap_or_default(),
             schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
         });
     }
@@ -371,14 +284,9 @@ fn header_library(path: &Path) -> Option<String> {
 }
 
 /// Lists a bag's files: from metadata.yaml, else every `*.mcap` in the folder.
-fn bag_files(
-    path: &Path,
-    warnings: &mut Vec<String>,
-) -> Result<(PathBuf, Option<BagMetadata>, Vec<PathBuf>), ReadError> {
+fn bag_files(path: &Path, warnings: &mut Vec<String>) -> Result<(PathBuf, Option<BagMetadata>, Vec<PathBuf>), ReadError> {
     if !path.exists() {
-        return Err(ReadError::NotFound {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::NotFound { path: path.to_path_buf() });
     }
     if path.is_file() {
         let root = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -401,10 +309,7 @@ fn bag_files(
     let files = match &metadata {
         Some(md) => {
             if !md.storage_identifier.is_empty() && md.storage_identifier != "mcap" {
-                return Err(ReadError::UnsupportedStorage {
-                    path: md_path,
-                    storage: md.storage_identifier.clone(),
-                });
+                return Err(ReadError::UnsupportedStorage { path: md_path, storage: md.storage_identifier.clone() });
             }
             let mut listed: Vec<PathBuf> = if md.relative_file_paths.is_empty() {
                 md.files.iter().map(|f| path.join(&f.path)).collect()
@@ -425,37 +330,25 @@ fn bag_files(
             listed.retain(|p| {
                 let ok = p.exists();
                 if !ok {
-                    warnings.push(format!(
-                        "{}: listed in metadata.yaml but missing",
-                        p.display()
-                    ));
+                    warnings.push(format!("{}: listed in metadata.yaml but missing", p.display()));
                 }
                 ok
             });
             for p in &on_disk {
                 if !listed.contains(p) {
-                    warnings.push(format!(
-                        "{}: not listed in metadata.yaml; read as well",
-                        p.display()
-                    ));
+                    warnings.push(format!("{}: not listed in metadata.yaml; read as well", p.display()));
                     listed.push(p.clone());
                 }
             }
             listed
         }
         None => {
-            warnings.push(format!(
-                "{}: no metadata.yaml; reading the {} .mcap file(s) found in the folder",
-                path.display(),
-                on_disk.len()
-            ));
+            warnings.push(format!("{}: no metadata.yaml; reading the {} .mcap file(s) found in the folder", path.display(), on_disk.len()));
             on_disk
         }
     };
     if files.is_empty() {
-        return Err(ReadError::NoFiles {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::NoFiles { path: path.to_path_buf() });
     }
     Ok((path.to_path_buf(), metadata, files))
 }
@@ -527,18 +420,9 @@ impl Bag {
                     m.storage_identifier.clone()
                 }
             }),
-            ros_distro: metadata
-                .as_ref()
-                .map(|m| m.ros_distro.clone())
-                .unwrap_or_default(),
-            compression_format: metadata
-                .as_ref()
-                .map(|m| m.compression_format.clone())
-                .unwrap_or_default(),
-            compression_mode: metadata
-                .as_ref()
-                .map(|m| m.compression_mode.clone())
-                .unwrap_or_default(),
+            ros_distro: metadata.as_ref().map(|m| m.ros_distro.clone()).unwrap_or_default(),
+            compression_format: metadata.as_ref().map(|m| m.compression_format.clone()).unwrap_or_default(),
+            compression_mode: metadata.as_ref().map(|m| m.compression_mode.clone()).unwrap_or_default(),
             size_bytes: files.iter().map(|f| f.summary.size_bytes).sum(),
             message_count: files.iter().map(|f| f.summary.message_count).sum(),
             duration_ns: match (start, end) {
@@ -552,12 +436,7 @@ impl Bag {
             warnings,
         };
         let _ = root;
-        Ok(Self {
-            path: path.to_path_buf(),
-            metadata,
-            files,
-            info,
-        })
+        Ok(Self { path: path.to_path_buf(), metadata, files, info })
     }
 
     pub fn info(&self) -> &BagInfo {
@@ -574,54 +453,32 @@ impl Bag {
 
     /// Schema text and encoding of a topic (for the dynamic decoder).
     pub fn schema_for(&self, topic: &str) -> Option<(&str, &str)> {
-        self.info
-            .topics
-            .iter()
-            .find(|t| t.name == topic)
-            .map(|t| (t.schema.as_str(), t.schema_encoding.as_str()))
+        self.info.topics.iter().find(|t| t.name == topic).map(|t| (t.schema.as_str(), t.schema_encoding.as_str()))
     }
 
     /// Messages in log-time order across all files (files opened lazily as the stream reaches
     /// their start time, so a split bag needs one open file at a time when files do not overlap).
     pub fn messages(&self, filter: &MessageFilter) -> Result<Messages, ReadError> {
         let re = match &filter.topic_regex {
-            Some(p) => Some(regex::Regex::new(&format!("^(?:{p})$")).map_err(|source| {
-                ReadError::BadRegex {
-                    pattern: p.clone(),
-                    source,
-                }
-            })?),
+            Some(p) => Some(regex::Regex::new(&format!("^(?:{p})$")).map_err(|source| ReadError::BadRegex { pattern: p.clone(), source })?),
             None => None,
         };
         let selected = |topic: &str| -> bool {
             match (&filter.topics, &re) {
                 (None, None) => true,
-                (t, r) => {
-                    t.as_ref().is_some_and(|l| l.iter().any(|x| x == topic))
-                        || r.as_ref().is_some_and(|r| r.is_match(topic))
-                }
+                (t, r) => t.as_ref().is_some_and(|l| l.iter().any(|x| x == topic)) || r.as_ref().is_some_and(|r| r.is_match(topic)),
             }
         };
-        let start = self
-            .info
-            .start_ns
-            .unwrap_or(0)
-            .saturating_add(filter.start_offset_ns);
+        let start = self.info.start_ns.unwrap_or(0).saturating_add(filter.start_offset_ns);
         let end = filter.end_time_ns.unwrap_or(u64::MAX);
         let mut pending = VecDeque::new();
         for f in &self.files {
-            let channels: BTreeMap<u16, ChannelView> = f
-                .channels
-                .iter()
-                .filter(|(_, c)| selected(&c.topic))
-                .map(|(k, v)| (*k, v.clone()))
-                .collect();
+            let channels: BTreeMap<u16, ChannelView> =
+                f.channels.iter().filter(|(_, c)| selected(&c.topic)).map(|(k, v)| (*k, v.clone())).collect();
             if channels.is_empty() {
                 continue;
             }
-            if f.summary.end_ns.is_some_and(|e| e < start)
-                || f.summary.start_ns.is_some_and(|s| s > end)
-            {
+            if f.summary.end_ns.is_some_and(|e| e < start) || f.summary.start_ns.is_some_and(|s| s > end) {
                 continue;
             }
             pending.push_back(PendingFile {
@@ -631,14 +488,7 @@ impl Bag {
                 channels,
             });
         }
-        Ok(Messages {
-            pending,
-            active: Vec::new(),
-            start,
-            end,
-            failed: false,
-            warnings: Vec::new(),
-        })
+        Ok(Messages { pending, active: Vec::new(), start, end, failed: false, warnings: Vec::new() })
     }
 }
 
@@ -651,11 +501,7 @@ struct PendingFile {
 }
 
 enum Source {
-    Indexed {
-        file: File,
-        reader: Box<IndexedReader>,
-        buf: Vec<u8>,
-    },
+    Indexed { file: File, reader: Box<IndexedReader>, buf: Vec<u8> },
     Buffered(VecDeque<crate::scan::RawMessage>),
 }
 
@@ -681,41 +527,23 @@ impl ActiveFile {
                     .starting_at(start)
                     .ending_at(end)
                     .with_record_length_limit(1 << 30);
-                let reader =
-                    IndexedReader::new_with_options(s, opts).map_err(|e| ReadError::Corrupt {
-                        file: p.path.clone(),
-                        offset: 0,
-                        reason: e.to_string(),
-                    })?;
-                Source::Indexed {
-                    file: File::open(&p.path).map_err(io_err(&p.path))?,
-                    reader: Box::new(reader),
-                    buf: Vec::new(),
-                }
+                let reader = IndexedReader::new_with_options(s, opts).map_err(|e| ReadError::Corrupt {
+                    file: p.path.clone(),
+                    offset: 0,
+                    reason: e.to_string(),
+                })?;
+                Source::Indexed { file: File::open(&p.path).map_err(io_err(&p.path))?, reader: Box::new(reader), buf: Vec::new() }
             }
             None => Self::buffered(&p.path, start, end)?,
         };
-        let mut a = Self {
-            path: p.path,
-            channels: p.channels,
-            source,
-            head: None,
-            start,
-            end,
-            last: None,
-            warning: None,
-        };
+        let mut a = Self { path: p.path, channels: p.channels, source, head: None, start, end, last: None, warning: None };
         a.advance()?;
         Ok(a)
     }
 
     fn buffered(path: &Path, start: u64, end: u64) -> Result<Source, ReadError> {
         let scan = scan_file(path, true)?;
-        let mut msgs: Vec<_> = scan
-            .messages
-            .into_iter()
-            .filter(|m| m.header.log_time >= start && m.header.log_time <= end)
-            .collect();
+        let mut msgs: Vec<_> = scan.messages.into_iter().filter(|m| m.header.log_time >= start && m.header.log_time <= end).collect();
         msgs.sort_by_key(|m| m.header.log_time);
         Ok(Source::Buffered(msgs.into()))
     }
@@ -733,10 +561,7 @@ impl ActiveFile {
                 skip -= 1;
             }
         }
-        self.warning = Some(format!(
-            "{}: indexed read failed ({err}); continued linearly",
-            self.path.display()
-        ));
+        self.warning = Some(format!("{}: indexed read failed ({err}); continued linearly", self.path.display()));
         self.source = src;
         Ok(())
     }
@@ -786,26 +611,19 @@ impl ActiveFile {
                     }
                 }
                 Source::Indexed { file, reader, buf } => {
-                    let corrupt = |reason: String, path: &Path| ReadError::Corrupt {
-                        file: path.to_path_buf(),
-                        offset: 0,
-                        reason,
-                    };
+                    let corrupt = |reason: String, path: &Path| ReadError::Corrupt { file: path.to_path_buf(), offset: 0, reason };
                     let Some(ev) = reader.next_event() else {
                         return Ok(());
                     };
                     match ev.map_err(|e| corrupt(e.to_string(), &self.path))? {
                         IndexedReadEvent::ReadChunkRequest { offset, length } => {
-                            file.seek(std::io::SeekFrom::Start(offset))
-                                .map_err(io_err(&self.path))?;
+                            file.seek(std::io::SeekFrom::Start(offset)).map_err(io_err(&self.path))?;
                             buf.resize(length, 0);
                             file.read_exact(buf).map_err(io_err(&self.path))?;
-                            reader.insert_chunk_record_data(offset, buf).map_err(|e| {
-                                ReadError::Corrupt {
-                                    file: self.path.clone(),
-                                    offset,
-                                    reason: e.to_string(),
-                                }
+                            reader.insert_chunk_record_data(offset, buf).map_err(|e| ReadError::Corrupt {
+                                file: self.path.clone(),
+                                offset,
+                                reason: e.to_string(),
                             })?;
                         }
                         IndexedReadEvent::Message { header, data } => {
@@ -849,12 +667,7 @@ impl Messages {
 
 impl fmt::Debug for Messages {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "Messages({} pending files, {} open)",
-            self.pending.len(),
-            self.active.len()
-        )
+        write!(f, "Messages({} pending files, {} open)", self.pending.len(), self.active.len())
     }
 }
 
@@ -866,12 +679,7 @@ impl Iterator for Messages {
             return None;
         }
         loop {
-            let min_head = self
-                .active
-                .iter()
-                .enumerate()
-                .filter_map(|(i, a)| a.head.as_ref().map(|h| (h.log_time_ns, i)))
-                .min();
+            let min_head = self.active.iter().enumerate().filter_map(|(i, a)| a.head.as_ref().map(|h| (h.log_time_ns, i))).min();
             // Open the next file if nothing is open, or if it may start before the current head.
             let open_next = match (self.pending.front(), min_head) {
                 (None, _) => false,
@@ -944,9 +752,7 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
 
 /// `Apr  2 2020 22:23:55.112411371 (1585866235.112411371)`, in UTC.
 pub fn format_time(ns: u64) -> String {
-    const MON: [&str; 12] = [
-        "Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec",
-    ];
+    const MON: [&str; 12] = ["Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"];
     let secs = ns / 1_000_000_000;
     let nanos = ns % 1_000_000_000;
     let days = (secs / 86_400) as i64;
@@ -976,10 +782,7 @@ impl fmt::Display for BagInfo {
         const W: usize = 19;
         writeln!(f)?;
         for (i, file) in self.files.iter().enumerate() {
-            let name = file.path.file_name().map_or_else(
-                || file.path.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
+            let name = file.path.file_name().map_or_else(|| file.path.display().to_string(), |n| n.to_string_lossy().into_owned());
             if i == 0 {
                 writeln!(f, "{:<W$}{}", "Files:", name)?;
             } else {
@@ -988,30 +791,14 @@ impl fmt::Display for BagInfo {
         }
         writeln!(f, "{:<W$}{}", "Bag size:", format_size(self.size_bytes))?;
         writeln!(f, "{:<W$}{}", "Storage id:", self.storage_identifier)?;
-        writeln!(
-            f,
-            "{:<W$}{}",
-            "ROS Distro:",
-            if self.ros_distro.is_empty() {
-                "unknown"
-            } else {
-                &self.ros_distro
-            }
-        )?;
-        writeln!(
-            f,
-            "{:<W$}{}.{:09}s",
-            "Duration:",
-            self.duration_ns / 1_000_000_000,
-            self.duration_ns % 1_000_000_000
-        )?;
+        writeln!(f, "{:<W$}{}", "ROS Distro:", if self.ros_distro.is_empty() { "unknown" } else { &self.ros_distro })?;
+        writeln!(f, "{:<W$}{}.{:09}s", "Duration:", self.duration_ns / 1_000_000_000, self.duration_ns % 1_000_000_000)?;
         if let (Some(s), Some(e)) = (self.start_ns, self.end_ns) {
             writeln!(f, "{:<W$}{}", "Start:", format_time(s))?;
             writeln!(f, "{:<W$}{}", "End:", format_time(e))?;
         }
         writeln!(f, "{:<W$}{}", "Messages:", self.message_count)?;
-        let (services, topics): (Vec<_>, Vec<_>) =
-            self.topics.iter().partition(|t| is_service_event(&t.name));
+        let (services, topics): (Vec<_>, Vec<_>) = self.topics.iter().partition(|t| is_service_event(&t.name));
         if topics.is_empty() {
             writeln!(f, "Topic information: ")?;
         }
@@ -1050,10 +837,7 @@ mod tests {
 
     #[test]
     fn formats_time_like_ros2_bag_info() {
-        assert_eq!(
-            format_time(1_585_866_235_112_411_371),
-            "Apr  2 2020 22:23:55.112411371 (1585866235.112411371)"
-        );
+        assert_eq!(format_time(1_585_866_235_112_411_371), "Apr  2 2020 22:23:55.112411371 (1585866235.112411371)");
         assert_eq!(format_size(12_880), "12.6 KiB");
     }
 }

@@ -74,16 +74,10 @@ impl ScanResult {
     fn take_message(&mut self, header: MessageHeader, data: &[u8], keep: bool) {
         self.message_count += 1;
         *self.counts.entry(header.channel_id).or_insert(0) += 1;
-        self.start = Some(
-            self.start
-                .map_or(header.log_time, |s| s.min(header.log_time)),
-        );
+        self.start = Some(self.start.map_or(header.log_time, |s| s.min(header.log_time)));
         self.end = self.end.max(header.log_time);
         if keep {
-            self.messages.push(RawMessage {
-                header,
-                data: data.to_vec(),
-            });
+            self.messages.push(RawMessage { header, data: data.to_vec() });
         }
     }
 
@@ -96,24 +90,12 @@ impl ScanResult {
                 self.library = h.library;
             }
             Record::Schema { header, data } => {
-                self.schemas.insert(
-                    header.id,
-                    SchemaRec {
-                        name: header.name,
-                        encoding: header.encoding,
-                        data: data.into_owned(),
-                    },
-                );
+                self.schemas.insert(header.id, SchemaRec { name: header.name, encoding: header.encoding, data: data.into_owned() });
             }
             Record::Channel(c) => {
                 self.channels.insert(
                     c.id,
-                    ChannelRec {
-                        schema_id: c.schema_id,
-                        topic: c.topic,
-                        message_encoding: c.message_encoding,
-                        metadata: c.metadata,
-                    },
+                    ChannelRec { schema_id: c.schema_id, topic: c.topic, message_encoding: c.message_encoding, metadata: c.metadata },
                 );
             }
             Record::Message { header, data } => self.take_message(header, &data, keep),
@@ -141,16 +123,10 @@ fn decode_chunk(body: &[u8], out: &mut ScanResult, keep: bool) -> Result<(), Str
     let Record::Chunk { header, .. } = rec else {
         return Err("not a chunk".into());
     };
-    if header.uncompressed_size > MAX_CHUNK
-        || header.uncompressed_size > 64 * header.compressed_size.min(MAX_CHUNK) + (1 << 20)
-    {
-        return Err(format!(
-            "implausible chunk size {}",
-            header.uncompressed_size
-        ));
+    if header.uncompressed_size > MAX_CHUNK || header.uncompressed_size > 64 * header.compressed_size.min(MAX_CHUNK) + (1 << 20) {
+        return Err(format!("implausible chunk size {}", header.uncompressed_size));
     }
-    let limit = usize::try_from(header.uncompressed_size.max(body.len() as u64))
-        .map_err(|e| e.to_string())?;
+    let limit = usize::try_from(header.uncompressed_size.max(body.len() as u64)).map_err(|e| e.to_string())?;
     let mut reader = mcap::sans_io::linear_reader::LinearReader::new_with_options(
         mcap::sans_io::linear_reader::LinearReaderOptions::default()
             .with_skip_start_magic(true)
@@ -188,10 +164,7 @@ fn chunk_decodes_at(bytes: &[u8], p: usize) -> bool {
     let Some(len) = u64_at(bytes, p + 1) else {
         return false;
     };
-    let Some(end) = usize::try_from(len)
-        .ok()
-        .and_then(|l| (p + 9).checked_add(l))
-    else {
+    let Some(end) = usize::try_from(len).ok().and_then(|l| (p + 9).checked_add(l)) else {
         return false;
     };
     if end > bytes.len() || len < 40 {
@@ -203,10 +176,7 @@ fn chunk_decodes_at(bytes: &[u8], p: usize) -> bool {
 
 /// Scans `bytes` (the whole file). `keep` stores message payloads.
 pub(crate) fn scan_bytes(bytes: &[u8], keep: bool) -> ScanResult {
-    let mut out = ScanResult {
-        file_len: bytes.len() as u64,
-        ..Default::default()
-    };
+    let mut out = ScanResult { file_len: bytes.len() as u64, ..Default::default() };
     if bytes.len() < 8 || &bytes[..8] != MAGIC {
         out.problem(0, "no MCAP magic");
         // Garbage at the start: try to find any decodable chunk.
@@ -229,17 +199,12 @@ fn walk(bytes: &[u8], mut pos: usize, mut out: ScanResult, keep: bool) -> ScanRe
         }
         let op = bytes[pos];
         let len = u64_at(bytes, pos + 1).unwrap_or(u64::MAX);
-        let end = usize::try_from(len)
-            .ok()
-            .and_then(|l| (pos + 9).checked_add(l));
+        let end = usize::try_from(len).ok().and_then(|l| (pos + 9).checked_add(l));
         let Some(end) = end.filter(|e| *e <= n) else {
             if op == OP_CHUNK {
                 out.chunks_lost += 1;
             }
-            out.problem(
-                pos as u64,
-                format!("record 0x{op:02x} of {len} bytes cut at end of file"),
-            );
+            out.problem(pos as u64, format!("record 0x{op:02x} of {len} bytes cut at end of file"));
             // A cut record may hide a later good chunk only if the length itself is garbage.
             return resync_and_continue(bytes, pos, out, keep);
         };
@@ -252,15 +217,13 @@ fn walk(bytes: &[u8], mut pos: usize, mut out: ScanResult, keep: bool) -> ScanRe
                     out.bytes_unreadable += (end - pos) as u64;
                 }
             }
-            OP_HEADER | OP_SCHEMA | OP_CHANNEL | OP_MESSAGE | OP_METADATA => {
-                match mcap::parse_record(op, body) {
-                    Ok(rec) => out.take_record(rec, keep),
-                    Err(e) => {
-                        out.problem(pos as u64, format!("record 0x{op:02x}: {e}"));
-                        return resync_and_continue(bytes, pos, out, keep);
-                    }
+            OP_HEADER | OP_SCHEMA | OP_CHANNEL | OP_MESSAGE | OP_METADATA => match mcap::parse_record(op, body) {
+                Ok(rec) => out.take_record(rec, keep),
+                Err(e) => {
+                    out.problem(pos as u64, format!("record 0x{op:02x}: {e}"));
+                    return resync_and_continue(bytes, pos, out, keep);
                 }
-            }
+            },
             OP_DATA_END => {
                 out.data_end_seen = true;
                 return out;
@@ -291,9 +254,6 @@ fn resync_and_continue(bytes: &[u8], from: usize, mut out: ScanResult, keep: boo
 }
 
 pub(crate) fn scan_file(path: &Path, keep: bool) -> Result<ScanResult, ReadError> {
-    let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
     Ok(scan_bytes(&bytes, keep))
 }

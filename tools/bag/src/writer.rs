@@ -13,9 +13,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 
 use crate::error::BagError;
-use crate::metadata::{
-    BagMetadata, FileInformation, TopicInformation, TopicMetadata, METADATA_VERSION, NO_START,
-};
+use crate::metadata::{BagMetadata, FileInformation, TopicInformation, TopicMetadata, METADATA_VERSION, NO_START};
 use crate::msgdef::{schema_text, type_hash, DefinitionSource, TypeName};
 use crate::qos::{qos_to_yaml_string, QosProfileDesc};
 
@@ -90,13 +88,7 @@ impl Default for WriterOptions {
 }
 
 /// The MCAP header `library` field.
-pub const LIBRARY: &str = concat!(
-    "tendon-bag/",
-    env!("CARGO_PKG_VERSION"),
-    " (",
-    "mcap-rust",
-    ")"
-);
+pub const LIBRARY: &str = concat!("tendon-bag/", env!("CARGO_PKG_VERSION"), " (", "mcap-rust", ")");
 
 #[derive(Debug)]
 struct Topic {
@@ -152,16 +144,11 @@ impl std::fmt::Debug for BagWriter {
 impl BagWriter {
     /// Creates the bag folder (it may exist only if empty) and its first file.
     pub fn create(dir: &Path, opts: WriterOptions) -> Result<Self, BagError> {
-        let io = |source| BagError::Io {
-            path: dir.to_path_buf(),
-            source,
-        };
+        let io = |source| BagError::Io { path: dir.to_path_buf(), source };
         if dir.exists() {
             let mut entries = std::fs::read_dir(dir).map_err(io)?;
             if entries.next().is_some() {
-                return Err(BagError::DirNotEmpty {
-                    path: dir.to_path_buf(),
-                });
+                return Err(BagError::DirNotEmpty { path: dir.to_path_buf() });
             }
         } else {
             std::fs::create_dir_all(dir).map_err(io)?;
@@ -170,9 +157,7 @@ impl BagWriter {
             .file_name()
             .and_then(|n| n.to_str())
             .filter(|n| !n.is_empty())
-            .ok_or_else(|| BagError::BadBagName {
-                path: dir.to_path_buf(),
-            })?
+            .ok_or_else(|| BagError::BadBagName { path: dir.to_path_buf() })?
             .to_string();
         let mut w = Self {
             dir: dir.to_path_buf(),
@@ -202,18 +187,12 @@ impl BagWriter {
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> BagError {
-        BagError::Mcap {
-            file: self.current_path(),
-            source,
-        }
+        BagError::Mcap { file: self.current_path(), source }
     }
 
     fn open_file(&mut self) -> Result<(), BagError> {
         let path = self.current_path();
-        let file = File::create(&path).map_err(|source| BagError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let file = File::create(&path).map_err(|source| BagError::Io { path: path.clone(), source })?;
         self.file_probe = file.try_clone().ok();
         let compression = match self.opts.compression {
             ChunkCompression::Zstd => Some(mcap::Compression::Zstd),
@@ -232,31 +211,14 @@ impl BagWriter {
         // Same ids in every file, so a ChannelId stays valid across splits.
         for t in &self.topics {
             writer
-                .add_schema_with_id(
-                    t.schema_id,
-                    &t.info.type_name,
-                    "ros2msg",
-                    t.schema.as_bytes(),
-                )
-                .map_err(|e| BagError::Mcap {
-                    file: path.clone(),
-                    source: e,
-                })?;
+                .add_schema_with_id(t.schema_id, &t.info.type_name, "ros2msg", t.schema.as_bytes())
+                .map_err(|e| BagError::Mcap { file: path.clone(), source: e })?;
         }
         for (i, t) in self.topics.iter().enumerate() {
             let meta = self.channel_metadata(t);
             writer
-                .add_channel_with_id(
-                    channel_id_of(i),
-                    t.schema_id,
-                    &t.info.name,
-                    &t.info.serialization_format,
-                    &meta,
-                )
-                .map_err(|e| BagError::Mcap {
-                    file: path.clone(),
-                    source: e,
-                })?;
+                .add_channel_with_id(channel_id_of(i), t.schema_id, &t.info.name, &t.info.serialization_format, &meta)
+                .map_err(|e| BagError::Mcap { file: path.clone(), source: e })?;
         }
         self.writer = Some(writer);
         self.cur = FileStats::default();
@@ -267,20 +229,13 @@ impl BagWriter {
 
     fn channel_metadata(&self, t: &Topic) -> BTreeMap<String, String> {
         BTreeMap::from([
-            (
-                "offered_qos_profiles".to_string(),
-                qos_to_yaml_string(&t.info.offered_qos_profiles, self.opts.metadata_version),
-            ),
+            ("offered_qos_profiles".to_string(), qos_to_yaml_string(&t.info.offered_qos_profiles, self.opts.metadata_version)),
             ("topic_type_hash".to_string(), t.hash.clone()),
         ])
     }
 
     /// Registers a topic: its schema (full dependency closure from `defs`) and channel.
-    pub fn add_topic(
-        &mut self,
-        topic: &TopicInfo,
-        defs: &dyn DefinitionSource,
-    ) -> Result<ChannelId, BagError> {
+    pub fn add_topic(&mut self, topic: &TopicInfo, defs: &dyn DefinitionSource) -> Result<ChannelId, BagError> {
         if let Some(i) = self.topics.iter().position(|t| t.info.name == topic.name) {
             let existing = &self.topics[i].info.type_name;
             if *existing != topic.type_name {
@@ -293,17 +248,12 @@ impl BagWriter {
             return Ok(ChannelId(channel_id_of(i)));
         }
         if self.finished.is_some() {
-            return Err(BagError::Finished {
-                topic: topic.name.clone(),
-            });
+            return Err(BagError::Finished { topic: topic.name.clone() });
         }
         if self.topics.len() >= usize::from(u16::MAX - 1) {
             return Err(BagError::TooManyTopics);
         }
-        let def_err = |source| BagError::Definition {
-            topic: topic.name.clone(),
-            source,
-        };
+        let def_err = |source| BagError::Definition { topic: topic.name.clone(), source };
         let type_name = TypeName::parse(&topic.type_name).map_err(def_err)?.full();
         let schema = schema_text(&type_name, defs).map_err(def_err)?;
         let hash = match &topic.type_description_hash {
@@ -315,19 +265,12 @@ impl BagWriter {
 
     /// Registers a topic whose schema text and type hash are already known (e.g. copied from
     /// another bag). The type name is stored as given when it does not parse.
-    pub fn add_topic_with_schema(
-        &mut self,
-        topic: &TopicInfo,
-        schema: &str,
-        hash: &str,
-    ) -> Result<ChannelId, BagError> {
+    pub fn add_topic_with_schema(&mut self, topic: &TopicInfo, schema: &str, hash: &str) -> Result<ChannelId, BagError> {
         if let Some(i) = self.topics.iter().position(|t| t.info.name == topic.name) {
             return Ok(ChannelId(channel_id_of(i)));
         }
         if self.finished.is_some() {
-            return Err(BagError::Finished {
-                topic: topic.name.clone(),
-            });
+            return Err(BagError::Finished { topic: topic.name.clone() });
         }
         if self.topics.len() >= usize::from(u16::MAX - 1) {
             return Err(BagError::TooManyTopics);
@@ -339,39 +282,17 @@ impl BagWriter {
         }
         let schema = schema.to_string();
         let hash = hash.to_string();
-        let next_schema =
-            u16::try_from(self.schema_ids.len() + 1).map_err(|_| BagError::TooManyTopics)?;
-        let schema_id = *self
-            .schema_ids
-            .entry(info.type_name.clone())
-            .or_insert(next_schema);
-        let t = Topic {
-            info,
-            hash,
-            schema,
-            schema_id,
-            given: 0,
-            written: 0,
-        };
+        let next_schema = u16::try_from(self.schema_ids.len() + 1).map_err(|_| BagError::TooManyTopics)?;
+        let schema_id = *self.schema_ids.entry(info.type_name.clone()).or_insert(next_schema);
+        let t = Topic { info, hash, schema, schema_id, given: 0, written: 0 };
         let id = channel_id_of(self.topics.len());
         let meta = self.channel_metadata(&t);
         let path = self.current_path();
-        let w = self.writer.as_mut().ok_or(BagError::Finished {
-            topic: topic.name.clone(),
-        })?;
+        let w = self.writer.as_mut().ok_or(BagError::Finished { topic: topic.name.clone() })?;
         w.add_schema_with_id(schema_id, &t.info.type_name, "ros2msg", t.schema.as_bytes())
-            .map_err(|source| BagError::Mcap {
-                file: path.clone(),
-                source,
-            })?;
-        w.add_channel_with_id(
-            id,
-            schema_id,
-            &t.info.name,
-            &t.info.serialization_format,
-            &meta,
-        )
-        .map_err(|source| BagError::Mcap { file: path, source })?;
+            .map_err(|source| BagError::Mcap { file: path.clone(), source })?;
+        w.add_channel_with_id(id, schema_id, &t.info.name, &t.info.serialization_format, &meta)
+            .map_err(|source| BagError::Mcap { file: path, source })?;
         self.topics.push(t);
         Ok(ChannelId(id))
     }
@@ -391,32 +312,20 @@ impl BagWriter {
             .ok_or(BagError::UnknownChannel { channel: channel.0 })?;
         self.topics[idx].given += 1;
         if self.finished.is_some() {
-            return Err(BagError::Finished {
-                topic: self.topics[idx].info.name.clone(),
-            });
+            return Err(BagError::Finished { topic: self.topics[idx].info.name.clone() });
         }
         self.maybe_split(log_time_ns)?;
-        let header = MessageHeader {
-            channel_id: channel.0,
-            sequence,
-            log_time: log_time_ns,
-            publish_time: publish_time_ns,
-        };
+        let header = MessageHeader { channel_id: channel.0, sequence, log_time: log_time_ns, publish_time: publish_time_ns };
         let path = self.current_path();
-        let w = self.writer.as_mut().ok_or(BagError::Finished {
-            topic: self.topics[idx].info.name.clone(),
-        })?;
-        w.write_to_known_channel(&header, cdr_bytes)
-            .map_err(|source| BagError::Mcap { file: path, source })?;
+        let w = self.writer.as_mut().ok_or(BagError::Finished { topic: self.topics[idx].info.name.clone() })?;
+        w.write_to_known_channel(&header, cdr_bytes).map_err(|source| BagError::Mcap { file: path, source })?;
         self.topics[idx].written += 1;
         let c = &mut self.cur;
         c.start = Some(c.start.map_or(log_time_ns, |s| s.min(log_time_ns)));
         c.end = c.end.max(log_time_ns);
         c.count += 1;
         let first = *self.chunk_first_log_time.get_or_insert(log_time_ns);
-        if self.opts.max_chunk_duration_ns > 0
-            && log_time_ns.saturating_sub(first) >= self.opts.max_chunk_duration_ns
-        {
+        if self.opts.max_chunk_duration_ns > 0 && log_time_ns.saturating_sub(first) >= self.opts.max_chunk_duration_ns {
             self.flush()?;
         }
         Ok(())
@@ -427,8 +336,7 @@ impl BagWriter {
         self.chunk_first_log_time = None;
         let path = self.current_path();
         if let Some(w) = self.writer.as_mut() {
-            w.flush()
-                .map_err(|source| BagError::Mcap { file: path, source })?;
+            w.flush().map_err(|source| BagError::Mcap { file: path, source })?;
         }
         Ok(())
     }
@@ -437,11 +345,7 @@ impl BagWriter {
     /// `max_chunk_duration_ns` at `now_log_time_ns`, so a quiet topic cannot hold data back.
     pub fn tick(&mut self, now_log_time_ns: u64) -> Result<(), BagError> {
         match self.chunk_first_log_time {
-            Some(first)
-                if now_log_time_ns.saturating_sub(first) >= self.opts.max_chunk_duration_ns =>
-            {
-                self.flush()
-            }
+            Some(first) if now_log_time_ns.saturating_sub(first) >= self.opts.max_chunk_duration_ns => self.flush(),
             _ => Ok(()),
         }
     }
@@ -460,11 +364,7 @@ impl BagWriter {
             // A metadata syscall per message would cost more than the write; sample.
             if self.since_size_check >= 256 {
                 self.since_size_check = 0;
-                let len = self
-                    .file_probe
-                    .as_ref()
-                    .and_then(|f| f.metadata().ok())
-                    .map_or(0, |m| m.len());
+                let len = self.file_probe.as_ref().and_then(|f| f.metadata().ok()).map_or(0, |m| m.len());
                 split |= len >= max_b;
             }
         }
@@ -481,16 +381,8 @@ impl BagWriter {
         if self.writer.is_some() {
             files.push(self.cur_file_info());
         }
-        let start = files
-            .iter()
-            .filter(|f| f.message_count > 0)
-            .map(|f| f.starting_time_ns)
-            .min();
-        let end = files
-            .iter()
-            .filter(|f| f.message_count > 0)
-            .map(|f| f.starting_time_ns + f.duration_ns)
-            .max();
+        let start = files.iter().filter(|f| f.message_count > 0).map(|f| f.starting_time_ns).min();
+        let end = files.iter().filter(|f| f.message_count > 0).map(|f| f.starting_time_ns + f.duration_ns).max();
         BagMetadata {
             version: self.opts.metadata_version,
             storage_identifier: "mcap".into(),
@@ -536,15 +428,11 @@ impl BagWriter {
         let body = self.metadata().to_yaml_body("");
         let record = Metadata {
             name: "rosbag2".into(),
-            metadata: BTreeMap::from([(
-                "serialized_metadata".to_string(),
-                body.trim_end().to_string(),
-            )]),
+            metadata: BTreeMap::from([("serialized_metadata".to_string(), body.trim_end().to_string())]),
         };
         let path = self.current_path();
         if let Some(w) = self.writer.as_mut() {
-            w.write_metadata(&record)
-                .map_err(|source| BagError::Mcap { file: path, source })?;
+            w.write_metadata(&record).map_err(|source| BagError::Mcap { file: path, source })?;
         }
         Ok(())
     }
@@ -560,31 +448,17 @@ impl BagWriter {
         self.files.push(info);
         self.file_probe = None;
         if let Some(mut w) = self.writer.take() {
-            w.finish().map_err(|source| BagError::Mcap {
-                file: path.clone(),
-                source,
-            })?;
+            w.finish().map_err(|source| BagError::Mcap { file: path.clone(), source })?;
             let buf = w.into_inner();
-            let file = buf.into_inner().map_err(|e| BagError::Io {
-                path: path.clone(),
-                source: e.into_error(),
-            })?;
-            file.sync_all()
-                .map_err(|source| BagError::Io { path, source })?;
+            let file = buf.into_inner().map_err(|e| BagError::Io { path: path.clone(), source: e.into_error() })?;
+            file.sync_all().map_err(|source| BagError::Io { path, source })?;
         }
         Ok(())
     }
 
     /// Counts per topic (given vs written); a difference is a drop.
     pub fn counts(&self) -> Vec<TopicCounts> {
-        self.topics
-            .iter()
-            .map(|t| TopicCounts {
-                topic: t.info.name.clone(),
-                given: t.given,
-                written: t.written,
-            })
-            .collect()
+        self.topics.iter().map(|t| TopicCounts { topic: t.info.name.clone(), given: t.given, written: t.written }).collect()
     }
 
     /// The bag folder.
@@ -601,10 +475,7 @@ impl BagWriter {
         let md = self.metadata();
         let path = self.dir.join("metadata.yaml");
         let tmp = self.dir.join(".metadata.yaml.tmp");
-        let io = |source| BagError::Io {
-            path: path.clone(),
-            source,
-        };
+        let io = |source| BagError::Io { path: path.clone(), source };
         std::fs::write(&tmp, md.to_yaml()).map_err(io)?;
         std::fs::rename(&tmp, &path).map_err(io)?;
         self.finished = Some(md.clone());

@@ -73,9 +73,7 @@ fn encode_errors_name_the_field() {
         other => panic!("{other:?}"),
     }
     match t.encode_yaml("{s: [1]}") {
-        Err(DynamicError::WrongType {
-            field, expected, ..
-        }) => {
+        Err(DynamicError::WrongType { field, expected, .. }) => {
             assert_eq!(field, "p/msg/All.s");
             assert_eq!(expected, "a string");
         }
@@ -87,21 +85,14 @@ fn encode_errors_name_the_field() {
 fn missing_fields_default_to_zero() {
     let d = common::defs();
     let text = schema_text("tendon_msgs/msg/SeaState", &d).unwrap_or_else(|e| panic!("{e}"));
-    let t = MessageType::from_schema("tendon_msgs/msg/SeaState", &text)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let t = MessageType::from_schema("tendon_msgs/msg/SeaState", &text).unwrap_or_else(|e| panic!("{e}"));
     let b = t.encode_yaml("").unwrap_or_else(|e| panic!("{e}"));
     // header: sec, nanosec, frame_id "" (len 1 + NUL), pad to 8, two f64, 3 × f32, seq count 0, mode, saturated.
     assert_eq!(b.len(), 4 + 4 + 4 + 4 + 1 + 3 + 8 + 8 + 12 + 4 + 1 + 1);
     let v = t.decode(&b).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(v.get("motor_angle_rad"), Some(&Value::Float(0.0)));
-    assert_eq!(
-        v.get("temperatures_c"),
-        Some(&Value::Array(vec![Value::Float(0.0); 3]))
-    );
+    assert_eq!(v.get("temperatures_c"), Some(&Value::Array(vec![Value::Float(0.0); 3])));
     let yaml = serde_yaml_ng::to_string(&v).unwrap_or_default();
     // Field order is the .msg order.
-    assert!(
-        yaml.find("header").unwrap_or(99) < yaml.find("motor_angle_rad").unwrap_or(0),
-        "{yaml}"
-    );
+    assert!(yaml.find("header").unwrap_or(99) < yaml.find("motor_angle_rad").unwrap_or(0), "{yaml}");
 }

@@ -16,11 +16,7 @@ use crate::launch;
 
 /// The `tendon` command line.
 #[derive(Debug, Parser)]
-#[command(
-    name = "tendon",
-    version,
-    about = "Tendon: run and inspect a Tendon ROS 2 graph"
-)]
+#[command(name = "tendon", version, about = "Tendon: run and inspect a Tendon ROS 2 graph")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -81,9 +77,7 @@ pub struct LaunchArgs {
 pub fn parse_launch_arg(s: &str) -> Result<(String, String), String> {
     match s.split_once(":=") {
         Some((k, v)) if !k.is_empty() => Ok((k.to_string(), v.to_string())),
-        _ => Err(format!(
-            "launch argument '{s}' is not of the form NAME:=VALUE"
-        )),
+        _ => Err(format!("launch argument '{s}' is not of the form NAME:=VALUE")),
     }
 }
 
@@ -95,8 +89,7 @@ pub fn parse_extra_param(s: &str) -> Result<(String, String, serde_yaml_ng::Valu
     if node.is_empty() || param.is_empty() {
         return Err(bad());
     }
-    let value = serde_yaml_ng::from_str(value)
-        .map_err(|e| format!("parameter '{s}': value is not valid YAML: {e}"))?;
+    let value = serde_yaml_ng::from_str(value).map_err(|e| format!("parameter '{s}': value is not valid YAML: {e}"))?;
     Ok((node.to_string(), param.to_string(), value))
 }
 
@@ -165,9 +158,8 @@ fn launch_cmd(a: &LaunchArgs) -> ExitCode {
     // First SIGINT/SIGTERM: clean stop. A second one exits at once (children then get SIGTERM
     // through PDEATHSIG). The shutdown action must be registered before the flag action.
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let registered =
-            signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
-                .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)));
+        let registered = signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)));
         if let Err(e) = registered {
             return fail(format!("cannot install signal handler: {e}"));
         }
@@ -198,19 +190,9 @@ mod tests {
 
     #[test]
     fn launch_args_and_extra_params_parse() {
-        assert_eq!(
-            parse_launch_arg("seed:=7"),
-            Ok(("seed".to_string(), "7".to_string()))
-        );
+        assert_eq!(parse_launch_arg("seed:=7"), Ok(("seed".to_string(), "7".to_string())));
         assert!(parse_launch_arg("seed=7").is_err());
         let p = parse_extra_param("plant:plant.mass_kg=15.5").ok();
-        assert_eq!(
-            p,
-            Some((
-                "plant".to_string(),
-                "plant.mass_kg".to_string(),
-                serde_yaml_ng::Value::from(15.5)
-            ))
-        );
+        assert_eq!(p, Some(("plant".to_string(), "plant.mass_kg".to_string(), serde_yaml_ng::Value::from(15.5))));
     }
 }

@@ -31,43 +31,24 @@ pub struct GapArgs {
 
 /// Run `tendon gap`.
 pub fn run(args: &GapArgs) -> ExitCode {
-    let opts = Options {
-        max_effects: args.max_effects,
-        threads: args.threads,
-        ..Options::default()
-    };
+    let opts = Options { max_effects: args.max_effects, threads: args.threads, ..Options::default() };
     match tendon_gap::run(&args.model, &args.measured, &args.out, &opts) {
         Ok(rep) => {
             println!("model: {}", rep.model);
-            println!(
-                "measured: {} ({} samples, {:.1} s)",
-                rep.measured, rep.samples, rep.duration_s
-            );
+            println!("measured: {} ({} samples, {:.1} s)", rep.measured, rep.samples, rep.duration_s);
             for (o, b) in &rep.gap_before.nrmse {
                 println!(
                     "gap {o}: NRMSE {b:.4} -> {:.4}, VAF {:.2} % -> {:.2} %",
                     rep.gap_after.nrmse.get(o).copied().unwrap_or(f64::NAN),
-                    rep.gap_before
-                        .vaf_percent
-                        .get(o)
-                        .copied()
-                        .unwrap_or(f64::NAN),
-                    rep.gap_after
-                        .vaf_percent
-                        .get(o)
-                        .copied()
-                        .unwrap_or(f64::NAN),
+                    rep.gap_before.vaf_percent.get(o).copied().unwrap_or(f64::NAN),
+                    rep.gap_after.vaf_percent.get(o).copied().unwrap_or(f64::NAN),
                 );
             }
             if rep.found.is_empty() {
                 println!("found: [] ({})", rep.stop_reason);
             }
             for f in &rep.found {
-                let ps: Vec<String> = f
-                    .params
-                    .iter()
-                    .map(|(k, v)| format!("{k}={v:.5e}"))
-                    .collect();
+                let ps: Vec<String> = f.params.iter().map(|(k, v)| format!("{k}={v:.5e}")).collect();
                 println!(
                     "found: {} on {} ({}), held-out improvement {:.1} %",
                     f.effect,

@@ -33,11 +33,7 @@ echo "$RUST_LOG" > "$out/rust_log"
             out = out.display()
         ),
     );
-    write(
-        d.path(),
-        "params/plant.yaml",
-        "/**:\n  ros__parameters:\n    plant:\n      damping_n_s_per_m: 0.5\n      mass_kg: 1.0\n",
-    );
+    write(d.path(), "params/plant.yaml", "/**:\n  ros__parameters:\n    plant:\n      damping_n_s_per_m: 0.5\n      mass_kg: 1.0\n");
     let cfg = write(
         d.path(),
         "cfg.yaml",
@@ -92,10 +88,7 @@ launch:
     );
     let id = std::fs::read_to_string(out.join("launch_id")).unwrap();
     assert!(id.trim().len() > 8, "launch id '{id}'");
-    assert_eq!(
-        std::fs::read_to_string(out.join("rust_log")).unwrap(),
-        "info\n"
-    );
+    assert_eq!(std::fs::read_to_string(out.join("rust_log")).unwrap(), "info\n");
 }
 
 #[test]
@@ -103,34 +96,12 @@ fn dry_run_prints_commands_and_params_without_starting() {
     let d = tempfile::tempdir().unwrap();
     let marker = d.path().join("started");
     script(d.path(), "n.sh", &format!("touch {}", marker.display()));
-    let cfg = write(
-        d.path(),
-        "cfg.yaml",
-        "launch:\n  - node: {exec: ./n.sh, name: ctl, namespace: sea, param: [{name: gain, value: 2.5}]}\n",
-    );
-    let r = run_tendon(
-        &[
-            "launch",
-            "--dry-run",
-            cfg.to_str().unwrap(),
-            "-p",
-            "ctl:limits.max_n=40",
-        ],
-        T,
-    );
+    let cfg =
+        write(d.path(), "cfg.yaml", "launch:\n  - node: {exec: ./n.sh, name: ctl, namespace: sea, param: [{name: gain, value: 2.5}]}\n");
+    let r = run_tendon(&["launch", "--dry-run", cfg.to_str().unwrap(), "-p", "ctl:limits.max_n=40"], T);
     assert!(r.status.success(), "stderr: {}", r.stderr);
-    assert!(
-        r.stdout.contains("n.sh --ros-args -r __node:=ctl -r __ns:=/sea --params-file '<params-dir>/sea.ctl.yaml'"),
-        "{}",
-        r.stdout
-    );
-    assert!(
-        r.stdout.contains(
-            "/sea/ctl:\n  ros__parameters:\n    gain: 2.5\n    limits:\n      max_n: 40\n"
-        ),
-        "{}",
-        r.stdout
-    );
+    assert!(r.stdout.contains("n.sh --ros-args -r __node:=ctl -r __ns:=/sea --params-file '<params-dir>/sea.ctl.yaml'"), "{}", r.stdout);
+    assert!(r.stdout.contains("/sea/ctl:\n  ros__parameters:\n    gain: 2.5\n    limits:\n      max_n: 40\n"), "{}", r.stdout);
     std::thread::sleep(Duration::from_millis(200));
     assert!(!marker.exists(), "dry run started a process");
 }
@@ -161,72 +132,37 @@ echo 'TENDON_SUMMARY {"peak_n": 123456.789}'"#,
         "launch:\n  - node: {exec: ./talker.sh, name: talker, required: false}\n  - node: {exec: ./other.sh, name: other, required: false}\n",
     );
     let logs = d.path().join("logs");
-    let r = run_tendon(
-        &[
-            "launch",
-            cfg.to_str().unwrap(),
-            "--log-dir",
-            logs.to_str().unwrap(),
-        ],
-        T,
-    );
+    let r = run_tendon(&["launch", cfg.to_str().unwrap(), "--log-dir", logs.to_str().unwrap()], T);
     assert!(r.status.success(), "stderr: {}", r.stderr);
     let mut counts = [0usize; 2];
     for line in r.stdout.lines() {
         if let Some(rest) = line.strip_prefix("[talker] line talker ") {
-            assert!(
-                rest.ends_with(" abcdefghijklmnopqrstuvwxyz0123456789"),
-                "mixed line: {line}"
-            );
+            assert!(rest.ends_with(" abcdefghijklmnopqrstuvwxyz0123456789"), "mixed line: {line}");
             counts[0] += 1;
         } else if let Some(rest) = line.strip_prefix("[other] line other ") {
-            assert!(
-                rest.ends_with(" abcdefghijklmnopqrstuvwxyz0123456789"),
-                "mixed line: {line}"
-            );
+            assert!(rest.ends_with(" abcdefghijklmnopqrstuvwxyz0123456789"), "mixed line: {line}");
             counts[1] += 1;
         }
     }
     assert_eq!(counts, [300, 300]);
     assert!(r.stdout.contains("[talker] no newline at end\n"));
     assert!(r.stderr.contains("[talker] to stderr\n"), "{}", r.stderr);
-    assert!(
-        !r.stdout.contains("TENDON_SUMMARY"),
-        "summary forwarded raw"
-    );
-    let block = r
-        .stdout
-        .split_once("== summary ==\n")
-        .map(|(_, b)| b)
-        .unwrap();
-    assert_eq!(
-        block,
-        "talker: rms_error_m = 0.00123457\ntalker: steps = 3000\nother: settle_s = 0.25\nother: peak_n = 123457\n"
-    );
+    assert!(!r.stdout.contains("TENDON_SUMMARY"), "summary forwarded raw");
+    let block = r.stdout.split_once("== summary ==\n").map(|(_, b)| b).unwrap();
+    assert_eq!(block, "talker: rms_error_m = 0.00123457\ntalker: steps = 3000\nother: settle_s = 0.25\nother: peak_n = 123457\n");
     // The log file keeps the raw lines, summary included.
     let log = std::fs::read_to_string(logs.join("talker.log")).unwrap();
     assert!(log.contains("TENDON_SUMMARY {\"rms_error_m\""));
-    assert_eq!(
-        log.lines()
-            .filter(|l| l.starts_with("line talker "))
-            .count(),
-        300
-    );
+    assert_eq!(log.lines().filter(|l| l.starts_with("line talker ")).count(), 300);
 
     // Same through the library.
     let cfg = launch::load(&cfg, &[]).unwrap();
-    let opts = LaunchOptions {
-        quiet: true,
-        ..LaunchOptions::default()
-    };
+    let opts = LaunchOptions { quiet: true, ..LaunchOptions::default() };
     let o = launch::run(&cfg, &opts).unwrap();
     assert!(o.success(), "{:?}", o.problems);
     assert_eq!(o.stop_reason, StopReason::AllExited);
     let expected: Vec<(String, serde_json::Value)> = vec![
-        (
-            "talker".into(),
-            serde_json::json!({"rms_error_m": 0.0012345678, "steps": 3000}),
-        ),
+        ("talker".into(), serde_json::json!({"rms_error_m": 0.0012345678, "steps": 3000})),
         ("other".into(), serde_json::json!({"settle_s": 0.25})),
         ("other".into(), serde_json::json!({"peak_n": 123456.789})),
     ];
@@ -249,20 +185,8 @@ fn on_exit_shutdown_node_ends_the_launch_cleanly() {
     assert!(r.elapsed < Duration::from_secs(4), "took {:?}", r.elapsed);
 
     let cfg = launch::load(&cfg, &[]).unwrap();
-    let o = launch::run(
-        &cfg,
-        &LaunchOptions {
-            quiet: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(
-        o.stop_reason,
-        StopReason::NodeShutdown {
-            node: "plant".into()
-        }
-    );
+    let o = launch::run(&cfg, &LaunchOptions { quiet: true, ..Default::default() }).unwrap();
+    assert_eq!(o.stop_reason, StopReason::NodeShutdown { node: "plant".into() });
     assert!(o.success());
     assert_eq!(o.exit[0].status, ExitKind::Code(0));
     assert!(o.exit[0].before_stop);
@@ -275,39 +199,20 @@ fn duration_stops_the_launch_cleanly() {
     let d = tempfile::tempdir().unwrap();
     trap_node(d.path(), "a");
     trap_node(d.path(), "b");
-    let cfg = write(
-        d.path(),
-        "cfg.yaml",
-        "launch:\n  - node: {exec: ./a.sh, name: a}\n  - node: {exec: ./b.sh, name: b}\nduration_s: 0.6\n",
-    );
+    let cfg =
+        write(d.path(), "cfg.yaml", "launch:\n  - node: {exec: ./a.sh, name: a}\n  - node: {exec: ./b.sh, name: b}\nduration_s: 0.6\n");
     let r = run_tendon(&["launch", cfg.to_str().unwrap()], T);
     assert_eq!(r.status.code(), Some(0), "stderr: {}", r.stderr);
-    assert!(
-        r.elapsed >= Duration::from_millis(600),
-        "took {:?}",
-        r.elapsed
-    );
+    assert!(r.elapsed >= Duration::from_millis(600), "took {:?}", r.elapsed);
     assert!(r.elapsed < Duration::from_secs(4), "took {:?}", r.elapsed);
     assert!(r.stdout.contains("[a] got SIGINT") && r.stdout.contains("[b] got SIGINT"));
 
     // The option overrides the file.
     let cfg = launch::load(&cfg, &[]).unwrap();
     let start = std::time::Instant::now();
-    let o = launch::run(
-        &cfg,
-        &LaunchOptions {
-            quiet: true,
-            duration_s: Some(0.2),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let o = launch::run(&cfg, &LaunchOptions { quiet: true, duration_s: Some(0.2), ..Default::default() }).unwrap();
     assert_eq!(o.stop_reason, StopReason::Duration { duration_s: 0.2 });
-    assert!(
-        start.elapsed() < Duration::from_millis(1500),
-        "{:?}",
-        start.elapsed()
-    );
+    assert!(start.elapsed() < Duration::from_millis(1500), "{:?}", start.elapsed());
     assert!(o.success(), "{:?}", o.problems);
 }
 
@@ -316,11 +221,7 @@ fn sigint_to_the_launcher_stops_all_children_cleanly() {
     let d = tempfile::tempdir().unwrap();
     trap_node(d.path(), "a");
     trap_node(d.path(), "b");
-    let cfg = write(
-        d.path(),
-        "cfg.yaml",
-        "launch:\n  - node: {exec: ./a.sh, name: a}\n  - node: {exec: ./b.sh, name: b}\n",
-    );
+    let cfg = write(d.path(), "cfg.yaml", "launch:\n  - node: {exec: ./a.sh, name: a}\n  - node: {exec: ./b.sh, name: b}\n");
     let run = spawn_tendon(&["launch", cfg.to_str().unwrap()]);
     let pa = read_pid(&d.path().join("a.pid"), T);
     let pb = read_pid(&d.path().join("b.pid"), T);
@@ -337,37 +238,17 @@ fn required_node_exiting_early_fails_the_launch_and_stops_the_others() {
     let d = tempfile::tempdir().unwrap();
     script(d.path(), "bad.sh", "sleep 0.3; exit 3");
     trap_node(d.path(), "ctl");
-    let cfg = write(
-        d.path(),
-        "cfg.yaml",
-        "launch:\n  - node: {exec: ./ctl.sh, name: ctl}\n  - node: {exec: ./bad.sh, name: estimator}\n",
-    );
+    let cfg = write(d.path(), "cfg.yaml", "launch:\n  - node: {exec: ./ctl.sh, name: ctl}\n  - node: {exec: ./bad.sh, name: estimator}\n");
     let r = run_tendon(&["launch", cfg.to_str().unwrap()], T);
     assert_eq!(r.status.code(), Some(1), "stderr: {}", r.stderr);
-    assert!(
-        r.stderr.contains("required node 'estimator' (/estimator) exited with status 3 before shutdown was requested"),
-        "{}",
-        r.stderr
-    );
+    assert!(r.stderr.contains("required node 'estimator' (/estimator) exited with status 3 before shutdown was requested"), "{}", r.stderr);
     assert!(r.stdout.contains("[ctl] got SIGINT"));
     assert!(!pid_alive(read_pid(&d.path().join("ctl.pid"), T)));
 
     let cfg = launch::load(&cfg, &[]).unwrap();
-    let o = launch::run(
-        &cfg,
-        &LaunchOptions {
-            quiet: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let o = launch::run(&cfg, &LaunchOptions { quiet: true, ..Default::default() }).unwrap();
     assert_eq!(o.failed_node.as_deref(), Some("estimator"));
-    assert_eq!(
-        o.stop_reason,
-        StopReason::RequiredNodeExited {
-            node: "estimator".into()
-        }
-    );
+    assert_eq!(o.stop_reason, StopReason::RequiredNodeExited { node: "estimator".into() });
     assert_eq!(o.exit[1].status, ExitKind::Code(3));
     assert_eq!(o.exit[0].status, ExitKind::Code(0));
 }
@@ -376,14 +257,7 @@ fn required_node_exiting_early_fails_the_launch_and_stops_the_others() {
 fn sigkilled_launcher_leaves_no_children_behind() {
     let d = tempfile::tempdir().unwrap();
     for name in ["a", "b", "c"] {
-        script(
-            d.path(),
-            &format!("{name}.sh"),
-            &format!(
-                "echo $$ > {}/{name}.pid\nwhile true; do sleep 0.05; done",
-                d.path().display()
-            ),
-        );
+        script(d.path(), &format!("{name}.sh"), &format!("echo $$ > {}/{name}.pid\nwhile true; do sleep 0.05; done", d.path().display()));
     }
     let cfg = write(
         d.path(),
@@ -391,10 +265,7 @@ fn sigkilled_launcher_leaves_no_children_behind() {
         "launch:\n  - node: {exec: ./a.sh, name: a}\n  - node: {exec: ./b.sh, name: b}\n  - node: {exec: ./c.sh, name: c}\n",
     );
     let mut run = spawn_tendon(&["launch", cfg.to_str().unwrap()]);
-    let pids: Vec<u32> = ["a", "b", "c"]
-        .iter()
-        .map(|n| read_pid(&d.path().join(format!("{n}.pid")), T))
-        .collect();
+    let pids: Vec<u32> = ["a", "b", "c"].iter().map(|n| read_pid(&d.path().join(format!("{n}.pid")), T)).collect();
     assert!(pids.iter().all(|&p| pid_alive(p)));
     // A SIGKILLed launcher cannot remove its params dir; find it from a child's argv to clean up.
     let cmdline = std::fs::read(format!("/proc/{}/cmdline", pids[0])).unwrap();
@@ -407,17 +278,11 @@ fn sigkilled_launcher_leaves_no_children_behind() {
     run.child.kill().unwrap(); // SIGKILL
     let _ = run.child.wait();
     assert!(
-        wait_for(Duration::from_secs(2), || pids
-            .iter()
-            .all(|&p| !pid_alive(p))),
+        wait_for(Duration::from_secs(2), || pids.iter().all(|&p| !pid_alive(p))),
         "children still alive 2 s after the launcher was SIGKILLed: {:?}",
         pids.iter().filter(|&&p| pid_alive(p)).collect::<Vec<_>>()
     );
-    assert!(
-        params_dir.starts_with(std::env::temp_dir()),
-        "{}",
-        params_dir.display()
-    );
+    assert!(params_dir.starts_with(std::env::temp_dir()), "{}", params_dir.display());
     std::fs::remove_dir_all(&params_dir).unwrap();
 }
 
@@ -427,10 +292,7 @@ fn child_ignoring_sigint_is_killed_after_the_grace_period_and_reported() {
     script(
         d.path(),
         "stubborn.sh",
-        &format!(
-            "trap '' INT\necho $$ > {}/stubborn.pid\nwhile true; do sleep 0.05; done",
-            d.path().display()
-        ),
+        &format!("trap '' INT\necho $$ > {}/stubborn.pid\nwhile true; do sleep 0.05; done", d.path().display()),
     );
     trap_node(d.path(), "ok");
     let cfg = write(
@@ -450,15 +312,7 @@ fn child_ignoring_sigint_is_killed_after_the_grace_period_and_reported() {
     assert!(!pid_alive(read_pid(&d.path().join("stubborn.pid"), T)));
 
     let cfg = launch::load(&cfg, &[]).unwrap();
-    let o = launch::run(
-        &cfg,
-        &LaunchOptions {
-            quiet: true,
-            grace_s: 0.3,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let o = launch::run(&cfg, &LaunchOptions { quiet: true, grace_s: 0.3, ..Default::default() }).unwrap();
     assert_eq!(o.failed_node.as_deref(), Some("stubborn"));
     assert!(o.exit[0].killed_after_grace);
     assert_eq!(o.exit[0].status, ExitKind::Signal(9));
@@ -471,27 +325,12 @@ fn node_that_dies_of_sigint_instead_of_exiting_zero_is_a_failure() {
     // `sleep` has no handler: SIGINT kills it, which is not the clean exit 0 the contract asks for.
     let d = tempfile::tempdir().unwrap();
     script(d.path(), "sleeper.sh", "exec sleep 30");
-    let cfg = write(
-        d.path(),
-        "cfg.yaml",
-        "launch:\n  - node: {exec: ./sleeper.sh, name: sleeper}\nduration_s: 0.2\n",
-    );
+    let cfg = write(d.path(), "cfg.yaml", "launch:\n  - node: {exec: ./sleeper.sh, name: sleeper}\nduration_s: 0.2\n");
     let cfg = launch::load(&cfg, &[]).unwrap();
-    let o = launch::run(
-        &cfg,
-        &LaunchOptions {
-            quiet: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let o = launch::run(&cfg, &LaunchOptions { quiet: true, ..Default::default() }).unwrap();
     assert_eq!(o.exit[0].status, ExitKind::Signal(2));
     assert_eq!(o.failed_node.as_deref(), Some("sleeper"));
-    assert!(
-        o.problems[0].contains("signal 2 (SIGINT) after being asked to stop"),
-        "{:?}",
-        o.problems
-    );
+    assert!(o.problems[0].contains("signal 2 (SIGINT) after being asked to stop"), "{:?}", o.problems);
 }
 
 #[test]
@@ -514,11 +353,7 @@ fn extra_params_override_file_params() {
     let cfg = launch::load(&cfg, &[]).unwrap();
     let opts = LaunchOptions {
         quiet: true,
-        extra_params: vec![(
-            "plant".into(),
-            "plant.mass_kg".into(),
-            serde_yaml_ng::Value::from(15.5),
-        )],
+        extra_params: vec![("plant".into(), "plant.mass_kg".into(), serde_yaml_ng::Value::from(15.5))],
         ..Default::default()
     };
     let o = launch::run(&cfg, &opts).unwrap();
@@ -527,10 +362,7 @@ fn extra_params_override_file_params() {
         std::fs::read_to_string(&out).unwrap(),
         "/plant:\n  ros__parameters:\n    plant:\n      mass_kg: 15.5\n      k_n_per_m: 100\n"
     );
-    let bad = LaunchOptions {
-        extra_params: vec![("nobody".into(), "x".into(), serde_yaml_ng::Value::from(1))],
-        ..Default::default()
-    };
+    let bad = LaunchOptions { extra_params: vec![("nobody".into(), "x".into(), serde_yaml_ng::Value::from(1))], ..Default::default() };
     let err = launch::run(&cfg, &bad).unwrap_err().to_string();
     assert!(err.contains("'nobody'") && err.contains("/plant"), "{err}");
 }

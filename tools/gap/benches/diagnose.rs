@@ -17,8 +17,7 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 fn record() -> (ModelFile, Record) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../sim-plant/models/sea_bench.yaml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sim-plant/models/sea_bench.yaml");
     let model = ModelFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let mut u = Vec::new();
     for r in [0.5, 1.5, 3.0, 0.5, 1.5, 3.0] {
@@ -26,59 +25,25 @@ fn record() -> (ModelFile, Record) {
         u.extend_from_slice(&m.samples);
     }
     let t: Vec<f64> = (0..u.len()).map(|k| k as f64 * 1e-3).collect();
-    let b = SeaBench::new(
-        &SeaBenchParams::default(),
-        &[EffectSpec::new(
-            "coulomb_friction",
-            "x1",
-            &[("force_n", 15.0)],
-        )],
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let y = b
-        .simulate(
-            &t,
-            InputSignal {
-                t: &t,
-                v: &u,
-                hold: Hold::Zoh,
-            },
-            0.0,
-            0.0,
-        )
+    let b = SeaBench::new(&SeaBenchParams::default(), &[EffectSpec::new("coulomb_friction", "x1", &[("force_n", 15.0)])])
         .unwrap_or_else(|e| panic!("{e}"));
+    let y = b.simulate(&t, InputSignal { t: &t, v: &u, hold: Hold::Zoh }, 0.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let x1 = y.iter().map(|v| v[0] + 2e-6 * gauss(&mut rng)).collect();
     let fa = y.iter().map(|v| v[1] + 0.3 * gauss(&mut rng)).collect();
-    (
-        model,
-        Record {
-            time: t,
-            inputs: vec![u],
-            outputs: vec![x1, fa],
-        },
-    )
+    (model, Record { time: t, inputs: vec![u], outputs: vec![x1, fa] })
 }
 
 fn bench(c: &mut Criterion) {
     let (model, rec) = record();
     let t0 = std::time::Instant::now();
     let d = diagnose(&model, &rec, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
-    println!(
-        "one diagnosis of {} samples: {:.2} s, found {:?}",
-        rec.len(),
-        t0.elapsed().as_secs_f64(),
-        d.found_names()
-    );
+    println!("one diagnosis of {} samples: {:.2} s, found {:?}", rec.len(), t0.elapsed().as_secs_f64(), d.found_names());
     let mut g = c.benchmark_group("gap");
     g.sample_size(10);
     g.measurement_time(std::time::Duration::from_secs(60));
     g.bench_function("diagnose_60s_1khz_2_outputs", |b| {
-        b.iter(|| {
-            diagnose(&model, &rec, &Options::default())
-                .map(|d| d.found.len())
-                .unwrap_or(0)
-        })
+        b.iter(|| diagnose(&model, &rec, &Options::default()).map(|d| d.found.len()).unwrap_or(0))
     });
     g.finish();
 }

@@ -25,35 +25,15 @@ pub struct Candidate {
 }
 
 impl Candidate {
-    fn new(
-        effect: &'static str,
-        acts_on: &str,
-        slot: &str,
-        defs: Vec<ParamDef>,
-        starts: Vec<Vec<f64>>,
-    ) -> Self {
-        Candidate {
-            effect,
-            acts_on: acts_on.to_string(),
-            slot: slot.to_string(),
-            defs,
-            starts,
-        }
+    fn new(effect: &'static str, acts_on: &str, slot: &str, defs: Vec<ParamDef>, starts: Vec<Vec<f64>>) -> Self {
+        Candidate { effect, acts_on: acts_on.to_string(), slot: slot.to_string(), defs, starts }
     }
 
     /// The effect with parameters `p` (stiction keeps static ≥ Coulomb).
     pub fn spec(&self, p: &[f64]) -> EffectSpec {
-        let mut pairs: Vec<(&str, f64)> = self
-            .defs
-            .iter()
-            .map(|d| d.name)
-            .zip(p.iter().copied())
-            .collect();
+        let mut pairs: Vec<(&str, f64)> = self.defs.iter().map(|d| d.name).zip(p.iter().copied()).collect();
         if self.effect == "stiction" {
-            let fc = pairs
-                .iter()
-                .find(|(n, _)| *n == "coulomb_n")
-                .map_or(0.0, |x| x.1);
+            let fc = pairs.iter().find(|(n, _)| *n == "coulomb_n").map_or(0.0, |x| x.1);
             for (n, v) in pairs.iter_mut() {
                 if *n == "static_n" && *v < fc {
                     *v = fc;
@@ -84,23 +64,13 @@ pub fn candidates(model: &ModelFile, rec: &Record) -> Vec<Candidate> {
     let mut c = Vec::new();
     let offset = |c: &mut Vec<Candidate>, name: &str, y: &[f64]| {
         let m = 0.3 * max_abs(y).max(1e-12);
-        c.push(Candidate::new(
-            "sensor_offset",
-            name,
-            &format!("offset:{name}"),
-            vec![ParamDef::lin("offset", -m, m)],
-            vec![vec![0.0]],
-        ));
+        c.push(Candidate::new("sensor_offset", name, &format!("offset:{name}"), vec![ParamDef::lin("offset", -m, m)], vec![vec![0.0]]));
     };
     match &model.plant {
         PlantSpec::Sea(p) => {
-            let u = model
-                .input_index("u")
-                .map(|i| rec.inputs[i].as_slice())
-                .unwrap_or(&[]);
+            let u = model.input_index("u").map(|i| rec.inputs[i].as_slice()).unwrap_or(&[]);
             let fmax = (p.motor_gain_n_per_v * max_abs(u)).max(1.0);
-            let c_tot = p.cable_stiffness_n_per_m * p.spring_stiffness_n_per_m
-                / (p.cable_stiffness_n_per_m + p.spring_stiffness_n_per_m);
+            let c_tot = p.cable_stiffness_n_per_m * p.spring_stiffness_n_per_m / (p.cable_stiffness_n_per_m + p.spring_stiffness_n_per_m);
             let xmax = match (model.output_index("x1"), model.output_index("f_a")) {
                 (Some(i), _) => max_abs(&rec.outputs[i]),
                 (None, Some(i)) => max_abs(&rec.outputs[i]) / c_tot,
@@ -125,11 +95,7 @@ pub fn candidates(model: &ModelFile, rec: &Record) -> Vec<Candidate> {
                     ParamDef::lin("coulomb_n", 0.0, 0.3 * fmax),
                     ParamDef::inv("stribeck_velocity_m_per_s", 1e-3, 0.3),
                 ],
-                vec![
-                    vec![0.06 * fmax, 0.03 * fmax, 0.02],
-                    vec![0.12 * fmax, 0.06 * fmax, 0.05],
-                    vec![0.05 * fmax, 0.04 * fmax, 0.01],
-                ],
+                vec![vec![0.06 * fmax, 0.03 * fmax, 0.02], vec![0.12 * fmax, 0.06 * fmax, 0.05], vec![0.05 * fmax, 0.04 * fmax, 0.01]],
             ));
             c.push(Candidate::new(
                 "viscous_damping",
@@ -163,11 +129,7 @@ pub fn candidates(model: &ModelFile, rec: &Record) -> Vec<Candidate> {
                 "series_compliance",
                 "x3",
                 "series_compliance:x3",
-                vec![ParamDef::inv(
-                    "stiffness_n_per_m",
-                    0.2 * c_tot,
-                    200.0 * c_tot,
-                )],
+                vec![ParamDef::inv("stiffness_n_per_m", 0.2 * c_tot, 200.0 * c_tot)],
                 vec![vec![0.5 * c_tot], vec![2.0 * c_tot], vec![10.0 * c_tot]],
             ));
             c.push(Candidate::new(
@@ -184,24 +146,10 @@ pub fn candidates(model: &ModelFile, rec: &Record) -> Vec<Candidate> {
             }
         }
         PlantSpec::Amasc(p) => {
-            let th1 = model
-                .input_index("theta1")
-                .map(|i| rec.inputs[i].as_slice())
-                .unwrap_or(&[]);
-            let x3 = model
-                .input_index("x3")
-                .map(|i| rec.inputs[i].as_slice())
-                .unwrap_or(&[]);
-            let th2 = model
-                .output_index("theta2")
-                .map(|i| rec.outputs[i].as_slice())
-                .unwrap_or(&[]);
-            let dxmax = th1
-                .iter()
-                .zip(th2)
-                .map(|(a, b)| (b * p.leg_radius_m - a * p.motor_radius_m).abs())
-                .fold(0.0, f64::max)
-                .max(1e-4);
+            let th1 = model.input_index("theta1").map(|i| rec.inputs[i].as_slice()).unwrap_or(&[]);
+            let x3 = model.input_index("x3").map(|i| rec.inputs[i].as_slice()).unwrap_or(&[]);
+            let th2 = model.output_index("theta2").map(|i| rec.outputs[i].as_slice()).unwrap_or(&[]);
+            let dxmax = th1.iter().zip(th2).map(|(a, b)| (b * p.leg_radius_m - a * p.motor_radius_m).abs()).fold(0.0, f64::max).max(1e-4);
             let x3max = max_abs(x3).min(0.12);
             // Spring force scale: the linear K_eff at the largest pretension times the deflection.
             let g = PulleyGeometry::TABLE_2;
@@ -226,17 +174,9 @@ pub fn candidates(model: &ModelFile, rec: &Record) -> Vec<Candidate> {
                     ParamDef::lin("coulomb_n", 0.0, 0.3 * fmax),
                     ParamDef::inv("stribeck_velocity_m_per_s", 5e-4, 0.2),
                 ],
-                vec![
-                    vec![0.04 * fmax, 0.02 * fmax, 0.01],
-                    vec![0.08 * fmax, 0.04 * fmax, 0.03],
-                    vec![0.03 * fmax, 0.02 * fmax, 0.005],
-                ],
+                vec![vec![0.04 * fmax, 0.02 * fmax, 0.01], vec![0.08 * fmax, 0.04 * fmax, 0.03], vec![0.03 * fmax, 0.02 * fmax, 0.005]],
             ));
-            let cmax = if x3max > 1e-3 {
-                0.3 * fmax / x3max
-            } else {
-                1.0
-            };
+            let cmax = if x3max > 1e-3 { 0.3 * fmax / x3max } else { 1.0 };
             c.push(Candidate::new(
                 "pretension_friction",
                 "deflection",

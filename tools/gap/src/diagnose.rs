@@ -46,13 +46,7 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Options {
-            max_effects: 3,
-            max_iterations: 12,
-            threads: 0,
-            min_excess_fraction: 0.25,
-            min_original_fraction: 0.002,
-        }
+        Options { max_effects: 3, max_iterations: 12, threads: 0, min_excess_fraction: 0.25, min_original_fraction: 0.002 }
     }
 }
 
@@ -139,33 +133,19 @@ impl Ctx<'_> {
     /// Weighted SSE on the held-out (true) or fit (false) split.
     fn s(&self, yh: &[Vec<f64>], held: bool) -> f64 {
         let mask: Vec<bool> = self.held.iter().map(|h| *h == held).collect();
-        self.rec
-            .outputs
-            .iter()
-            .enumerate()
-            .map(|(o, y)| self.w[o] * self.w[o] * sse(y, &yh[o], Some(&mask)).0)
-            .sum()
+        self.rec.outputs.iter().enumerate().map(|(o, y)| self.w[o] * self.w[o] * sse(y, &yh[o], Some(&mask)).0).sum()
     }
     fn heldout_nrmse(&self, yh: &[Vec<f64>]) -> BTreeMap<String, f64> {
         self.model
             .outputs
             .iter()
             .enumerate()
-            .map(|(o, m)| {
-                (
-                    m.name.clone(),
-                    nrmse(&self.rec.outputs[o], &yh[o], Some(&self.held)),
-                )
-            })
+            .map(|(o, m)| (m.name.clone(), nrmse(&self.rec.outputs[o], &yh[o], Some(&self.held))))
             .collect()
     }
 }
 
-fn run_parallel<T: Send>(
-    n: usize,
-    threads: usize,
-    f: &(dyn Fn(usize) -> T + Sync),
-) -> Vec<Option<T>> {
+fn run_parallel<T: Send>(n: usize, threads: usize, f: &(dyn Fn(usize) -> T + Sync)) -> Vec<Option<T>> {
     let out: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
     let next = AtomicUsize::new(0);
     std::thread::scope(|s| {
@@ -200,32 +180,14 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
             noise_sigma(&r)
         })
         .collect();
-    let w: Vec<f64> = rec
-        .outputs
-        .iter()
-        .zip(&sigma)
-        .map(|(y, s)| 1.0 / s.max(1e-3 * rms(y, None)).max(1e-300))
-        .collect();
+    let w: Vec<f64> = rec.outputs.iter().zip(&sigma).map(|(y, s)| 1.0 / s.max(1e-3 * rms(y, None)).max(1e-300)).collect();
     let n_h = held.iter().filter(|h| **h).count();
     let n_f = n - n_h;
     let n_out = rec.outputs.len();
     // Expected held-out S from noise alone.
-    let s_noise: f64 = sigma
-        .iter()
-        .zip(&w)
-        .map(|(s, w)| n_h as f64 * (s * w).powi(2))
-        .sum();
-    let ctx = Ctx {
-        model,
-        rec,
-        w,
-        held: held.clone(),
-    };
-    let threads = if opts.threads == 0 {
-        std::thread::available_parallelism().map_or(2, |p| p.get())
-    } else {
-        opts.threads
-    };
+    let s_noise: f64 = sigma.iter().zip(&w).map(|(s, w)| n_h as f64 * (s * w).powi(2)).sum();
+    let ctx = Ctx { model, rec, w, held: held.clone() };
+    let threads = if opts.threads == 0 { std::thread::available_parallelism().map_or(2, |p| p.get()) } else { opts.threads };
     let all = candidates(model, rec);
     let v_smooth = match &model.plant {
         crate::model::PlantSpec::Sea(p) => p.friction_smoothing_velocity_m_per_s,
@@ -240,10 +202,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
     for round in 0..opts.max_effects {
         let s_cur = ctx.s(&current, true);
         if s_cur <= 1.05 * s_noise {
-            stop_reason = format!(
-                "held-out residual at the noise floor ({:.3} × the noise expectation)",
-                s_cur / s_noise.max(1e-300)
-            );
+            stop_reason = format!("held-out residual at the noise floor ({:.3} × the noise expectation)", s_cur / s_noise.max(1e-300));
             break;
         }
         let used: Vec<String> = effects.iter().map(slot_of).collect();
@@ -273,12 +232,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
             let nf = (n_f * n_out) as f64;
             Some(Scored {
                 round,
-                ci95: c
-                    .defs
-                    .iter()
-                    .map(|d| d.name.to_string())
-                    .zip(f.ci95.iter().copied())
-                    .collect(),
+                ci95: c.defs.iter().map(|d| d.name.to_string()).zip(f.ci95.iter().copied()).collect(),
                 heldout_nrmse: ctx.heldout_nrmse(&yh),
                 aic: s_f + 2.0 * k as f64,
                 bic: s_f + k as f64 * nf.ln(),
@@ -295,11 +249,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
             })
         };
         let score = |i: usize| score_c(cands[i]);
-        let mut round_scores: Vec<Scored> = run_parallel(cands.len(), threads, &score)
-            .into_iter()
-            .flatten()
-            .flatten()
-            .collect();
+        let mut round_scores: Vec<Scored> = run_parallel(cands.len(), threads, &score).into_iter().flatten().flatten().collect();
         round_scores.sort_by(|a, b| a.delta_bic_heldout.total_cmp(&b.delta_bic_heldout));
         // Equivalent fits (gain within 1 % of the best): the one with fewer parameters is the
         // effect (a stiction fit with F_S = F_C is Coulomb friction; ΔBIC alone would decide
@@ -308,10 +258,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
         let best = round_scores
             .iter()
             .filter(|s| s.gain >= top_gain - 0.01 * top_gain.abs())
-            .min_by(|a, b| {
-                a.k.cmp(&b.k)
-                    .then(a.delta_bic_heldout.total_cmp(&b.delta_bic_heldout))
-            })
+            .min_by(|a, b| a.k.cmp(&b.k).then(a.delta_bic_heldout.total_cmp(&b.delta_bic_heldout)))
             .cloned();
         scored_all.extend(round_scores);
         // A friction law is refined with its shape (the tanh smoothing velocity) free: real
@@ -323,16 +270,8 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
                     .find(|c| c.effect == b.spec.effect && c.acts_on == b.spec.acts_on)
                     .map(|c| {
                         let mut r = c.clone();
-                        r.defs.push(crate::fit::ParamDef::inv(
-                            "smoothing_velocity_m_per_s",
-                            2e-4,
-                            0.05,
-                        ));
-                        let p0: Vec<f64> = c
-                            .defs
-                            .iter()
-                            .map(|d| b.spec.params.get(d.name).copied().unwrap_or(0.0))
-                            .collect();
+                        r.defs.push(crate::fit::ParamDef::inv("smoothing_velocity_m_per_s", 2e-4, 0.05));
+                        let p0: Vec<f64> = c.defs.iter().map(|d| b.spec.params.get(d.name).copied().unwrap_or(0.0)).collect();
                         r.starts = [1.0, 3.0, 10.0]
                             .iter()
                             .map(|f| {
@@ -345,10 +284,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
                     })
                     .and_then(|r| score_c(&r));
                 match refined {
-                    Some(r)
-                        if r.gain - b.gain > 25.0
-                            && -(r.gain - b.gain) + (n_h as f64 * n_out as f64).ln() < -10.0 =>
-                    {
+                    Some(r) if r.gain - b.gain > 25.0 && -(r.gain - b.gain) + (n_h as f64 * n_out as f64).ln() < -10.0 => {
                         scored_all.push(r.clone());
                         Some(r)
                     }
@@ -360,9 +296,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
         match best {
             Some(b) if b.significant => {
                 effects.push(b.spec.clone());
-                current = ctx.sim(&effects).ok_or_else(|| GapError::Internal {
-                    reason: "augmented model failed to re-simulate".into(),
-                })?;
+                current = ctx.sim(&effects).ok_or_else(|| GapError::Internal { reason: "augmented model failed to re-simulate".into() })?;
                 found.push(b);
             }
             Some(b) => {
@@ -386,16 +320,9 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
     if found.len() >= 2 {
         let base = model.effects.len();
         let defs_of = |sc: &Scored| -> Option<Candidate> {
-            let mut c = all
-                .iter()
-                .find(|c| c.effect == sc.spec.effect && c.acts_on == sc.spec.acts_on)?
-                .clone();
+            let mut c = all.iter().find(|c| c.effect == sc.spec.effect && c.acts_on == sc.spec.acts_on)?.clone();
             if sc.spec.params.contains_key("smoothing_velocity_m_per_s") {
-                c.defs.push(crate::fit::ParamDef::inv(
-                    "smoothing_velocity_m_per_s",
-                    2e-4,
-                    0.05,
-                ));
+                c.defs.push(crate::fit::ParamDef::inv("smoothing_velocity_m_per_s", 2e-4, 0.05));
             }
             Some(c)
         };
@@ -405,12 +332,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
             let start: Vec<f64> = found
                 .iter()
                 .zip(&cs)
-                .flat_map(|(f, c)| {
-                    c.defs
-                        .iter()
-                        .map(|d| f.spec.params.get(d.name).copied().unwrap_or(0.0))
-                        .collect::<Vec<_>>()
-                })
+                .flat_map(|(f, c)| c.defs.iter().map(|d| f.spec.params.get(d.name).copied().unwrap_or(0.0)).collect::<Vec<_>>())
                 .collect();
             let build = |p: &[f64]| -> Vec<EffectSpec> {
                 let mut e = effects[..base].to_vec();
@@ -421,8 +343,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
                 }
                 e
             };
-            let res =
-                |p: &[f64]| -> Option<Vec<f64>> { Some(ctx.fit_residual(&ctx.sim(&build(p))?)) };
+            let res = |p: &[f64]| -> Option<Vec<f64>> { Some(ctx.fit_residual(&ctx.sim(&build(p))?)) };
             if let Some(f) = fit(&res, &defs, &[start], opts.max_iterations) {
                 let e = build(&f.params);
                 if let Some(yh) = ctx.sim(&e) {
@@ -431,12 +352,7 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
                         for (sc, c) in found.iter_mut().zip(&cs) {
                             let k = c.defs.len();
                             sc.spec = c.spec(&f.params[i..i + k]);
-                            sc.ci95 = c
-                                .defs
-                                .iter()
-                                .map(|d| d.name.to_string())
-                                .zip(f.ci95[i..i + k].iter().copied())
-                                .collect();
+                            sc.ci95 = c.defs.iter().map(|d| d.name.to_string()).zip(f.ci95[i..i + k].iter().copied()).collect();
                             i += k;
                         }
                         effects = e;
@@ -466,32 +382,15 @@ pub fn diagnose(model: &ModelFile, rec: &Record, opts: &Options) -> Result<Diagn
 impl Diagnosis {
     /// NRMSE per output of `yh` over `mask`.
     pub fn nrmse_map(&self, yh: &[Vec<f64>], mask: Option<&[bool]>) -> BTreeMap<String, f64> {
-        self.outputs
-            .iter()
-            .enumerate()
-            .map(|(o, n)| (n.clone(), nrmse(&self.measured[o], &yh[o], mask)))
-            .collect()
+        self.outputs.iter().enumerate().map(|(o, n)| (n.clone(), nrmse(&self.measured[o], &yh[o], mask))).collect()
     }
     /// VAF per output.
     pub fn vaf_map(&self, yh: &[Vec<f64>], mask: Option<&[bool]>) -> BTreeMap<String, f64> {
-        self.outputs
-            .iter()
-            .enumerate()
-            .map(|(o, n)| (n.clone(), vaf_percent(&self.measured[o], &yh[o], mask)))
-            .collect()
+        self.outputs.iter().enumerate().map(|(o, n)| (n.clone(), vaf_percent(&self.measured[o], &yh[o], mask))).collect()
     }
     /// Noise-floor NRMSE per output: σ̂/RMS(y).
     pub fn noise_nrmse(&self) -> BTreeMap<String, f64> {
-        self.outputs
-            .iter()
-            .enumerate()
-            .map(|(o, n)| {
-                (
-                    n.clone(),
-                    self.noise_sigma[o] / rms(&self.measured[o], None),
-                )
-            })
-            .collect()
+        self.outputs.iter().enumerate().map(|(o, n)| (n.clone(), self.noise_sigma[o] / rms(&self.measured[o], None))).collect()
     }
     /// Names of the found effects.
     pub fn found_names(&self) -> Vec<String> {

@@ -22,21 +22,11 @@ pub struct ParamDef {
 impl ParamDef {
     /// Linear parameter.
     pub fn lin(name: &'static str, lo: f64, hi: f64) -> Self {
-        ParamDef {
-            name,
-            lo,
-            hi,
-            inverse: false,
-        }
+        ParamDef { name, lo, hi, inverse: false }
     }
     /// Parameter optimised as 1/p.
     pub fn inv(name: &'static str, lo: f64, hi: f64) -> Self {
-        ParamDef {
-            name,
-            lo,
-            hi,
-            inverse: true,
-        }
+        ParamDef { name, lo, hi, inverse: true }
     }
     fn to_p(&self, z: f64) -> f64 {
         let z = z.clamp(0.0, 1.0);
@@ -47,11 +37,8 @@ impl ParamDef {
         }
     }
     fn to_z(&self, p: f64) -> f64 {
-        let z = if self.inverse {
-            (1.0 / p - 1.0 / self.hi) / (1.0 / self.lo - 1.0 / self.hi)
-        } else {
-            (p - self.lo) / (self.hi - self.lo)
-        };
+        let z =
+            if self.inverse { (1.0 / p - 1.0 / self.hi) / (1.0 / self.lo - 1.0 / self.hi) } else { (p - self.lo) / (self.hi - self.lo) };
         if z.is_finite() {
             z.clamp(0.0, 1.0)
         } else {
@@ -61,8 +48,7 @@ impl ParamDef {
     /// dp/dz at z.
     fn dp_dz(&self, z: f64) -> f64 {
         let h = 1e-6;
-        (self.to_p((z + h).min(1.0)) - self.to_p((z - h).max(0.0)))
-            / ((z + h).min(1.0) - (z - h).max(0.0))
+        (self.to_p((z + h).min(1.0)) - self.to_p((z - h).max(0.0))) / ((z + h).min(1.0) - (z - h).max(0.0))
     }
 }
 
@@ -87,12 +73,7 @@ fn sq(r: &[f64]) -> f64 {
 
 /// Fit `residual(p)` (None = the model refused these parameters) over `defs`, starting from the
 /// best of `starts` (physical values). `max_iter` LM iterations.
-pub fn fit(
-    residual: &dyn Fn(&[f64]) -> Option<Vec<f64>>,
-    defs: &[ParamDef],
-    starts: &[Vec<f64>],
-    max_iter: usize,
-) -> Option<FitResult> {
+pub fn fit(residual: &dyn Fn(&[f64]) -> Option<Vec<f64>>, defs: &[ParamDef], starts: &[Vec<f64>], max_iter: usize) -> Option<FitResult> {
     let k = defs.len();
     let to_p = |z: &[f64]| -> Vec<f64> { defs.iter().zip(z).map(|(d, z)| d.to_p(*z)).collect() };
     let mut evals = 0usize;
@@ -194,13 +175,7 @@ pub fn fit(
         }
         _ => vec![[f64::NAN, f64::NAN]; k],
     };
-    Some(FitResult {
-        params,
-        cost,
-        n,
-        ci95,
-        evaluations: evals,
-    })
+    Some(FitResult { params, cost, n, ci95, evaluations: evals })
 }
 
 #[cfg(test)]
@@ -211,20 +186,9 @@ mod tests {
     fn recovers_an_exponential_within_bounds() {
         let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.01).collect();
         let y: Vec<f64> = t.iter().map(|t| 3.0 * (-1.7 * t).exp()).collect();
-        let res = |p: &[f64]| -> Option<Vec<f64>> {
-            Some(
-                t.iter()
-                    .zip(&y)
-                    .map(|(t, y)| p[0] * (-p[1] * t).exp() - y)
-                    .collect(),
-            )
-        };
+        let res = |p: &[f64]| -> Option<Vec<f64>> { Some(t.iter().zip(&y).map(|(t, y)| p[0] * (-p[1] * t).exp() - y).collect()) };
         let defs = [ParamDef::lin("a", 0.0, 10.0), ParamDef::inv("b", 0.1, 10.0)];
-        let f = fit(&res, &defs, &[vec![1.0, 1.0], vec![5.0, 5.0]], 40)
-            .unwrap_or_else(|| panic!("no fit"));
-        assert!(
-            (f.params[0] - 3.0).abs() < 1e-4 && (f.params[1] - 1.7).abs() < 1e-4,
-            "{f:?}"
-        );
+        let f = fit(&res, &defs, &[vec![1.0, 1.0], vec![5.0, 5.0]], 40).unwrap_or_else(|| panic!("no fit"));
+        assert!((f.params[0] - 3.0).abs() < 1e-4 && (f.params[1] - 1.7).abs() < 1e-4, "{f:?}");
     }
 }

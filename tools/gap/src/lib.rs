@@ -34,37 +34,15 @@ pub enum GapError {
     #[error("model file {path} is invalid: {reason}")]
     ModelInvalid { path: String, reason: String },
     #[error("{path}:{line}: {reason}")]
-    Csv {
-        path: String,
-        line: usize,
-        reason: String,
-    },
+    Csv { path: String, line: usize, reason: String },
     #[error("{path}: column `{column}` missing (columns present: {present})")]
-    MissingColumn {
-        path: String,
-        column: String,
-        present: String,
-    },
+    MissingColumn { path: String, column: String, present: String },
     #[error("{path}: time is not strictly increasing at data row {row} ({previous_s} s then {time_s} s)")]
-    NonMonotonicTime {
-        path: String,
-        row: usize,
-        previous_s: f64,
-        time_s: f64,
-    },
+    NonMonotonicTime { path: String, row: usize, previous_s: f64, time_s: f64 },
     #[error("{path}: column `{column}` has a non-finite value ({value}) at data row {row}")]
-    NonFinite {
-        path: String,
-        column: String,
-        row: usize,
-        value: f64,
-    },
+    NonFinite { path: String, column: String, row: usize, value: f64 },
     #[error("{path}: record too short to fit: {samples} samples, at least {needed} needed")]
-    TooShort {
-        path: String,
-        samples: usize,
-        needed: usize,
-    },
+    TooShort { path: String, samples: usize, needed: usize },
     #[error("bag {path}: {reason}")]
     Bag { path: String, reason: String },
     #[error("model: {0}")]
@@ -74,22 +52,11 @@ pub enum GapError {
 }
 
 /// Run the whole workflow and write `out`; returns the report.
-pub fn run(
-    model_path: &Path,
-    measured_path: &Path,
-    out: &Path,
-    opts: &Options,
-) -> Result<Report, GapError> {
+pub fn run(model_path: &Path, measured_path: &Path, out: &Path, opts: &Options) -> Result<Report, GapError> {
     let model = ModelFile::load(model_path)?;
     let rec = Record::load(&model, measured_path)?;
     let d = diagnose(&model, &rec, opts)?;
-    let rep = report::build(
-        &model_path.display().to_string(),
-        &measured_path.display().to_string(),
-        &model,
-        &rec,
-        &d,
-    );
+    let rep = report::build(&model_path.display().to_string(), &measured_path.display().to_string(), &model, &rec, &d);
     report::write(out, &rep, &model, &rec, &d)?;
     Ok(rep)
 }

@@ -45,10 +45,7 @@ pub fn nrmse(y: &[f64], yh: &[f64], mask: Option<&[bool]>) -> f64 {
 
 /// VAF, % (seed 003 eq. 5): (1 − var(y − ŷ)/var(y))·100 over `mask`.
 pub fn vaf_percent(y: &[f64], yh: &[f64], mask: Option<&[bool]>) -> f64 {
-    let (a, b): (Vec<f64>, Vec<f64>) = (0..y.len())
-        .filter(|&k| mask.is_none_or(|m| m[k]))
-        .map(|k| (y[k], yh[k]))
-        .unzip();
+    let (a, b): (Vec<f64>, Vec<f64>) = (0..y.len()).filter(|&k| mask.is_none_or(|m| m[k])).map(|k| (y[k], yh[k])).unzip();
     sim_plant::ident::vaf_percent(&a, &b).unwrap_or(f64::NAN)
 }
 

@@ -5,10 +5,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use sim_plant::effects::{
-    amasc_bench, sea_bench, AmascBench, AmascBenchParams, EffectSpec, Hold, SeaBench,
-    SeaBenchParams,
-};
+use sim_plant::effects::{amasc_bench, sea_bench, AmascBench, AmascBenchParams, EffectSpec, Hold, SeaBench, SeaBenchParams};
 
 use crate::GapError;
 
@@ -107,59 +104,38 @@ pub enum Bench {
 impl ModelFile {
     /// Parse and validate YAML text; `origin` names it in errors.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, GapError> {
-        let m: ModelFile = serde_yaml_ng::from_str(text).map_err(|e| GapError::ModelParse {
-            path: origin.to_string(),
-            reason: e.to_string(),
-        })?;
+        let m: ModelFile =
+            serde_yaml_ng::from_str(text).map_err(|e| GapError::ModelParse { path: origin.to_string(), reason: e.to_string() })?;
         m.validate(origin)?;
         Ok(m)
     }
 
     /// Read, parse and validate a model file.
     pub fn load(path: &Path) -> Result<Self, GapError> {
-        let text = std::fs::read_to_string(path).map_err(|e| GapError::Io {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| GapError::Io { path: path.display().to_string(), reason: e.to_string() })?;
         Self::from_yaml(&text, &path.display().to_string())
     }
 
     /// The YAML text of this model.
     pub fn to_yaml(&self) -> Result<String, GapError> {
-        serde_yaml_ng::to_string(self).map_err(|e| GapError::ModelParse {
-            path: self.name.clone(),
-            reason: e.to_string(),
-        })
+        serde_yaml_ng::to_string(self).map_err(|e| GapError::ModelParse { path: self.name.clone(), reason: e.to_string() })
     }
 
     fn validate(&self, origin: &str) -> Result<(), GapError> {
-        let bad = |reason: String| GapError::ModelInvalid {
-            path: origin.to_string(),
-            reason,
-        };
+        let bad = |reason: String| GapError::ModelInvalid { path: origin.to_string(), reason };
         let ins = self.plant.inputs();
         for want in ins {
             let n = self.inputs.iter().filter(|s| s.name == *want).count();
             if n != 1 {
-                return Err(bad(format!(
-                    "plant input `{want}` must be mapped exactly once (found {n})"
-                )));
+                return Err(bad(format!("plant input `{want}` must be mapped exactly once (found {n})")));
             }
         }
         for s in &self.inputs {
             if !ins.contains(&s.name.as_str()) {
-                return Err(bad(format!(
-                    "`{}` is not an input of the {} bench (inputs: {})",
-                    s.name,
-                    self.plant.kind(),
-                    ins.join(", ")
-                )));
+                return Err(bad(format!("`{}` is not an input of the {} bench (inputs: {})", s.name, self.plant.kind(), ins.join(", "))));
             }
             if s.interpolation.is_none() {
-                return Err(bad(format!(
-                    "input `{}` needs `interpolation: zoh` (commanded) or `linear` (measured)",
-                    s.name
-                )));
+                return Err(bad(format!("input `{}` needs `interpolation: zoh` (commanded) or `linear` (measured)", s.name)));
             }
         }
         if self.outputs.is_empty() {
@@ -179,18 +155,12 @@ impl ModelFile {
                 return Err(bad(format!("output `{}` mapped twice", s.name)));
             }
         }
-        let mut cols: Vec<&str> = self
-            .inputs
-            .iter()
-            .chain(&self.outputs)
-            .map(|s| s.column.as_str())
-            .collect();
+        let mut cols: Vec<&str> = self.inputs.iter().chain(&self.outputs).map(|s| s.column.as_str()).collect();
         cols.sort_unstable();
         if cols.windows(2).any(|w| w[0] == w[1]) || cols.contains(&"time") {
             return Err(bad("column names must be distinct and not `time`".into()));
         }
-        self.bench(&self.effects)
-            .map_err(|e| bad(format!("effects: {e}")))?;
+        self.bench(&self.effects).map_err(|e| bad(format!("effects: {e}")))?;
         Ok(())
     }
 

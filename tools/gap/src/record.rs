@@ -39,33 +39,15 @@ impl Record {
     pub fn validate(&self, model: &ModelFile, origin: &str) -> Result<(), GapError> {
         let n = self.time.len();
         if n < MIN_SAMPLES {
-            return Err(GapError::TooShort {
-                path: origin.to_string(),
-                samples: n,
-                needed: MIN_SAMPLES,
-            });
+            return Err(GapError::TooShort { path: origin.to_string(), samples: n, needed: MIN_SAMPLES });
         }
-        let names = model
-            .inputs
-            .iter()
-            .zip(&self.inputs)
-            .chain(model.outputs.iter().zip(&self.outputs));
+        let names = model.inputs.iter().zip(&self.inputs).chain(model.outputs.iter().zip(&self.outputs));
         for (k, t) in self.time.iter().enumerate() {
             if !t.is_finite() {
-                return Err(GapError::NonFinite {
-                    path: origin.to_string(),
-                    column: "time".into(),
-                    row: k,
-                    value: *t,
-                });
+                return Err(GapError::NonFinite { path: origin.to_string(), column: "time".into(), row: k, value: *t });
             }
             if k > 0 && *t <= self.time[k - 1] {
-                return Err(GapError::NonMonotonicTime {
-                    path: origin.to_string(),
-                    row: k,
-                    previous_s: self.time[k - 1],
-                    time_s: *t,
-                });
+                return Err(GapError::NonMonotonicTime { path: origin.to_string(), row: k, previous_s: self.time[k - 1], time_s: *t });
             }
         }
         for (s, v) in names {
@@ -76,12 +58,7 @@ impl Record {
                 });
             }
             if let Some((k, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(GapError::NonFinite {
-                    path: origin.to_string(),
-                    column: s.column.clone(),
-                    row: k,
-                    value: *x,
-                });
+                return Err(GapError::NonFinite { path: origin.to_string(), column: s.column.clone(), row: k, value: *x });
             }
         }
         Ok(())
@@ -93,10 +70,8 @@ impl Record {
         let rec = if is_bag {
             read_bag(model, path)?
         } else {
-            let text = std::fs::read_to_string(path).map_err(|e| GapError::Io {
-                path: path.display().to_string(),
-                reason: e.to_string(),
-            })?;
+            let text =
+                std::fs::read_to_string(path).map_err(|e| GapError::Io { path: path.display().to_string(), reason: e.to_string() })?;
             parse_csv(model, &text, &path.display().to_string())?
         };
         rec.validate(model, &path.display().to_string())?;
@@ -125,45 +100,26 @@ impl Record {
 /// Parse CSV text: header row, `time` first, then any columns (extra ones are ignored; every
 /// mapped column must be present).
 pub fn parse_csv(model: &ModelFile, text: &str, origin: &str) -> Result<Record, GapError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| GapError::Csv {
-        path: origin.to_string(),
-        line: 1,
-        reason: "empty file (no header)".into(),
-    })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) =
+        lines.next().ok_or_else(|| GapError::Csv { path: origin.to_string(), line: 1, reason: "empty file (no header)".into() })?;
     let cols: Vec<&str> = header.split(',').map(|c| c.trim()).collect();
     if cols.first() != Some(&"time") {
         return Err(GapError::Csv {
             path: origin.to_string(),
             line: 1,
-            reason: format!(
-                "first column must be `time` (s), header is `{}`",
-                header.trim()
-            ),
+            reason: format!("first column must be `time` (s), header is `{}`", header.trim()),
         });
     }
     let find = |name: &str| -> Result<usize, GapError> {
-        cols.iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| GapError::MissingColumn {
-                path: origin.to_string(),
-                column: name.to_string(),
-                present: cols.join(", "),
-            })
+        cols.iter().position(|c| *c == name).ok_or_else(|| GapError::MissingColumn {
+            path: origin.to_string(),
+            column: name.to_string(),
+            present: cols.join(", "),
+        })
     };
-    let in_idx: Vec<usize> = model
-        .inputs
-        .iter()
-        .map(|s| find(&s.column))
-        .collect::<Result<_, _>>()?;
-    let out_idx: Vec<usize> = model
-        .outputs
-        .iter()
-        .map(|s| find(&s.column))
-        .collect::<Result<_, _>>()?;
+    let in_idx: Vec<usize> = model.inputs.iter().map(|s| find(&s.column)).collect::<Result<_, _>>()?;
+    let out_idx: Vec<usize> = model.outputs.iter().map(|s| find(&s.column)).collect::<Result<_, _>>()?;
     let mut time = Vec::new();
     let mut inputs = vec![Vec::new(); in_idx.len()];
     let mut outputs = vec![Vec::new(); out_idx.len()];
@@ -191,11 +147,7 @@ pub fn parse_csv(model: &ModelFile, text: &str, origin: &str) -> Result<Record, 
             v.push(num(i)?);
         }
     }
-    Ok(Record {
-        time,
-        inputs,
-        outputs,
-    })
+    Ok(Record { time, inputs, outputs })
 }
 
 fn field_f64(v: &Value, path: &str) -> Option<f64> {
@@ -221,10 +173,7 @@ fn stamp_s(v: &Value) -> Option<f64> {
 /// their hold, outputs linearly.
 pub fn read_bag(model: &ModelFile, path: &Path) -> Result<Record, GapError> {
     let origin = path.display().to_string();
-    let bag = Bag::open(path).map_err(|e| GapError::Bag {
-        path: origin.clone(),
-        reason: e.to_string(),
-    })?;
+    let bag = Bag::open(path).map_err(|e| GapError::Bag { path: origin.clone(), reason: e.to_string() })?;
     let mut topics: Vec<String> = Vec::new();
     let mut maps = Vec::new();
     for s in model.inputs.iter().chain(&model.outputs) {
@@ -239,58 +188,31 @@ pub fn read_bag(model: &ModelFile, path: &Path) -> Result<Record, GapError> {
     }
     let mut types = BTreeMap::new();
     for t in &topics {
-        let present = || {
-            bag.info()
-                .topics
-                .iter()
-                .map(|x| x.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let info = bag
-            .info()
-            .topics
-            .iter()
-            .find(|x| x.name == *t)
-            .ok_or_else(|| GapError::Bag {
-                path: origin.clone(),
-                reason: format!("topic `{t}` is not in the bag (topics: {})", present()),
-            })?;
+        let present = || bag.info().topics.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ");
+        let info = bag.info().topics.iter().find(|x| x.name == *t).ok_or_else(|| GapError::Bag {
+            path: origin.clone(),
+            reason: format!("topic `{t}` is not in the bag (topics: {})", present()),
+        })?;
         if info.schema.is_empty() {
             return Err(GapError::Bag {
                 path: origin.clone(),
                 reason: format!("topic `{t}` has no message definition (schema) in the bag"),
             });
         }
-        let mt =
-            MessageType::from_schema(&info.type_name, &info.schema).map_err(|e| GapError::Bag {
-                path: origin.clone(),
-                reason: format!("schema of `{t}`: {e}"),
-            })?;
+        let mt = MessageType::from_schema(&info.type_name, &info.schema)
+            .map_err(|e| GapError::Bag { path: origin.clone(), reason: format!("schema of `{t}`: {e}") })?;
         types.insert(t.clone(), mt);
     }
     // Series per mapped signal: (t, v).
     let mut series: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); maps.len()];
-    let filter = MessageFilter {
-        topics: Some(topics.clone()),
-        ..MessageFilter::default()
-    };
-    let msgs = bag.messages(&filter).map_err(|e| GapError::Bag {
-        path: origin.clone(),
-        reason: e.to_string(),
-    })?;
+    let filter = MessageFilter { topics: Some(topics.clone()), ..MessageFilter::default() };
+    let msgs = bag.messages(&filter).map_err(|e| GapError::Bag { path: origin.clone(), reason: e.to_string() })?;
     for m in msgs {
-        let m = m.map_err(|e| GapError::Bag {
-            path: origin.clone(),
-            reason: e.to_string(),
-        })?;
+        let m = m.map_err(|e| GapError::Bag { path: origin.clone(), reason: e.to_string() })?;
         let Some(mt) = types.get(&*m.topic) else {
             continue;
         };
-        let v = mt.decode(&m.data).map_err(|e| GapError::Bag {
-            path: origin.clone(),
-            reason: format!("decoding `{}`: {e}", m.topic),
-        })?;
+        let v = mt.decode(&m.data).map_err(|e| GapError::Bag { path: origin.clone(), reason: format!("decoding `{}`: {e}", m.topic) })?;
         let t = stamp_s(&v).unwrap_or(m.log_time_ns as f64 * 1e-9);
         for (i, b) in maps.iter().enumerate() {
             if b.topic.as_str() != &*m.topic {
@@ -321,35 +243,17 @@ pub fn read_bag(model: &ModelFile, path: &Path) -> Result<Record, GapError> {
             }
         }
         if t.is_empty() {
-            return Err(GapError::Bag {
-                path: origin.clone(),
-                reason: format!("no messages for `{}.{}`", maps[i].topic, maps[i].field),
-            });
+            return Err(GapError::Bag { path: origin.clone(), reason: format!("no messages for `{}.{}`", maps[i].topic, maps[i].field) });
         }
         *s = (t, v);
     }
     let n_in = model.inputs.len();
     let grid = series[n_in].0.clone();
     let resample = |s: &(Vec<f64>, Vec<f64>), hold: Hold| -> Vec<f64> {
-        let sig = sim_plant::effects::InputSignal {
-            t: &s.0,
-            v: &s.1,
-            hold,
-        };
+        let sig = sim_plant::effects::InputSignal { t: &s.0, v: &s.1, hold };
         grid.iter().map(|&t| sig.at(t)).collect()
     };
-    let inputs = model
-        .inputs
-        .iter()
-        .enumerate()
-        .map(|(i, m)| resample(&series[i], m.interpolation.unwrap_or(Hold::Linear)))
-        .collect();
-    let outputs = (0..model.outputs.len())
-        .map(|j| resample(&series[n_in + j], Hold::Linear))
-        .collect();
-    Ok(Record {
-        time: grid,
-        inputs,
-        outputs,
-    })
+    let inputs = model.inputs.iter().enumerate().map(|(i, m)| resample(&series[i], m.interpolation.unwrap_or(Hold::Linear))).collect();
+    let outputs = (0..model.outputs.len()).map(|j| resample(&series[n_in + j], Hold::Linear)).collect();
+    Ok(Record { time: grid, inputs, outputs })
 }

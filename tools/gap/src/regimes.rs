@@ -32,12 +32,7 @@ fn sample_rate(t: &[f64]) -> f64 {
 }
 
 /// The regime table for the before/after simulations.
-pub fn regime_table(
-    model: &ModelFile,
-    rec: &Record,
-    before: &[Vec<f64>],
-    after: &[Vec<f64>],
-) -> Vec<Regime> {
+pub fn regime_table(model: &ModelFile, rec: &Record, before: &[Vec<f64>], after: &[Vec<f64>]) -> Vec<Regime> {
     let n = rec.len();
     let t = &rec.time;
     let fs = sample_rate(t);
@@ -45,29 +40,18 @@ pub fn regime_table(
     // Velocity of the coordinate friction acts on, from the measurement.
     let vel: Option<Vec<f64>> = match &model.plant {
         PlantSpec::Sea(p) => {
-            let c_tot = p.cable_stiffness_n_per_m * p.spring_stiffness_n_per_m
-                / (p.cable_stiffness_n_per_m + p.spring_stiffness_n_per_m);
+            let c_tot = p.cable_stiffness_n_per_m * p.spring_stiffness_n_per_m / (p.cable_stiffness_n_per_m + p.spring_stiffness_n_per_m);
             if let Some(i) = model.output_index("x1") {
                 Some(derivative(t, &rec.outputs[i], 3))
             } else {
-                model.output_index("f_a").map(|i| {
-                    derivative(t, &rec.outputs[i], 3)
-                        .iter()
-                        .map(|v| v / c_tot)
-                        .collect()
-                })
+                model.output_index("f_a").map(|i| derivative(t, &rec.outputs[i], 3).iter().map(|v| v / c_tot).collect())
             }
         }
         PlantSpec::Amasc(p) => match (model.output_index("theta2"), model.input_index("theta1")) {
             (Some(o), Some(i)) => {
                 let w2 = derivative(t, &rec.outputs[o], 3);
                 let w1 = derivative(t, &rec.inputs[i], 3);
-                Some(
-                    w2.iter()
-                        .zip(&w1)
-                        .map(|(a, b)| a * p.leg_radius_m - b * p.motor_radius_m)
-                        .collect(),
-                )
+                Some(w2.iter().zip(&w1).map(|(a, b)| a * p.leg_radius_m - b * p.motor_radius_m).collect())
             }
             _ => None,
         },
@@ -87,14 +71,8 @@ pub fn regime_table(
         let lo = quantile(&env, 0.1);
         let hi = quantile(&env, 0.9);
         if hi > 1.3 * lo {
-            masks.push((
-                "small_amplitude".into(),
-                env.iter().map(|e| *e < med).collect(),
-            ));
-            masks.push((
-                "large_amplitude".into(),
-                env.iter().map(|e| *e >= med).collect(),
-            ));
+            masks.push(("small_amplitude".into(), env.iter().map(|e| *e < med).collect()));
+            masks.push(("large_amplitude".into(), env.iter().map(|e| *e >= med).collect()));
         }
     }
     if let (PlantSpec::Amasc(_), Some(i)) = (&model.plant, model.input_index("x3")) {
@@ -103,27 +81,13 @@ pub fn regime_table(
         let (lo, hi) = (quantile(x3, 0.0), quantile(x3, 1.0));
         if hi - lo > 1e-3 {
             let mm = |a: f64| (a * 1000.0).round();
-            masks.push((
-                format!("pretension_{}-{}_mm", mm(lo), mm(q1)),
-                x3.iter().map(|x| *x <= q1).collect(),
-            ));
-            masks.push((
-                format!("pretension_{}-{}_mm", mm(q1), mm(q2)),
-                x3.iter().map(|x| *x > q1 && *x <= q2).collect(),
-            ));
-            masks.push((
-                format!("pretension_{}-{}_mm", mm(q2), mm(hi)),
-                x3.iter().map(|x| *x > q2).collect(),
-            ));
+            masks.push((format!("pretension_{}-{}_mm", mm(lo), mm(q1)), x3.iter().map(|x| *x <= q1).collect()));
+            masks.push((format!("pretension_{}-{}_mm", mm(q1), mm(q2)), x3.iter().map(|x| *x > q1 && *x <= q2).collect()));
+            masks.push((format!("pretension_{}-{}_mm", mm(q2), mm(hi)), x3.iter().map(|x| *x > q2).collect()));
         }
     }
     let per = |yh: &[Vec<f64>], m: &[bool]| -> BTreeMap<String, f64> {
-        model
-            .outputs
-            .iter()
-            .enumerate()
-            .map(|(o, s)| (s.name.clone(), nrmse(&rec.outputs[o], &yh[o], Some(m))))
-            .collect()
+        model.outputs.iter().enumerate().map(|(o, s)| (s.name.clone(), nrmse(&rec.outputs[o], &yh[o], Some(m)))).collect()
     };
     let mut out: Vec<Regime> = masks
         .iter()
@@ -139,17 +103,7 @@ pub fn regime_table(
     for &(lo, hi) in BANDS {
         if hi < 0.5 * fs && duration * lo >= 2.0 {
             let band = |yh: &[Vec<f64>]| -> BTreeMap<String, f64> {
-                model
-                    .outputs
-                    .iter()
-                    .enumerate()
-                    .map(|(o, s)| {
-                        (
-                            s.name.clone(),
-                            band_nrmse(&rec.outputs[o], &yh[o], fs, lo, hi),
-                        )
-                    })
-                    .collect()
+                model.outputs.iter().enumerate().map(|(o, s)| (s.name.clone(), band_nrmse(&rec.outputs[o], &yh[o], fs, lo, hi))).collect()
             };
             out.push(Regime {
                 name: format!("band_{lo}-{hi}_hz"),
@@ -180,12 +134,7 @@ pub struct FrfBand {
 }
 
 /// H1 estimates (Hann, 50 % overlap, segments of min(10 s, N/4)).
-pub fn frf_table(
-    model: &ModelFile,
-    rec: &Record,
-    before: &[Vec<f64>],
-    after: &[Vec<f64>],
-) -> Vec<FrfBand> {
+pub fn frf_table(model: &ModelFile, rec: &Record, before: &[Vec<f64>], after: &[Vec<f64>]) -> Vec<FrfBand> {
     let t = &rec.time;
     let fs = sample_rate(t);
     let n = rec.len();
@@ -228,16 +177,8 @@ pub fn frf_table(
                 input: model.inputs[0].name.clone(),
                 band: format!("{lo}-{hi}_hz"),
                 mean_coherence: coh / nc as f64,
-                gain_error_before_percent: if ne > 0 {
-                    100.0 * eb / ne as f64
-                } else {
-                    f64::NAN
-                },
-                gain_error_after_percent: if ne > 0 {
-                    100.0 * ea / ne as f64
-                } else {
-                    f64::NAN
-                },
+                gain_error_before_percent: if ne > 0 { 100.0 * eb / ne as f64 } else { f64::NAN },
+                gain_error_after_percent: if ne > 0 { 100.0 * ea / ne as f64 } else { f64::NAN },
             });
         }
     }

@@ -33,17 +33,8 @@ pub fn simulate(model: &ModelFile, bench: &Bench, rec: &Record) -> Result<Vec<Ve
     let sig = |name: &str| -> Result<InputSignal<'_>, GapError> {
         let i = model
             .input_index(name)
-            .ok_or_else(|| GapError::ModelInvalid {
-                path: model.name.clone(),
-                reason: format!("input `{name}` not mapped"),
-            })?;
-        Ok(InputSignal {
-            t,
-            v: &rec.inputs[i],
-            hold: model.inputs[i]
-                .interpolation
-                .unwrap_or(sim_plant::effects::Hold::Linear),
-        })
+            .ok_or_else(|| GapError::ModelInvalid { path: model.name.clone(), reason: format!("input `{name}` not mapped") })?;
+        Ok(InputSignal { t, v: &rec.inputs[i], hold: model.inputs[i].interpolation.unwrap_or(sim_plant::effects::Hold::Linear) })
     };
     match bench {
         Bench::Sea(b) => {
@@ -76,11 +67,7 @@ pub fn simulate(model: &ModelFile, bench: &Bench, rec: &Record) -> Result<Vec<Ve
                 None => (0.0, 0.0),
             };
             let out = b.simulate(t, sig("theta1")?, sig("x3")?, th0, w0)?;
-            Ok(model
-                .outputs
-                .iter()
-                .map(|_| out.iter().map(|y| y[0]).collect())
-                .collect())
+            Ok(model.outputs.iter().map(|_| out.iter().map(|y| y[0]).collect()).collect())
         }
     }
 }

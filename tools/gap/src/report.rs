@@ -95,33 +95,19 @@ fn evidence(s: &Scored, d: &Diagnosis) -> String {
         100.0 * s.excess_fraction
     );
     if let Some((name, b, a)) = best {
-        e.push_str(&format!(
-            "; largest drop of {out} NRMSE in regime `{name}`: {b:.4} → {a:.4}"
-        ));
+        e.push_str(&format!("; largest drop of {out} NRMSE in regime `{name}`: {b:.4} → {a:.4}"));
     }
     e
 }
 
 /// Build the report.
-pub fn build(
-    model_path: &str,
-    measured_path: &str,
-    model: &ModelFile,
-    rec: &Record,
-    d: &Diagnosis,
-) -> Report {
+pub fn build(model_path: &str, measured_path: &str, model: &ModelFile, rec: &Record, d: &Diagnosis) -> Report {
     let held = Some(d.heldout.as_slice());
     Report {
         model: model_path.to_string(),
         measured: measured_path.to_string(),
-        gap_before: Gap {
-            nrmse: d.nrmse_map(&d.before, None),
-            vaf_percent: d.vaf_map(&d.before, None),
-        },
-        gap_after: Gap {
-            nrmse: d.nrmse_map(&d.after, None),
-            vaf_percent: d.vaf_map(&d.after, None),
-        },
+        gap_before: Gap { nrmse: d.nrmse_map(&d.before, None), vaf_percent: d.vaf_map(&d.before, None) },
+        gap_after: Gap { nrmse: d.nrmse_map(&d.after, None), vaf_percent: d.vaf_map(&d.after, None) },
         found: d
             .found
             .iter()
@@ -150,10 +136,7 @@ pub fn build(
             })
             .collect(),
         regimes: d.regimes.clone(),
-        heldout: Heldout {
-            nrmse_before: d.nrmse_map(&d.before, held),
-            nrmse_after: d.nrmse_map(&d.after, held),
-        },
+        heldout: Heldout { nrmse_before: d.nrmse_map(&d.before, held), nrmse_after: d.nrmse_map(&d.after, held) },
         noise_floor_nrmse: d.noise_nrmse(),
         frf: frf_table(model, rec, &d.before, &d.after),
         stop_reason: d.stop_reason.clone(),
@@ -168,37 +151,27 @@ fn decimate(t: &[f64], y: &[f64], a: usize, b: usize, max_points: usize) -> (Vec
 }
 
 fn fmt_map(m: &BTreeMap<String, f64>) -> String {
-    m.iter()
-        .map(|(k, v)| format!("{k} {v:.4}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    m.iter().map(|(k, v)| format!("{k} {v:.4}")).collect::<Vec<_>>().join(", ")
 }
 
 /// Plots; returns the file names written.
-fn plots(
-    out: &Path,
-    model: &ModelFile,
-    rec: &Record,
-    d: &Diagnosis,
-) -> Result<Vec<String>, GapError> {
+fn plots(out: &Path, model: &ModelFile, rec: &Record, d: &Diagnosis) -> Result<Vec<String>, GapError> {
     let mut names = Vec::new();
     let t = &rec.time;
     let n = rec.len();
     // A 3 s window around the largest nominal residual of the first output.
-    let (imax, _) = d.before[0]
-        .iter()
-        .zip(&d.measured[0])
-        .enumerate()
-        .map(|(k, (a, b))| (k, (a - b).abs()))
-        .fold((0, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
+    let (imax, _) = d.before[0].iter().zip(&d.measured[0]).enumerate().map(|(k, (a, b))| (k, (a - b).abs())).fold((0, 0.0), |acc, x| {
+        if x.1 > acc.1 {
+            x
+        } else {
+            acc
+        }
+    });
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
     let half = ((1.5 / dt) as usize).min(n / 2);
     let a = imax.saturating_sub(half);
     let b = (a + 2 * half).min(n);
-    let perr = |e: tendon_report::ReportError| GapError::Io {
-        path: out.display().to_string(),
-        reason: e.to_string(),
-    };
+    let perr = |e: tendon_report::ReportError| GapError::Io { path: out.display().to_string(), reason: e.to_string() };
     for (o, name) in d.outputs.iter().enumerate() {
         let unit = &model.outputs[o].unit;
         let (x, ym) = decimate(t, &d.measured[o], a, b, 1500);
@@ -210,21 +183,13 @@ fn plots(
         save(
             &out.join(&file),
             &[
-                Chart::new(
-                    &format!("{name}: measured vs simulated"),
-                    "time [s]",
-                    &format!("{name} [{unit}]"),
-                )
-                .with(Series::xy("measured", &x, &ym, Style::Line))
-                .with(Series::xy("nominal model", &x, &yb, Style::Line))
-                .with(Series::xy("augmented model", &x, &ya, Style::Line)),
-                Chart::new(
-                    &format!("{name}: residual (simulated − measured)"),
-                    "time [s]",
-                    &format!("[{unit}]"),
-                )
-                .with(Series::xy("nominal", &x, &rb, Style::Line))
-                .with(Series::xy("augmented", &x, &ra, Style::Line)),
+                Chart::new(&format!("{name}: measured vs simulated"), "time [s]", &format!("{name} [{unit}]"))
+                    .with(Series::xy("measured", &x, &ym, Style::Line))
+                    .with(Series::xy("nominal model", &x, &yb, Style::Line))
+                    .with(Series::xy("augmented model", &x, &ya, Style::Line)),
+                Chart::new(&format!("{name}: residual (simulated − measured)"), "time [s]", &format!("[{unit}]"))
+                    .with(Series::xy("nominal", &x, &rb, Style::Line))
+                    .with(Series::xy("augmented", &x, &ra, Style::Line)),
             ],
         )
         .map_err(perr)?;
@@ -232,24 +197,14 @@ fn plots(
         // Residual map: |residual| against the output's rate (where friction, backlash sit).
         let v = derivative(t, &d.measured[o], 3);
         let step = (n / 3000).max(1);
-        let pb: Vec<(f64, f64)> = (0..n)
-            .step_by(step)
-            .map(|k| (v[k], d.before[o][k] - d.measured[o][k]))
-            .collect();
-        let pa: Vec<(f64, f64)> = (0..n)
-            .step_by(step)
-            .map(|k| (v[k], d.after[o][k] - d.measured[o][k]))
-            .collect();
+        let pb: Vec<(f64, f64)> = (0..n).step_by(step).map(|k| (v[k], d.before[o][k] - d.measured[o][k])).collect();
+        let pa: Vec<(f64, f64)> = (0..n).step_by(step).map(|k| (v[k], d.after[o][k] - d.measured[o][k])).collect();
         let file = format!("residual_map_{name}.png");
         save(
             &out.join(&file),
-            &[Chart::new(
-                &format!("{name}: residual vs d{name}/dt"),
-                &format!("d{name}/dt [{unit}/s]"),
-                &format!("residual [{unit}]"),
-            )
-            .with(Series::points("nominal", pb))
-            .with(Series::points("augmented", pa))],
+            &[Chart::new(&format!("{name}: residual vs d{name}/dt"), &format!("d{name}/dt [{unit}/s]"), &format!("residual [{unit}]"))
+                .with(Series::points("nominal", pb))
+                .with(Series::points("augmented", pa))],
         )
         .map_err(perr)?;
         names.push(file);
@@ -257,30 +212,15 @@ fn plots(
     // Candidate ranking of the first round: −ΔBIC (log).
     let first: Vec<&Scored> = d.candidates.iter().filter(|s| s.round == 0).collect();
     if !first.is_empty() {
-        let pts: Vec<(f64, f64)> = first
-            .iter()
-            .enumerate()
-            .map(|(i, s)| ((i + 1) as f64, (-s.delta_bic_heldout).max(1.0)))
-            .collect();
+        let pts: Vec<(f64, f64)> = first.iter().enumerate().map(|(i, s)| ((i + 1) as f64, (-s.delta_bic_heldout).max(1.0))).collect();
         let file = "candidates.png".to_string();
-        let labels: Vec<String> = first
-            .iter()
-            .enumerate()
-            .map(|(i, s)| format!("{}={}", i + 1, s.spec.effect))
-            .collect();
+        let labels: Vec<String> = first.iter().enumerate().map(|(i, s)| format!("{}={}", i + 1, s.spec.effect)).collect();
         save(
             &out.join(&file),
-            &[Chart::new(
-                &format!("round 1 ranking: {}", labels.join(" ")),
-                "rank",
-                "−ΔBIC held-out (≥1)",
-            )
-            .log_y()
-            .with(Series::points("candidates", pts))
-            .with(Series::reference(
-                "ΔBIC = −10",
-                vec![(1.0, 10.0), (first.len() as f64, 10.0)],
-            ))],
+            &[Chart::new(&format!("round 1 ranking: {}", labels.join(" ")), "rank", "−ΔBIC held-out (≥1)")
+                .log_y()
+                .with(Series::points("candidates", pts))
+                .with(Series::reference("ΔBIC = −10", vec![(1.0, 10.0), (first.len() as f64, 10.0)]))],
         )
         .map_err(perr)?;
         names.push(file);
@@ -289,31 +229,15 @@ fn plots(
 }
 
 /// Write report.json, report.md, plots and model.augmented.yaml into `out`.
-pub fn write(
-    out: &Path,
-    report: &Report,
-    model: &ModelFile,
-    rec: &Record,
-    d: &Diagnosis,
-) -> Result<(), GapError> {
-    let io = |e: std::io::Error| GapError::Io {
-        path: out.display().to_string(),
-        reason: e.to_string(),
-    };
+pub fn write(out: &Path, report: &Report, model: &ModelFile, rec: &Record, d: &Diagnosis) -> Result<(), GapError> {
+    let io = |e: std::io::Error| GapError::Io { path: out.display().to_string(), reason: e.to_string() };
     std::fs::create_dir_all(out).map_err(io)?;
-    let json = serde_json::to_string_pretty(report).map_err(|e| GapError::Internal {
-        reason: e.to_string(),
-    })?;
+    let json = serde_json::to_string_pretty(report).map_err(|e| GapError::Internal { reason: e.to_string() })?;
     std::fs::write(out.join("report.json"), json).map_err(io)?;
     let mut aug = model.clone();
     aug.effects = d.effects.clone();
     aug.name = format!("{}_augmented", model.name);
-    let yaml = format!(
-        "# {} with the effects found by `tendon gap` on {}\n{}",
-        report.model,
-        report.measured,
-        aug.to_yaml()?
-    );
+    let yaml = format!("# {} with the effects found by `tendon gap` on {}\n{}", report.model, report.measured, aug.to_yaml()?);
     std::fs::write(out.join("model.augmented.yaml"), yaml).map_err(io)?;
     let pngs = plots(out, model, rec, d)?;
     std::fs::write(out.join("report.md"), markdown(report, &pngs)).map_err(io)?;
@@ -322,19 +246,11 @@ pub fn write(
 
 fn markdown(r: &Report, pngs: &[String]) -> String {
     let mut s = String::new();
-    s.push_str(&format!(
-        "# Gap report: `{}` vs `{}`\n\n",
-        r.model, r.measured
-    ));
-    s.push_str(&format!(
-        "{} samples over {:.1} s. Selection stopped: {}.\n\n",
-        r.samples, r.duration_s, r.stop_reason
-    ));
+    s.push_str(&format!("# Gap report: `{}` vs `{}`\n\n", r.model, r.measured));
+    s.push_str(&format!("{} samples over {:.1} s. Selection stopped: {}.\n\n", r.samples, r.duration_s, r.stop_reason));
     s.push_str("## Found\n\n");
     if r.found.is_empty() {
-        s.push_str(
-            "`found: []`: no effect of the vocabulary explains the residual beyond noise.\n\n",
-        );
+        s.push_str("`found: []`: no effect of the vocabulary explains the residual beyond noise.\n\n");
     } else {
         s.push_str("| effect | acts on | parameters (95 % CI) | held-out improvement | evidence |\n|---|---|---|---|---|\n");
         for f in &r.found {
@@ -342,18 +258,12 @@ fn markdown(r: &Report, pngs: &[String]) -> String {
                 .params
                 .iter()
                 .map(|(k, v)| {
-                    let ci = f
-                        .ci95
-                        .get(k)
-                        .map_or(String::new(), |c| format!(" [{:.4e}, {:.4e}]", c[0], c[1]));
+                    let ci = f.ci95.get(k).map_or(String::new(), |c| format!(" [{:.4e}, {:.4e}]", c[0], c[1]));
                     format!("{k} = {v:.4e}{ci}")
                 })
                 .collect::<Vec<_>>()
                 .join("; ");
-            s.push_str(&format!(
-                "| `{}` | {} | {} | {:.1} % | {} |\n",
-                f.effect, f.acts_on, ps, f.heldout_improvement_percent, f.evidence
-            ));
+            s.push_str(&format!("| `{}` | {} | {} | {:.1} % | {} |\n", f.effect, f.acts_on, ps, f.heldout_improvement_percent, f.evidence));
         }
         s.push('\n');
     }
@@ -372,23 +282,14 @@ fn markdown(r: &Report, pngs: &[String]) -> String {
     }
     s.push_str("\n## Where they disagree (regimes)\n\n| regime | NRMSE before | NRMSE after |\n|---|---|---|\n");
     for g in &r.regimes {
-        s.push_str(&format!(
-            "| {} | {} | {} |\n",
-            g.name,
-            fmt_map(&g.nrmse_before),
-            fmt_map(&g.nrmse_after)
-        ));
+        s.push_str(&format!("| {} | {} | {} |\n", g.name, fmt_map(&g.nrmse_before), fmt_map(&g.nrmse_after)));
     }
     if !r.frf.is_empty() {
         s.push_str("\n## FRF (H1, Hann) against the first input\n\n| output | band | mean γ² | |H_sim/H_meas − 1| before % | after % |\n|---|---|---|---|---|\n");
         for f in &r.frf {
             s.push_str(&format!(
                 "| {} | {} | {:.3} | {:.2} | {:.2} |\n",
-                f.output,
-                f.band,
-                f.mean_coherence,
-                f.gain_error_before_percent,
-                f.gain_error_after_percent
+                f.output, f.band, f.mean_coherence, f.gain_error_before_percent, f.gain_error_after_percent
             ));
         }
     }

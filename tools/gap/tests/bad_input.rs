@@ -23,9 +23,7 @@ fn small_record() -> Record {
 
 fn err_of(text: &str) -> String {
     let m = sea_model();
-    match tendon_gap::record::parse_csv(&m, text, "lab.csv")
-        .and_then(|r| r.validate(&m, "lab.csv").map(|_| r))
-    {
+    match tendon_gap::record::parse_csv(&m, text, "lab.csv").and_then(|r| r.validate(&m, "lab.csv").map(|_| r)) {
         Ok(_) => panic!("accepted bad input"),
         Err(e) => e.to_string(),
     }
@@ -35,10 +33,7 @@ fn err_of(text: &str) -> String {
 fn missing_column_is_named() {
     let text = csv_of(&small_record()).replacen("time,u,x1,f_a", "time,u,x1,force", 1);
     let e = err_of(&text);
-    assert!(
-        e.contains("column `f_a` missing") && e.contains("force"),
-        "{e}"
-    );
+    assert!(e.contains("column `f_a` missing") && e.contains("force"), "{e}");
 }
 
 #[test]
@@ -81,93 +76,43 @@ fn too_short_record_is_refused() {
 
 #[test]
 fn unparsable_and_invalid_models_are_named() {
-    let e = ModelFile::from_yaml("name: x\nplant: [1, 2\n", "m.yaml")
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = ModelFile::from_yaml("name: x\nplant: [1, 2\n", "m.yaml").err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("m.yaml does not parse"), "{e}");
     let good = std::fs::read_to_string(models_dir().join("sea_bench.yaml")).unwrap_or_default();
     let bad = good.replace("mass_kg: 14.0", "mass: 14.0");
-    let e = ModelFile::from_yaml(&bad, "m.yaml")
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = ModelFile::from_yaml(&bad, "m.yaml").err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("does not parse") && e.contains("mass"), "{e}");
-    let bad = good.replace(
-        "effects: []",
-        "effects:\n  - {effect: magic_friction, acts_on: x1, params: {force_n: 1.0}}",
-    );
-    let e = ModelFile::from_yaml(&bad, "m.yaml")
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let bad = good.replace("effects: []", "effects:\n  - {effect: magic_friction, acts_on: x1, params: {force_n: 1.0}}");
+    let e = ModelFile::from_yaml(&bad, "m.yaml").err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("unknown effect `magic_friction`"), "{e}");
     let bad = good.replace("interpolation: zoh", "");
-    let e = ModelFile::from_yaml(&bad, "m.yaml")
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = ModelFile::from_yaml(&bad, "m.yaml").err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("interpolation"), "{e}");
 }
 
 #[test]
 fn run_writes_schema_and_augmented_model_that_closes_the_gap() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let rec = sea_truth(
-        &[EffectSpec::new(
-            "coulomb_friction",
-            "x1",
-            &[("force_n", 12.0)],
-        )],
-        &[0.5, 1.5, 3.0],
-        7,
-    );
+    let rec = sea_truth(&[EffectSpec::new("coulomb_friction", "x1", &[("force_n", 12.0)])], &[0.5, 1.5, 3.0], 7);
     let csv = dir.path().join("lab.csv");
     std::fs::write(&csv, csv_of(&rec)).unwrap_or_else(|e| panic!("{e}"));
     let out = dir.path().join("gap");
-    let rep = tendon_gap::run(
-        &models_dir().join("sea_bench.yaml"),
-        &csv,
-        &out,
-        &Options::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let rep = tendon_gap::run(&models_dir().join("sea_bench.yaml"), &csv, &out, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(rep.found.len(), 1);
     let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap_or_default())
-            .unwrap_or_default();
-    for k in [
-        "model",
-        "measured",
-        "gap_before",
-        "gap_after",
-        "found",
-        "candidates",
-        "regimes",
-    ] {
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap_or_default()).unwrap_or_default();
+    for k in ["model", "measured", "gap_before", "gap_after", "found", "candidates", "regimes"] {
         assert!(j.get(k).is_some(), "report.json lacks {k}");
     }
-    assert!(
-        j["gap_before"]["nrmse"]["f_a"].is_number()
-            && j["gap_after"]["vaf_percent"]["x1"].is_number()
-    );
+    assert!(j["gap_before"]["nrmse"]["f_a"].is_number() && j["gap_after"]["vaf_percent"]["x1"].is_number());
     let f = &j["found"][0];
     assert_eq!(f["effect"], "coulomb_friction");
-    for k in [
-        "acts_on",
-        "params",
-        "ci95",
-        "heldout_improvement_percent",
-        "evidence",
-    ] {
+    for k in ["acts_on", "params", "ci95", "heldout_improvement_percent", "evidence"] {
         assert!(f.get(k).is_some(), "found[0] lacks {k}");
     }
     let ci = f["ci95"]["force_n"].as_array().cloned().unwrap_or_default();
     let v = f["params"]["force_n"].as_f64().unwrap_or(0.0);
-    assert!(
-        ci.len() == 2 && ci[0].as_f64().unwrap_or(1e9) <= v && v <= ci[1].as_f64().unwrap_or(-1e9),
-        "{ci:?} {v}"
-    );
+    assert!(ci.len() == 2 && ci[0].as_f64().unwrap_or(1e9) <= v && v <= ci[1].as_f64().unwrap_or(-1e9), "{ci:?} {v}");
     let c = &j["candidates"][0];
     assert!(c["effect"].is_string() && c["heldout_nrmse"].is_object() && c["aic"].is_number());
     let r = &j["regimes"][0];
@@ -180,13 +125,5 @@ fn run_writes_schema_and_augmented_model_that_closes_the_gap() {
     let y = tendon_gap::replay::simulate(&aug, &b, &rec).unwrap_or_else(|e| panic!("{e}"));
     let n = tendon_gap::metrics::nrmse(&rec.outputs[1], &y[1], None);
     assert!(n < 0.005, "augmented model NRMSE f_a = {n}");
-    assert!(matches!(
-        tendon_gap::run(
-            &models_dir().join("nope.yaml"),
-            &csv,
-            &out,
-            &Options::default()
-        ),
-        Err(GapError::Io { .. })
-    ));
+    assert!(matches!(tendon_gap::run(&models_dir().join("nope.yaml"), &csv, &out, &Options::default()), Err(GapError::Io { .. })));
 }

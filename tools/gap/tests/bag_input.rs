@@ -13,8 +13,7 @@ const TIME: &str = "int32 sec\nuint32 nanosec\n";
 const HEADER: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
 
 fn msg(name: &str) -> String {
-    let p =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../msgs/msg/{name}.msg"));
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../msgs/msg/{name}.msg"));
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
@@ -26,35 +25,16 @@ fn write_bag(dir: &std::path::Path, rec: &Record, with_command: bool) {
         .with("std_msgs/msg/Header", HEADER)
         .with("tendon_msgs/msg/SeaState", &msg("SeaState"))
         .with("tendon_msgs/msg/SeaCommand", &msg("SeaCommand"));
-    let ty = |n: &str| {
-        MessageType::from_schema(n, &schema_text(n, &defs).unwrap_or_else(|e| panic!("{e}")))
-            .unwrap_or_else(|e| panic!("{e}"))
-    };
-    let (st, ct) = (
-        ty("tendon_msgs/msg/SeaState"),
-        ty("tendon_msgs/msg/SeaCommand"),
-    );
+    let ty =
+        |n: &str| MessageType::from_schema(n, &schema_text(n, &defs).unwrap_or_else(|e| panic!("{e}"))).unwrap_or_else(|e| panic!("{e}"));
+    let (st, ct) = (ty("tendon_msgs/msg/SeaState"), ty("tendon_msgs/msg/SeaCommand"));
     let mut w = BagWriter::create(dir, WriterOptions::default()).unwrap_or_else(|e| panic!("{e}"));
-    let sc = w
-        .add_topic(
-            &TopicInfo::new("/sea/state", "tendon_msgs/msg/SeaState"),
-            &defs,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
-    let cc = with_command.then(|| {
-        w.add_topic(
-            &TopicInfo::new("/sea/command", "tendon_msgs/msg/SeaCommand"),
-            &defs,
-        )
-        .unwrap_or_else(|e| panic!("{e}"))
-    });
+    let sc = w.add_topic(&TopicInfo::new("/sea/state", "tendon_msgs/msg/SeaState"), &defs).unwrap_or_else(|e| panic!("{e}"));
+    let cc = with_command
+        .then(|| w.add_topic(&TopicInfo::new("/sea/command", "tendon_msgs/msg/SeaCommand"), &defs).unwrap_or_else(|e| panic!("{e}")));
     for k in 0..rec.len() {
         let ns = (rec.time[k] * 1e9).round() as u64;
-        let stamp = format!(
-            "{{stamp: {{sec: {}, nanosec: {}}}, frame_id: knee}}",
-            ns / 1_000_000_000,
-            ns % 1_000_000_000
-        );
+        let stamp = format!("{{stamp: {{sec: {}, nanosec: {}}}, frame_id: knee}}", ns / 1_000_000_000, ns % 1_000_000_000);
         let s = st
             .encode_yaml(&format!(
                 "{{header: {stamp}, joint: knee, motor_position_m: {:?}, force_n: {:?}}}",
@@ -62,17 +42,12 @@ fn write_bag(dir: &std::path::Path, rec: &Record, with_command: bool) {
             ))
             .unwrap_or_else(|e| panic!("{e}"));
         // Log time = wall arrival (made up, late by 0.3 ms): the header stamp is what counts.
-        w.write(sc, ns + 300_000, ns, &s, k as u32)
-            .unwrap_or_else(|e| panic!("{e}"));
+        w.write(sc, ns + 300_000, ns, &s, k as u32).unwrap_or_else(|e| panic!("{e}"));
         if let Some(cc) = cc {
             let c = ct
-                .encode_yaml(&format!(
-                    "{{header: {stamp}, joint: knee, motor_command_v: {:?}}}",
-                    rec.inputs[0][k]
-                ))
+                .encode_yaml(&format!("{{header: {stamp}, joint: knee, motor_command_v: {:?}}}", rec.inputs[0][k]))
                 .unwrap_or_else(|e| panic!("{e}"));
-            w.write(cc, ns + 400_000, ns, &c, k as u32)
-                .unwrap_or_else(|e| panic!("{e}"));
+            w.write(cc, ns + 400_000, ns, &c, k as u32).unwrap_or_else(|e| panic!("{e}"));
         }
     }
     w.finish().unwrap_or_else(|e| panic!("{e}"));
@@ -98,12 +73,7 @@ fn a_tendon_bag_reads_back_the_samples_written() {
     let got = Record::load(&sea_model(), &bag).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(got.len(), rec.len());
     for k in 0..rec.len() {
-        assert!(
-            (got.time[k] - rec.time[k]).abs() < 1e-9,
-            "t[{k}] {} vs {}",
-            got.time[k],
-            rec.time[k]
-        );
+        assert!((got.time[k] - rec.time[k]).abs() < 1e-9, "t[{k}] {} vs {}", got.time[k], rec.time[k]);
     }
     assert_eq!(got.inputs, rec.inputs, "u");
     assert_eq!(got.outputs, rec.outputs, "x1, f_a");
@@ -115,27 +85,13 @@ fn a_bag_without_a_mapped_topic_or_field_is_named() {
     let rec = truth();
     let bag = dir.path().join("no_command");
     write_bag(&bag, &rec, false);
-    let e = Record::load(&sea_model(), &bag)
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
-    assert!(
-        e.contains("topic `/sea/command` is not in the bag") && e.contains("/sea/state"),
-        "{e}"
-    );
+    let e = Record::load(&sea_model(), &bag).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("topic `/sea/command` is not in the bag") && e.contains("/sea/state"), "{e}");
 
     let full = dir.path().join("full");
     write_bag(&full, &rec, true);
-    let text = std::fs::read_to_string(models_dir().join("sea_bench.yaml"))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let bad = ModelFile::from_yaml(&text.replace("field: force_n", "field: load_n"), "bad.yaml")
-        .unwrap_or_else(|e| panic!("{e}"));
-    let e = Record::load(&bad, &full)
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
-    assert!(
-        e.contains("`/sea/state` has no numeric field `load_n`"),
-        "{e}"
-    );
+    let text = std::fs::read_to_string(models_dir().join("sea_bench.yaml")).unwrap_or_else(|e| panic!("{e}"));
+    let bad = ModelFile::from_yaml(&text.replace("field: force_n", "field: load_n"), "bad.yaml").unwrap_or_else(|e| panic!("{e}"));
+    let e = Record::load(&bad, &full).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("`/sea/state` has no numeric field `load_n`"), "{e}");
 }

@@ -37,37 +37,15 @@ fn coulomb_friction() {
 
 #[test]
 fn stiction() {
-    let (fs, fc, vs) = (
-        pick(12, 20.0, 35.0),
-        pick(13, 8.0, 15.0),
-        pick(14, 0.01, 0.04),
-    );
-    let e = EffectSpec::new(
-        "stiction",
-        "x1",
-        &[
-            ("static_n", fs),
-            ("coulomb_n", fc),
-            ("stribeck_velocity_m_per_s", vs),
-        ],
-    );
+    let (fs, fc, vs) = (pick(12, 20.0, 35.0), pick(13, 8.0, 15.0), pick(14, 0.01, 0.04));
+    let e = EffectSpec::new("stiction", "x1", &[("static_n", fs), ("coulomb_n", fc), ("stribeck_velocity_m_per_s", vs)]);
     let d = run(&sea_model(), &sea_truth(&[e], AMPS, 12));
-    check(
-        &d,
-        &["stiction"],
-        &[("stiction", "static_n", fs), ("stiction", "coulomb_n", fc)],
-    );
+    check(&d, &["stiction"], &[("stiction", "static_n", fs), ("stiction", "coulomb_n", fc)]);
 }
 
 #[test]
 fn viscous_damping() {
-    one(
-        "viscous_damping",
-        "x1",
-        "damping_n_s_per_m",
-        pick(15, 100.0, 400.0),
-        15,
-    );
+    one("viscous_damping", "x1", "damping_n_s_per_m", pick(15, 100.0, 400.0), 15);
 }
 
 #[test]
@@ -78,13 +56,7 @@ fn backlash() {
 #[test]
 fn saturation() {
     // Peak |k_m u| of the 3 V RMS multisine is ≈ 270 N; limit at 45–75 % of it.
-    one(
-        "saturation",
-        "motor_force",
-        "force_limit_n",
-        pick(17, 120.0, 200.0),
-        17,
-    );
+    one("saturation", "motor_force", "force_limit_n", pick(17, 120.0, 200.0), 17);
 }
 
 #[test]
@@ -94,24 +66,12 @@ fn time_delay() {
 
 #[test]
 fn series_compliance() {
-    one(
-        "series_compliance",
-        "x3",
-        "stiffness_n_per_m",
-        pick(19, 80e3, 300e3),
-        19,
-    );
+    one("series_compliance", "x3", "stiffness_n_per_m", pick(19, 80e3, 300e3), 19);
 }
 
 #[test]
 fn spring_nonlinearity() {
-    one(
-        "spring_nonlinearity",
-        "spring",
-        "cubic_n_per_m3",
-        pick(20, 0.8e8, 2.5e8),
-        20,
-    );
+    one("spring_nonlinearity", "spring", "cubic_n_per_m3", pick(20, 0.8e8, 2.5e8), 20);
 }
 
 #[test]
@@ -123,19 +83,9 @@ fn sensor_offsets() {
 #[test]
 fn two_effects_at_once() {
     let (f, tau) = (pick(23, 8.0, 20.0), pick(24, 3e-3, 8e-3));
-    let e = [
-        EffectSpec::new("coulomb_friction", "x1", &[("force_n", f)]),
-        EffectSpec::new("time_delay", "u", &[("delay_s", tau)]),
-    ];
+    let e = [EffectSpec::new("coulomb_friction", "x1", &[("force_n", f)]), EffectSpec::new("time_delay", "u", &[("delay_s", tau)])];
     let d = run(&sea_model(), &sea_truth(&e, AMPS, 23));
-    check(
-        &d,
-        &["coulomb_friction", "time_delay"],
-        &[
-            ("coulomb_friction", "force_n", f),
-            ("time_delay", "delay_s", tau),
-        ],
-    );
+    check(&d, &["coulomb_friction", "time_delay"], &[("coulomb_friction", "force_n", f), ("time_delay", "delay_s", tau)]);
 }
 
 /// sim-plant's Bowden friction (capstan law: F_C = 24.9 N + 0.207 |F_a| on the 90° course,
@@ -143,17 +93,9 @@ fn two_effects_at_once() {
 /// the gap halved.
 #[test]
 fn capstan_friction_shape_is_named_friction() {
-    let d = run(
-        &sea_model(),
-        &sea_truth_native(SeaEffects::bowden(CableCourse::STANDARD), AMPS, 25),
-    );
+    let d = run(&sea_model(), &sea_truth_native(SeaEffects::bowden(CableCourse::STANDARD), AMPS, 25));
     let names = d.found_names();
-    assert!(
-        names
-            .first()
-            .is_some_and(|n| n == "coulomb_friction" || n == "stiction"),
-        "first found {names:?}"
-    );
+    assert!(names.first().is_some_and(|n| n == "coulomb_friction" || n == "stiction"), "first found {names:?}");
     let held = Some(d.heldout.as_slice());
     let (b, a) = (d.nrmse_map(&d.before, held), d.nrmse_map(&d.after, held));
     for (o, v) in &b {
@@ -167,17 +109,9 @@ fn capstan_friction_shape_is_named_friction() {
 #[test]
 fn smooth_friction_shape_is_named_coulomb() {
     let fc = 18.0;
-    let fx = SeaEffects {
-        coulomb_friction_n: fc,
-        coulomb_velocity_scale_m_per_s: 0.02,
-        ..SeaEffects::default()
-    };
+    let fx = SeaEffects { coulomb_friction_n: fc, coulomb_velocity_scale_m_per_s: 0.02, ..SeaEffects::default() };
     let d = run(&sea_model(), &sea_truth_native(fx, AMPS, 26));
-    check(
-        &d,
-        &["coulomb_friction"],
-        &[("coulomb_friction", "force_n", fc)],
-    );
+    check(&d, &["coulomb_friction"], &[("coulomb_friction", "force_n", fc)]);
 }
 
 /// Stribeck friction from sim-plant's own law with v_ε = 1 mm/s (the candidate uses 2 mm/s).
@@ -191,12 +125,5 @@ fn native_stribeck_shape_is_named_stiction() {
         ..SeaEffects::default()
     };
     let d = run(&sea_model(), &sea_truth_native(fx, AMPS, 27));
-    check(
-        &d,
-        &["stiction"],
-        &[
-            ("stiction", "static_n", 24.0),
-            ("stiction", "coulomb_n", 12.0),
-        ],
-    );
+    check(&d, &["stiction"], &[("stiction", "static_n", 24.0), ("stiction", "coulomb_n", 12.0)]);
 }

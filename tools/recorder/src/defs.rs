@@ -28,9 +28,8 @@ pub fn share_roots() -> Vec<PathBuf> {
     if let Some(v) = std::env::var_os("VIRTUAL_ENV") {
         roots.push(Path::new(&v).join("share"));
     }
-    let venv_above = |start: &Path, levels: usize| {
-        start.ancestors().take(levels).map(|d| d.join(".venv").join("share")).find(|s| s.is_dir())
-    };
+    let venv_above =
+        |start: &Path, levels: usize| start.ancestors().take(levels).map(|d| d.join(".venv").join("share")).find(|s| s.is_dir());
     if let Some(share) = std::env::current_exe().ok().and_then(|exe| venv_above(exe.parent()?, 5)) {
         roots.push(share);
     }

@@ -27,7 +27,7 @@ use tendon_bag::{Bag, MessageFilter, QosProfileDesc};
 use tendon_msgs::{builtin_interfaces::msg::Time, rosgraph_msgs::msg::Clock};
 use tendon_runtime::{
     qos,
-    raw::{desc_to_profile, dds_type_name, is_big_endian, RawPublisher},
+    raw::{dds_type_name, desc_to_profile, is_big_endian, RawPublisher},
     trigger::TriggerServer,
     NodeParams, Pub, Runtime,
 };
@@ -461,7 +461,8 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &PlayArgs, ctl: &PlayContro
             let big = is_big_endian(&m.data);
             let publisher = if big {
                 if out.be.is_none() {
-                    out.be = Some(RawPublisher::with_byte_order(rt, &out.name, &out.type_name, &desc_to_profile(&out.qos, args.depth), true)?);
+                    out.be =
+                        Some(RawPublisher::with_byte_order(rt, &out.name, &out.type_name, &desc_to_profile(&out.qos, args.depth), true)?);
                 }
                 out.be.as_ref()
             } else {

@@ -136,12 +136,8 @@ pub struct Selection {
 impl Selection {
     pub fn from_args(a: &RecordArgs) -> Result<Self> {
         let whole = |re: &str| Regex::new(&format!("^(?:{re})$")).with_context(|| format!("bad regex '{re}'"));
-        let mut topics: Vec<String> = a
-            .topics
-            .iter()
-            .chain(&a.positional_topics)
-            .map(|t| if t.starts_with('/') { t.clone() } else { format!("/{t}") })
-            .collect();
+        let mut topics: Vec<String> =
+            a.topics.iter().chain(&a.positional_topics).map(|t| if t.starts_with('/') { t.clone() } else { format!("/{t}") }).collect();
         topics.dedup();
         let s = Self {
             all: a.all,
@@ -400,19 +396,22 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                 match RawSubscription::new(rt, &t.name, &type_name, &qos) {
                     Ok(sub) => {
                         rt.info(&format!("recording {} [{type_name}] from {} writer(s)", t.name, t.publishers.len()));
-                        recorded.insert(t.name.clone(), Recorded {
-                            sub,
-                            channel,
-                            messages: 0,
-                            write_errors: 0,
-                            drops_logged: 0,
-                            backlog_ns: 0,
-                            rate_hz: 0.0,
-                            window_start_ns: 0,
-                            window_count: 0,
-                            writers_lost_seen: 0,
-                            suspected_tail_loss: 0,
-                        });
+                        recorded.insert(
+                            t.name.clone(),
+                            Recorded {
+                                sub,
+                                channel,
+                                messages: 0,
+                                write_errors: 0,
+                                drops_logged: 0,
+                                backlog_ns: 0,
+                                rate_hz: 0.0,
+                                window_start_ns: 0,
+                                window_count: 0,
+                                writers_lost_seen: 0,
+                                suspected_tail_loss: 0,
+                            },
+                        );
                     }
                     Err(e) => {
                         rt.warn(&format!("not recording {}: {e}", t.name));
@@ -431,7 +430,10 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                 if ready || timed_out {
                     if !ready {
                         let missing: Vec<&String> = sel.topics.iter().filter(|t| !matched(t)).collect();
-                        rt.warn(&format!("announcing ready after {:.1} s without a matched writer on {missing:?}", ready_timeout.as_secs_f64()));
+                        rt.warn(&format!(
+                            "announcing ready after {:.1} s without a matched writer on {missing:?}",
+                            ready_timeout.as_secs_f64()
+                        ));
                     }
                     rt.announce_ready()?;
                     announced = true;

@@ -31,9 +31,15 @@ pub enum Target {
     /// `lo ≤ v ≤ hi`
     Between(f64, f64),
     /// `|v − center| ≤ tol`
-    Within { center: f64, tol: f64 },
+    Within {
+        center: f64,
+        tol: f64,
+    },
     /// `|v − center| ≤ rel·|center|`
-    WithinRel { center: f64, rel: f64 },
+    WithinRel {
+        center: f64,
+        rel: f64,
+    },
     /// A yes/no property (value 1 = true).
     True,
 }

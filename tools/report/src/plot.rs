@@ -94,8 +94,12 @@ fn ensure_font() -> Result<(), ReportError> {
             .ok()
             .into_iter()
             .chain(
-                ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"]
-                    .map(String::from),
+                [
+                    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+                    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+                    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+                ]
+                .map(String::from),
             )
             .collect();
         for c in &candidates {

@@ -7,14 +7,8 @@
 //! error does not bias the ratio.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
-use amasc_control::{
-    AmascMeasurement, ImpedanceCommand, KEffModel, SetpointController, SetpointOutput,
-    SetpointParams,
-};
-use sim_plant::amasc::{
-    AmascInput, AmascParams, AmascPlant, AmascState, LoadCellExperiment, PulleyFit, PulleyGeometry,
-    ThreeTermFit,
-};
+use amasc_control::{AmascMeasurement, ImpedanceCommand, KEffModel, SetpointController, SetpointOutput, SetpointParams};
+use sim_plant::amasc::{AmascInput, AmascParams, AmascPlant, AmascState, LoadCellExperiment, PulleyFit, PulleyGeometry, ThreeTermFit};
 
 pub const DT_CTRL_S: f64 = 1e-3;
 pub const SUBSTEPS: usize = 5;
@@ -43,12 +37,7 @@ pub fn calibrated_three_term() -> ThreeTermFit {
 /// Eq. (11) linear-plate fit from the default load-cell run (Δx ±0.06 m, noise 0.5 N).
 pub fn calibrated_pulley() -> PulleyFit {
     let spring = AmascParams::default().cable_spring();
-    let data = LoadCellExperiment {
-        seed: 11,
-        ..LoadCellExperiment::default()
-    }
-    .run(&spring)
-    .unwrap();
+    let data = LoadCellExperiment { seed: 11, ..LoadCellExperiment::default() }.run(&spring).unwrap();
     PulleyFit::fit(&data, PulleyGeometry::TABLE_2, 1).unwrap()
 }
 
@@ -66,9 +55,7 @@ pub fn params(model: KEffModel) -> SetpointParams {
 
 /// Small-signal stiffness of the plant's true springs, `2 F_z'(x3)`, N/m.
 pub fn physical_k(x3_m: f64) -> f64 {
-    AmascParams::default()
-        .cable_spring()
-        .k_eff_n_per_m(x3_m, 0.0)
+    AmascParams::default().cable_spring().k_eff_n_per_m(x3_m, 0.0)
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -100,21 +87,8 @@ impl Rig {
             Leg::Free => 0.0,
             Leg::Sine { amp_m, freq_hz } => amp_m * std::f64::consts::TAU * freq_hz / r2,
         };
-        plant
-            .set_state(AmascState {
-                pretension_m: x3_m,
-                leg_velocity_rad_per_s: w2,
-                ..AmascState::default()
-            })
-            .unwrap();
-        Self {
-            plant,
-            ctrl: SetpointController::new(),
-            sp,
-            t_s: 0.0,
-            motor_work_j: 0.0,
-            motor_gross_work_j: 0.0,
-        }
+        plant.set_state(AmascState { pretension_m: x3_m, leg_velocity_rad_per_s: w2, ..AmascState::default() }).unwrap();
+        Self { plant, ctrl: SetpointController::new(), sp, t_s: 0.0, motor_work_j: 0.0, motor_gross_work_j: 0.0 }
     }
 
     pub fn measurement(&self) -> AmascMeasurement {
@@ -133,10 +107,7 @@ impl Rig {
         let ddth = |t: f64| -amp_m * w * w / p.leg_radius_m * (w * t).sin();
         let tm = self.t_s + 0.5 * DT_PLANT_S;
         let wl = std::f64::consts::TAU * 200.0;
-        let (kp, kd) = (
-            p.leg_inertia_kg_m2 * wl * wl,
-            2.0 * p.leg_inertia_kg_m2 * wl,
-        );
+        let (kp, kd) = (p.leg_inertia_kg_m2 * wl * wl, 2.0 * p.leg_inertia_kg_m2 * wl);
         p.leg_inertia_kg_m2 * ddth(tm)
             + p.leg_damping_n_m_s_per_rad * dth(tm)
             + p.leg_radius_m * self.plant.spring_force_n()
@@ -145,12 +116,7 @@ impl Rig {
     }
 
     /// One 1 kHz tick; `sample(t, state, F_eff)` after every plant step.
-    pub fn tick(
-        &mut self,
-        cmd: &ImpedanceCommand,
-        leg: Leg,
-        mut sample: impl FnMut(f64, &AmascState, f64),
-    ) -> SetpointOutput {
+    pub fn tick(&mut self, cmd: &ImpedanceCommand, leg: Leg, mut sample: impl FnMut(f64, &AmascState, f64)) -> SetpointOutput {
         let m = self.measurement();
         let out = self.ctrl.step(&m, cmd, &self.sp, DT_CTRL_S).unwrap();
         for _ in 0..SUBSTEPS {
@@ -193,10 +159,7 @@ impl Harmonic {
     /// `F̂ / (Z* X̂)` with `Z* = K* + jω(b* − b2)` given as (re, im): magnitude and phase (deg).
     pub fn ratio_to(&self, z_re: f64, z_im: f64) -> (f64, f64) {
         let d = self.x_re * self.x_re + self.x_im * self.x_im;
-        let (zr, zi) = (
-            (self.f_re * self.x_re + self.f_im * self.x_im) / d,
-            (self.f_im * self.x_re - self.f_re * self.x_im) / d,
-        );
+        let (zr, zi) = ((self.f_re * self.x_re + self.f_im * self.x_im) / d, (self.f_im * self.x_re - self.f_re * self.x_im) / d);
         let dz = z_re * z_re + z_im * z_im;
         let re = (zr * z_re + zi * z_im) / dz;
         let im = (zi * z_re - zr * z_im) / dz;
@@ -207,25 +170,12 @@ impl Harmonic {
 /// Impedance ratio actual/desired at one frequency, leg imposed with amplitude `amp_m`, fixed
 /// `x3`, `b* = b2` (so the desired force is `K* x2`). Returns (|ratio|, phase deg, net motor work
 /// per cycle J, gross motor work per cycle J).
-pub fn impedance_point(
-    sp: &SetpointParams,
-    x3_m: f64,
-    k_star: f64,
-    freq_hz: f64,
-    amp_m: f64,
-) -> (f64, f64, f64, f64) {
+pub fn impedance_point(sp: &SetpointParams, x3_m: f64, k_star: f64, freq_hz: f64, amp_m: f64) -> (f64, f64, f64, f64) {
     impedance_point_damped(sp, x3_m, k_star, sp.leg_damping_n_s_per_m(), freq_hz, amp_m)
 }
 
 /// As [`impedance_point`] with a commanded damping `b*`: desired `Z* = K* + jω(b* − b2)`.
-pub fn impedance_point_damped(
-    sp: &SetpointParams,
-    x3_m: f64,
-    k_star: f64,
-    b_star: f64,
-    freq_hz: f64,
-    amp_m: f64,
-) -> (f64, f64, f64, f64) {
+pub fn impedance_point_damped(sp: &SetpointParams, x3_m: f64, k_star: f64, b_star: f64, freq_hz: f64, amp_m: f64) -> (f64, f64, f64, f64) {
     let leg = Leg::Sine { amp_m, freq_hz };
     let mut rig = Rig::new(sp.clone(), x3_m, leg);
     let cmd = ImpedanceCommand {
@@ -260,16 +210,9 @@ pub fn impedance_point_damped(
     }
     let w = std::f64::consts::TAU * freq_hz;
     let (mag, ph) = h.ratio_to(k_star, w * (b_star - sp.leg_damping_n_s_per_m()));
-    (
-        mag,
-        ph,
-        (rig.motor_work_j - w0) / meas_cycles,
-        (rig.motor_gross_work_j - g0) / meas_cycles,
-    )
+    (mag, ph, (rig.motor_work_j - w0) / meas_cycles, (rig.motor_gross_work_j - g0) / meas_cycles)
 }
 
 pub fn log_freqs(lo: f64, hi: f64, n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
-        .collect()
+    (0..n).map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64)).collect()
 }

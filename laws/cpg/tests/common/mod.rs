@@ -17,20 +17,10 @@ pub fn phase_error(phases: &[f64; 4], gait: Gait) -> f64 {
 
 /// Steps `cpg` toward `gait` for `horizon_s` and returns the settling time: the end of the last
 /// step whose phase error was ≥ `tol_rad` (0 if never), or None if still outside at the end.
-pub fn settle_time_s(
-    cpg: &mut Cpg,
-    params: &CpgParams,
-    gait: Gait,
-    tol_rad: f64,
-    horizon_s: f64,
-) -> Option<f64> {
+pub fn settle_time_s(cpg: &mut Cpg, params: &CpgParams, gait: Gait, tol_rad: f64, horizon_s: f64) -> Option<f64> {
     let cmd = GaitCommand { gait };
     let n = (horizon_s / PAPER_DT_S).round() as usize;
-    let mut last_out = if phase_error(&cpg.phases_rad(), gait) >= tol_rad {
-        Some(0.0)
-    } else {
-        None
-    };
+    let mut last_out = if phase_error(&cpg.phases_rad(), gait) >= tol_rad { Some(0.0) } else { None };
     for k in 1..=n {
         let out = cpg.step(params, &cmd, PAPER_DT_S);
         if phase_error(&out.phases_rad, gait) >= tol_rad {

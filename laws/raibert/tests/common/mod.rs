@@ -3,9 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, dead_code)]
 
 use amasc_control::calibration::linear_plate_fit;
-use amasc_control::{
-    AmascMeasurement, ImpedanceCommand, KEffModel, SetpointController, SetpointParams,
-};
+use amasc_control::{AmascMeasurement, ImpedanceCommand, KEffModel, SetpointController, SetpointParams};
 use raibert::{HopCommand, HopMeasurement, HopOutput, KneeSpringMeasurement, Phase, RaibertController, RaibertParams};
 use sim_plant::amasc::{AmascParams, CableSpring, PulleyFit, RUNNING_FIBERGLASS_RATE_N_PER_M};
 use sim_plant::hopper::{HopperInput, HopperParams, HopperPlant, KneeModel, Terrain};
@@ -127,11 +125,7 @@ impl Sim {
         };
         let plant = HopperPlant::new(plant_params).unwrap();
         let fit = linear_plate_fit(RUNNING_FIBERGLASS_RATE_N_PER_M);
-        let law_params = SetpointParams {
-            k_eff_model: KEffModel::PulleySmallSignal,
-            spring_fit: fit.clone(),
-            ..SetpointParams::default()
-        };
+        let law_params = SetpointParams { k_eff_model: KEffModel::PulleySmallSignal, spring_fit: fit.clone(), ..SetpointParams::default() };
         law_params.validate().unwrap();
         params.validate().unwrap();
         let spring = match plant.params().knee {
@@ -168,10 +162,7 @@ impl Sim {
         let s = self.plant.state();
         let o = self.plant.observe();
         let (setpoint, stiffness) = match (&self.spring, &self.plant.params().knee) {
-            (Some(sp), KneeModel::Amasc(a)) => (
-                s.motor_angle_rad * a.motor_radius_m,
-                sp.k_eff_n_per_m(s.pretension_m, 0.0),
-            ),
+            (Some(sp), KneeModel::Amasc(a)) => (s.motor_angle_rad * a.motor_radius_m, sp.k_eff_n_per_m(s.pretension_m, 0.0)),
             _ => (s.ideal_setpoint_m, s.ideal_stiffness_n_per_m),
         };
         HopMeasurement {
@@ -191,11 +182,7 @@ impl Sim {
             in_contact: o.in_contact,
             foot_normal_force_n: o.ground_normal_force_n,
             foot_penetration_m: o.penetration_m,
-            foot_penetration_rate_m_per_s: if o.in_contact {
-                -s.foot_velocity_m_per_s[1]
-            } else {
-                0.0
-            },
+            foot_penetration_rate_m_per_s: if o.in_contact { -s.foot_velocity_m_per_s[1] } else { 0.0 },
         }
     }
 
@@ -221,10 +208,7 @@ impl Sim {
         let n = (duration_s / CONTROL_DT).round() as usize;
         for _ in 0..n {
             let m = self.measure();
-            let out = self
-                .ctl
-                .step_with_knee(&m, &self.knee(), &self.cmd, &self.params, CONTROL_DT)
-                .unwrap();
+            let out = self.ctl.step_with_knee(&m, &self.knee(), &self.cmd, &self.params, CONTROL_DT).unwrap();
             let mut input = HopperInput {
                 hip_torque_n_m: out.hip_torque_n_m,
                 ideal_stiffness_n_per_m: out.knee_stiffness_n_per_m,
@@ -235,10 +219,7 @@ impl Sim {
             if self.knee == Knee::Amasc {
                 // Stiffness → pretension (the AMASC scheduler's job), only when the command moves
                 // (the Raibert law changes K* in flight only).
-                let x3 = self
-                    .fit
-                    .pretension_for_stiffness(out.knee_stiffness_n_per_m, [0.04, 0.12])
-                    .unwrap_or(self.pretension_cmd);
+                let x3 = self.fit.pretension_for_stiffness(out.knee_stiffness_n_per_m, [0.04, 0.12]).unwrap_or(self.pretension_cmd);
                 let s = self.plant.state();
                 let a = match self.plant.params().knee {
                     KneeModel::Amasc(a) => a,
@@ -260,20 +241,13 @@ impl Sim {
                     setpoint_velocity_m_per_s: 0.0,
                     pretension_target_m: x3,
                 };
-                let law = self
-                    .law
-                    .step(&meas, &imp, &self.law_params, CONTROL_DT)
-                    .unwrap();
+                let law = self.law.step(&meas, &imp, &self.law_params, CONTROL_DT).unwrap();
                 input.motor_torque_n_m = law.motor_torque_n_m;
                 self.pretension_cmd = law.pretension.target_m;
                 input.pretension_command_m = self.pretension_cmd;
             }
             for _ in 0..SUBSTEPS {
-                if self
-                    .plant
-                    .step(&input, CONTROL_DT / SUBSTEPS as f64)
-                    .is_err()
-                {
+                if self.plant.step(&input, CONTROL_DT / SUBSTEPS as f64).is_err() {
                     return false;
                 }
             }
@@ -409,12 +383,9 @@ impl Sim {
 /// Average forward speed of each stride (hip travel touchdown to touchdown / period), m/s:
 /// entry i is the stride that begins with hop i.
 pub fn stride_speeds(hops: &[Hop]) -> Vec<f64> {
-    hops.windows(2)
-        .map(|w| (w[1].touchdown_hip_x_m - w[0].touchdown_hip_x_m) / (w[1].touchdown_s - w[0].touchdown_s))
-        .collect()
+    hops.windows(2).map(|w| (w[1].touchdown_hip_x_m - w[0].touchdown_hip_x_m) / (w[1].touchdown_s - w[0].touchdown_s)).collect()
 }
 
 pub fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
-

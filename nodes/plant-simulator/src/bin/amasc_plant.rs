@@ -12,8 +12,8 @@ use anyhow::Context as _;
 use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::amasc::{
-    AmascEffects, AmascInput, AmascParams, AmascPlant, AmascState as PlantState, ImposedMotion, PlantMode, SpringLaw,
-    ThreeTermFit, BENCH_FIBERGLASS_RATE_N_PER_M, RUNNING_FIBERGLASS_RATE_N_PER_M,
+    AmascEffects, AmascInput, AmascParams, AmascPlant, AmascState as PlantState, ImposedMotion, PlantMode, SpringLaw, ThreeTermFit,
+    BENCH_FIBERGLASS_RATE_N_PER_M, RUNNING_FIBERGLASS_RATE_N_PER_M,
 };
 use tendon_msgs::{
     msg::{AmascCommand, AmascState},
@@ -174,11 +174,8 @@ impl Node {
     fn input(&self) -> AmascInput {
         let p = self.plant.params();
         let (x, v) = self.imposed.at(self.t_s);
-        let mut u = AmascInput {
-            motor_torque_n_m: self.torque_n_m,
-            pretension_command_m: self.pretension_command_m,
-            ..AmascInput::default()
-        };
+        let mut u =
+            AmascInput { motor_torque_n_m: self.torque_n_m, pretension_command_m: self.pretension_command_m, ..AmascInput::default() };
         match self.mode {
             PlantModeName::Bench => {
                 u.motor_torque_n_m = 0.0;

@@ -22,9 +22,7 @@ use anyhow::Context as _;
 use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
 use sim_plant::amasc::{AmascParams, CableSpring};
-use sim_plant::hopper::{
-    HopperInput, HopperParams, HopperPlant, HopperState as PlantState, KneeModel, Terrain, TerrainSegment,
-};
+use sim_plant::hopper::{HopperInput, HopperParams, HopperPlant, HopperState as PlantState, KneeModel, Terrain, TerrainSegment};
 use tendon_msgs::{
     msg::{AmascCommand, AmascState, HopperCommand, HopperState},
     std_msgs::msg::Header,
@@ -410,7 +408,8 @@ impl Plant for Node {
         self.positive_work_j += before.iter().zip(after.iter()).map(|(b, a)| (a - b).max(0.0)).sum::<f64>();
         self.max_abs_pitch_rad = self.max_abs_pitch_rad.max(s.body_pitch_rad.abs());
         if s.body_pitch_rad.abs() > self.fall_pitch_rad {
-            self.fell = Some(format!("fell: |pitch| {:.3} rad > {} rad at t = {:.4} s", s.body_pitch_rad.abs(), self.fall_pitch_rad, s.time_s));
+            self.fell =
+                Some(format!("fell: |pitch| {:.3} rad > {} rad at t = {:.4} s", s.body_pitch_rad.abs(), self.fall_pitch_rad, s.time_s));
         } else if s.body_position_m[1] < self.fall_height_m {
             self.fell = Some(format!("fell: body at {:.3} m < {} m at t = {:.4} s", s.body_position_m[1], self.fall_height_m, s.time_s));
         }

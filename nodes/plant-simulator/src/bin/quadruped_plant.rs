@@ -19,9 +19,7 @@
 use anyhow::Context as _;
 use plant_simulator::{run_plant, CommandInput, Input, LockstepParams, Mode, Plant, SafeCommand};
 use serde::{Deserialize, Serialize};
-use sim_plant::quadruped::{
-    cost_of_transport, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, QuadrupedState as PlantState,
-};
+use sim_plant::quadruped::{cost_of_transport, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, QuadrupedState as PlantState};
 use tendon_msgs::{
     msg::{LegVariantCommand, QuadrupedState},
     sensor_msgs::msg::JointState,

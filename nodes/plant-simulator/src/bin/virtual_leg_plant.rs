@@ -173,7 +173,13 @@ fn run() -> anyhow::Result<()> {
     let s = plant.state().context("virtual leg state")?;
     rt.info(&format!(
         "virtual leg plant: {:?}, {} kg on {} legs, x_d(0) = {} m, hip {:.4} m, l_0 {:.4} m, {} Hz integration",
-        p.scenario, p.leg.body_mass_kg, p.leg.legs, p.actuator_start_m, s.hip_height_m, p.leg.geometry.rest_leg_length_m(), p.plant_rate_hz
+        p.scenario,
+        p.leg.body_mass_kg,
+        p.leg.legs,
+        p.actuator_start_m,
+        s.hip_height_m,
+        p.leg.geometry.rest_leg_length_m(),
+        p.plant_rate_hz
     ));
     let state_pub = rt.publisher::<VirtualLegState>("state", lp.qos().0)?;
     let mut node = Node {

@@ -11,7 +11,10 @@ use tendon_msgs::{
     msg::{ForceCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Stamped, TickGrid}, qos, NodeParams, Runtime};
+use tendon_runtime::{
+    lockstep::{period_ns, Stamped, TickGrid},
+    qos, NodeParams, Runtime,
+};
 
 /// The node reads its parameters once, at start: every one is read-only.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
@@ -51,9 +54,11 @@ fn run() -> anyhow::Result<()> {
     let p = rt.params().get();
     let state_sub = rt.subscription::<SeaState>("state", qos::lockstep())?;
     let out = rt.publisher::<ForceCommand>("force_command", qos::lockstep())?;
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && out.subscription_count(rt) >= 1
-    }, || format!("no plant on {} or no reader of {}", state_sub.topic(), out.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && out.subscription_count(rt) >= 1,
+        || format!("no plant on {} or no reader of {}", state_sub.topic(), out.topic()),
+    )?;
     if !started {
         return Ok(());
     }

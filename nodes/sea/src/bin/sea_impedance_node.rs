@@ -22,7 +22,10 @@ use tendon_msgs::{
     msg::{ForceCommand, ImpedanceCommand, SeaCommand, SeaState},
     std_msgs::msg::Header,
 };
-use tendon_runtime::{lockstep::{period_ns, Due, Inbox, Stamped, TickGrid, Upstream}, qos, NodeParams, Runtime};
+use tendon_runtime::{
+    lockstep::{period_ns, Due, Inbox, Stamped, TickGrid, Upstream},
+    qos, NodeParams, Runtime,
+};
 
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -144,7 +147,8 @@ impl SeaNodeParams {
         };
         let (m, clamps) = resolve(&req, &self.limits()).map_err(|e| e.to_string())?;
         if let Some(c) = clamps.first() {
-            let max = if c.field == "stiffness_n_per_m" { self.impedance.max_stiffness_n_per_m } else { self.impedance.max_damping_n_s_per_m };
+            let max =
+                if c.field == "stiffness_n_per_m" { self.impedance.max_stiffness_n_per_m } else { self.impedance.max_damping_n_s_per_m };
             return Err(format!("impedance.{} = {} outside [0, {max}]", c.field, c.requested));
         }
         Ok(m)
@@ -191,13 +195,21 @@ fn run() -> anyhow::Result<()> {
     let mut ctrl = SeaController::new(p.param_mode().map_err(anyhow::Error::msg)?);
     rt.info(&format!(
         "SEA controller at {} Hz on {} -> {}, mode {}: kp {:.4e} V/m, ki {:.4e} V/(m s), kd {:.4e} V s/m",
-        p.rate_hz, state_sub.topic(), cmd_pub.topic(), ctrl.mode.name(), p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m
+        p.rate_hz,
+        state_sub.topic(),
+        cmd_pub.topic(),
+        ctrl.mode.name(),
+        p.force_loop.kp_v_per_m,
+        p.force_loop.ki_v_per_m_s,
+        p.force_loop.kd_v_s_per_m
     ));
 
     // Ready for lockstep once we see the plant's state writer and the plant reads our commands.
-    let started = rt.start_when(Duration::from_secs_f64(p.startup_timeout_s), |rt| {
-        state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || force_sub.publisher_count(rt) >= 1)
-    }, || format!("no plant on {} / {}", state_sub.topic(), cmd_pub.topic()))?;
+    let started = rt.start_when(
+        Duration::from_secs_f64(p.startup_timeout_s),
+        |rt| state_sub.publisher_count(rt) >= 1 && cmd_pub.subscription_count(rt) >= 1 && (!upstream || force_sub.publisher_count(rt) >= 1),
+        || format!("no plant on {} / {}", state_sub.topic(), cmd_pub.topic()),
+    )?;
     if !started {
         return Ok(());
     }
@@ -224,10 +236,18 @@ fn run() -> anyhow::Result<()> {
                     pending_modes.push(0, m);
                 }
             }
-            rt.info(&format!("parameters updated: mode {}, kp {:.4e}, ki {:.4e}, kd {:.4e}", p.mode, p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m));
+            rt.info(&format!(
+                "parameters updated: mode {}, kp {:.4e}, ki {:.4e}, kd {:.4e}",
+                p.mode, p.force_loop.kp_v_per_m, p.force_loop.ki_v_per_m_s, p.force_loop.kd_v_s_per_m
+            ));
         }
         while let Some(mc) = mode_sub.take() {
-            let req = ModeRequest { mode: &mc.mode, stiffness_n_per_m: mc.stiffness_n_per_m, damping_n_s_per_m: mc.damping_n_s_per_m, rest_position_m: mc.rest_position_m };
+            let req = ModeRequest {
+                mode: &mc.mode,
+                stiffness_n_per_m: mc.stiffness_n_per_m,
+                damping_n_s_per_m: mc.damping_n_s_per_m,
+                rest_position_m: mc.rest_position_m,
+            };
             match resolve(&req, &p.limits()) {
                 Ok((m, clamps)) => {
                     for c in clamps {
@@ -280,13 +300,17 @@ fn run() -> anyhow::Result<()> {
                         Upstream::Got(_) | Upstream::Missing => {
                             let held = force_inbox.last.as_ref().map_or(0.0, |f| f.force_n);
                             rt.warn(&format!("no usable upstream force reference for t = {:.6} s; holding {held} N", t_ns as f64 / 1e9));
-                            if held.is_finite() { held } else { 0.0 }
+                            if held.is_finite() {
+                                held
+                            } else {
+                                0.0
+                            }
                         }
                     }
                 }
-                ActiveMode::Force => exc(ExcitationTarget::ForceReference)
-                    .or(override_n)
-                    .unwrap_or_else(|| force_reference_n(&p.reference, t_rel_s)),
+                ActiveMode::Force => {
+                    exc(ExcitationTarget::ForceReference).or(override_n).unwrap_or_else(|| force_reference_n(&p.reference, t_rel_s))
+                }
             };
             let reading = SeaReading {
                 spring_deflection_m: s.spring_deflection_m,
@@ -300,7 +324,11 @@ fn run() -> anyhow::Result<()> {
                     if o.force_clamped {
                         clamped_forces += 1;
                         if clamped_forces == 1 || clamped_forces.is_power_of_two() {
-                            rt.warn(&format!("force reference clamped to ±{} N at t = {:.6} s ({clamped_forces} ticks so far)", p.max_force_n, t_ns as f64 / 1e9));
+                            rt.warn(&format!(
+                                "force reference clamped to ±{} N at t = {:.6} s ({clamped_forces} ticks so far)",
+                                p.max_force_n,
+                                t_ns as f64 / 1e9
+                            ));
                         }
                     }
                     (o.motor_command_v, o.force_reference_n, o.spring_length_reference_m)

@@ -25,9 +25,7 @@ pub fn tmp() -> tempfile::TempDir {
 pub fn shared_bags() -> PathBuf {
     std::env::var_os("TENDON_ROSBAG2_BAGS")
         .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/rosbag2-bags")
-        })
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/rosbag2-bags"))
 }
 
 /// A std_msgs/String CDR payload of exactly `total` bytes (header + length + text + NUL).

@@ -71,7 +71,12 @@ fn info(a: &InfoArgs) -> ExitCode {
     if a.verbose {
         println!();
         for t in &info.topics {
-            println!("{} [{}] hash {}", t.name, t.type_name, if t.type_description_hash.is_empty() { "-" } else { &t.type_description_hash });
+            println!(
+                "{} [{}] hash {}",
+                t.name,
+                t.type_name,
+                if t.type_description_hash.is_empty() { "-" } else { &t.type_description_hash }
+            );
             for q in &t.offered_qos_profiles {
                 println!(
                     "    offered: history {} depth {} reliability {} durability {} liveliness {}",

@@ -20,7 +20,6 @@ use std::f64::consts::TAU;
 use anyhow::{bail, Context as _};
 use tendon_msgs::msg::{AmascImpedance, AmascState, AmascStatus};
 
-
 use super::{Chart, Ctx, Experiment, Results, Series, StackRun, Target};
 
 pub const EXPERIMENTS: &[Experiment] = &[
@@ -151,7 +150,13 @@ fn leg_imposed_params(factor: f64, extra: &[(&str, &str, String)]) -> Vec<(&'sta
     p
 }
 
-fn launch(ctx: &mut Ctx, label: &str, config: &str, args: &[(&str, String)], params: &[(&'static str, String, String)]) -> anyhow::Result<StackRun> {
+fn launch(
+    ctx: &mut Ctx,
+    label: &str,
+    config: &str,
+    args: &[(&str, String)],
+    params: &[(&'static str, String, String)],
+) -> anyhow::Result<StackRun> {
     let p: Vec<(&str, &str, String)> = params.iter().map(|(n, k, v)| (*n, k.as_str(), v.clone())).collect();
     ctx.launch(label, config, args, &p)
 }
@@ -229,7 +234,10 @@ fn impedance_ratio(ctx: &mut Ctx) -> anyhow::Result<Results> {
             let hf = run.k_phys / run.k_star;
             mag.series.push(Series::reference(&format!("K_eff/K* = {hf:.3}"), vec![(f0.min(f1), hf), (f0.max(f1), hf)]));
         }
-        r.data(&format!("rows_factor_{}", run.factor), run.rows.iter().map(|x| serde_json::json!({"frequency_hz": x.0, "magnitude": x.1, "phase_deg": x.2})).collect::<Vec<_>>());
+        r.data(
+            &format!("rows_factor_{}", run.factor),
+            run.rows.iter().map(|x| serde_json::json!({"frequency_hz": x.0, "magnitude": x.1, "phase_deg": x.2})).collect::<Vec<_>>(),
+        );
         r.data(&format!("k_star_factor_{}", run.factor), run.k_star);
         r.data("k_eff_physical_small_signal_n_per_m", run.k_phys);
         if run.factor == 1.0 {
@@ -243,7 +251,12 @@ fn impedance_ratio(ctx: &mut Ctx) -> anyhow::Result<Results> {
             let hi = run.rows.last().map_or(f64::NAN, |x| x.1);
             let hf = run.k_phys / run.k_star;
             r.check(&format!("K* = {} K_eff: |Z/Z*| at 0.5 Hz", run.factor), lo, "", Target::Within { center: 1.0, tol: 0.05 });
-            r.check(&format!("K* = {} K_eff: |Z/Z*| at 50 Hz (tends to K_eff/K*)", run.factor), hi, "", Target::WithinRel { center: hf, rel: 0.10 });
+            r.check(
+                &format!("K* = {} K_eff: |Z/Z*| at 50 Hz (tends to K_eff/K*)", run.factor),
+                hi,
+                "",
+                Target::WithinRel { center: hf, rel: 0.10 },
+            );
         }
     }
     r.note(format!(
@@ -383,7 +396,12 @@ fn step(ctx: &mut Ctx) -> anyhow::Result<Results> {
             &status.iter().map(|s| s.motor_position_target_m).collect::<Vec<_>>(),
             super::Style::Reference,
         ));
-    let torque = Chart::new("motor torque", "time (s)", "tau1 (N m)").with(Series::xy("tau1", &t, &st.iter().map(|s| s.motor_torque_n_m).collect::<Vec<_>>(), super::Style::Line));
+    let torque = Chart::new("motor torque", "time (s)", "tau1 (N m)").with(Series::xy(
+        "tau1",
+        &t,
+        &st.iter().map(|s| s.motor_torque_n_m).collect::<Vec<_>>(),
+        super::Style::Line,
+    ));
     ctx.plot(&mut r, "step.png", &[chart, torque])?;
     Ok(r)
 }
@@ -440,7 +458,9 @@ fn motor_work(ctx: &mut Ctx) -> anyhow::Result<Results> {
         "Leg imposed, {f} Hz, {LEG_AMPLITUDE_M} m, x3 = {X3_M} m, {cycles} cycles after {settle} s. The tuned motor only fights the 1 ms hold of the \
          spring cancellation; mistuned, it moves x1 = (1 - K*/K_eff) x2 against its own friction B1."
     ));
-    let chart = Chart::new("motor gross work per cycle at 3 Hz", "K*/K_eff", "J / cycle").log_y().with(Series::points("gross", vec![(1.0, gross[0]), (2.0, gross[1]), (0.5, gross[2])]));
+    let chart = Chart::new("motor gross work per cycle at 3 Hz", "K*/K_eff", "J / cycle")
+        .log_y()
+        .with(Series::points("gross", vec![(1.0, gross[0]), (2.0, gross[1]), (0.5, gross[2])]));
     ctx.plot(&mut r, "motor_work.png", &[chart])?;
     Ok(r)
 }
@@ -553,7 +573,9 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             r.check("rclpy steps, closed-form inversion: worst |K_eff/K* - 1| after settling", worst, "", Target::AtMost(0.05));
             r.data("rclpy_rows", rows);
         }
-        None => r.note("rclpy variant not run: no Python with rclpy and tendon_msgs (set TENDON_RCLPY_PYTHON or run scripts/setup-venv.sh)."),
+        None => {
+            r.note("rclpy variant not run: no Python with rclpy and tendon_msgs (set TENDON_RCLPY_PYTHON or run scripts/setup-venv.sh).")
+        }
     }
 
     let mut chart = Chart::new("AMASC stiffness tracking: achieved small-signal K_eff", "time (s)", "stiffness (N/m)");
@@ -585,7 +607,13 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             ("stiffness_scheduler", "direct.setpoint_m".to_string(), "[0.0]".to_string()),
             ("stiffness_scheduler", "direct.ramp_time_s".to_string(), "[0.0]".to_string()),
         ]);
-        let run = launch(ctx, label, CONFIG, &[("sim_duration_s", s(3.0 + 0.01)), ("plant_mode", "leg_imposed".into()), ("initial_pretension_m", s(X3_M))], &p)?;
+        let run = launch(
+            ctx,
+            label,
+            CONFIG,
+            &[("sim_duration_s", s(3.0 + 0.01)), ("plant_mode", "leg_imposed".into()), ("initial_pretension_m", s(X3_M))],
+            &p,
+        )?;
         let st = states(&run)?;
         let status: Vec<AmascStatus> = run.messages("/amasc/status")?;
         let emulating = status.last().is_some_and(|s| s.emulating);
@@ -649,14 +677,17 @@ fn static_fit(ctx: &mut Ctx) -> anyhow::Result<Results> {
         // Fig. 9/10-like: force vs deflection at three pretensions, data and fits.
         let mut chart = Chart::new("load cell: F_eff vs deflection (hysteresis on), fits", "deflection (m)", "F_eff (N)");
         for x3 in [0.04, 0.08, 0.12] {
-            let pts: Vec<(f64, f64)> = data.iter().filter(|s| (s.pretension_m - x3).abs() < 1e-9).map(|s| (s.deflection_m, s.force_n)).collect();
+            let pts: Vec<(f64, f64)> =
+                data.iter().filter(|s| (s.pretension_m - x3).abs() < 1e-9).map(|s| (s.deflection_m, s.force_n)).collect();
             if pts.is_empty() {
                 continue;
             }
             chart.series.push(Series::points(&format!("data x3 = {x3}"), pts));
             let grid: Vec<f64> = (-60..=60).map(|i| i as f64 * 1e-3).collect();
             chart.series.push(Series::line(&format!("eq. (11) x3 = {x3}"), grid.iter().map(|&d| (d, f.pulley.force_n(x3, d))).collect()));
-            chart.series.push(Series::reference(&format!("3-term x3 = {x3}"), grid.iter().map(|&d| (d, f.three_term.force_n(x3, d))).collect()));
+            chart
+                .series
+                .push(Series::reference(&format!("3-term x3 = {x3}"), grid.iter().map(|&d| (d, f.three_term.force_n(x3, d))).collect()));
         }
         let bars = Chart::new("Fig. 12(d): mean |error| per fit (10 seeds)", "fit (1 = 3-term, 2 = 14-term, 3 = eq. 11)", "N")
             .with(Series::points("mean |error|", vec![(1.0, m3), (2.0, m14), (3.0, mp)]));

@@ -180,7 +180,11 @@ fn report_energy(r: &mut Results, label: &str, run: &StackRun) {
         r.figure(&format!("{label}: mechanical cost of transport W+/(M g d)"), cot, "", "reported", true);
         r.figure(&format!("{label}: net cost of transport W/(M g d)"), num(&sum, "cost_of_transport_net"), "", "reported", true);
     } else {
-        r.note(format!("{label}: cost of transport undefined (distance {} m); positive actuator work {} J", num(&sum, "distance_m"), num(&sum, "actuator_positive_work_j")));
+        r.note(format!(
+            "{label}: cost of transport undefined (distance {} m); positive actuator work {} J",
+            num(&sum, "distance_m"),
+            num(&sum, "actuator_positive_work_j")
+        ));
     }
     r.data(&format!("{label}_plant_summary"), sum);
     r.data(&format!("{label}_raibert_summary"), run.summary("raibert").cloned().unwrap_or(serde_json::Value::Null));
@@ -232,7 +236,13 @@ fn in_place(ctx: &mut Ctx) -> anyhow::Result<Results> {
     r.figure("drift: final body x", num(&sum, "distance_m"), "m", "reported", true);
     let work_per_s = num(&sum, "actuator_positive_work_j") / dur;
     r.figure("positive actuator work per second (in place: COT is undefined, d ≈ 0)", work_per_s, "W", "reported", true);
-    r.figure("lockstep speed (plant + raibert + set-point law, 3 processes, recorded)", num(&sum, "lockstep_speed_x_realtime"), "x real time", "> 1 at 1 kHz", num(&sum, "lockstep_speed_x_realtime") > 1.0);
+    r.figure(
+        "lockstep speed (plant + raibert + set-point law, 3 processes, recorded)",
+        num(&sum, "lockstep_speed_x_realtime"),
+        "x real time",
+        "> 1 at 1 kHz",
+        num(&sum, "lockstep_speed_x_realtime") > 1.0,
+    );
     report_energy(&mut r, "amasc", &run);
     r.data("hops", &settled);
     r.note("AMASC knee (running springs), Raibert law defaults (γ = 0.5 loss estimate), rigid ground, 1 kHz control, 10 kHz plant.");
@@ -313,7 +323,13 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let all = hops(&st);
     let sum = plant_summary(&run);
     let t_end = st.last().map_or(0.0, t_s);
-    r.figure("no fall", if fell(&sum).is_none() && t_end >= dur - 1e-3 { 1.0 } else { 0.0 }, "", "true", fell(&sum).is_none() && t_end >= dur - 1e-3);
+    r.figure(
+        "no fall",
+        if fell(&sum).is_none() && t_end >= dur - 1e-3 { 1.0 } else { 0.0 },
+        "",
+        "true",
+        fell(&sum).is_none() && t_end >= dur - 1e-3,
+    );
     let mut rows = Vec::new();
     for v in speeds {
         let Some(pos) = changes.iter().position(|c| c.1 == v) else {
@@ -327,10 +343,16 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let first_in = errs.iter().position(|e| *e <= 0.05);
         let settle = (0..errs.len()).find(|&i| errs[i..].iter().all(|e| *e <= 0.05));
         let worst_after5 = errs.iter().skip(5).copied().fold(0.0, f64::max);
-        let stride_speed = mean(seg.windows(2).skip(5).map(|w| (w[1].touchdown_x_m - w[0].touchdown_x_m) / (w[1].touchdown_s - w[0].touchdown_s)));
+        let stride_speed =
+            mean(seg.windows(2).skip(5).map(|w| (w[1].touchdown_x_m - w[0].touchdown_x_m) / (w[1].touchdown_s - w[0].touchdown_s)));
         // The start (pos 0) is judged like the changes: dropped at 1 m/s from standing height, the
         // first hops are its landing transient.
-        r.check(&format!("{v} m/s: worst |v_flight - v*| from the 6th hop on"), if errs.len() > 5 { worst_after5 } else { f64::NAN }, "m/s", Target::AtMost(0.05));
+        r.check(
+            &format!("{v} m/s: worst |v_flight - v*| from the 6th hop on"),
+            if errs.len() > 5 { worst_after5 } else { f64::NAN },
+            "m/s",
+            Target::AtMost(0.05),
+        );
         r.figure(
             &format!("{v} m/s: hops until within 0.05 m/s for good"),
             settle.map_or(f64::NAN, |i| i as f64),
@@ -354,13 +376,15 @@ fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
             Flight speed = centre-of-mass v_x of the flight before each touchdown. AMASC knee, Raibert defaults, rigid ground.");
 
     let speed: Vec<(f64, f64)> = all.iter().map(|h| (h.touchdown_s, h.flight_speed_m_per_s)).collect();
-    let cmd_line: Vec<(f64, f64)> = every(&cmds, 20).iter().map(|c| (time_to_ns(&c.header.stamp) as f64 * 1e-9, c.commanded_speed_m_per_s)).collect();
+    let cmd_line: Vec<(f64, f64)> =
+        every(&cmds, 20).iter().map(|c| (time_to_ns(&c.header.stamp) as f64 * 1e-9, c.commanded_speed_m_per_s)).collect();
     // The body line first, so the per-hop points stay visible on top of it.
     let v_chart = Chart::new("running: flight (centre-of-mass) speed per hop (AMASC knee)", "time (s)", "m/s")
         .with(Series::line("body v_x", every(&st, 10).iter().map(|m| (t_s(m), m.body_vx_m_per_s)).collect()))
         .with(Series::reference("command", cmd_line))
         .with(Series::points("flight speed", speed));
-    let h_chart = Chart::new("apex height per hop", "time (s)", "m").with(Series::points("apex", all.iter().map(|h| (h.touchdown_s, h.apex_m)).collect()));
+    let h_chart = Chart::new("apex height per hop", "time (s)", "m")
+        .with(Series::points("apex", all.iter().map(|h| (h.touchdown_s, h.apex_m)).collect()));
     let p_chart = Chart::new("body pitch", "time (s)", "deg")
         .with(Series::line("pitch", every(&st, 10).iter().map(|m| (t_s(m), m.body_pitch_rad.to_degrees())).collect()));
     ctx.plot(&mut r, "running.png", &[v_chart, h_chart, p_chart])?;
@@ -413,9 +437,11 @@ fn fig16(ctx: &mut Ctx) -> anyhow::Result<Results> {
             r.figure(&format!("γ = {gamma}: AMASC − ideal stride length (loss estimate closes the gap)"), ds, "m", "reported", true);
         }
     }
-    r.note("Running at 1 m/s (start and command), rigid ground, the same Raibert controller and gains for both knees; hops after 6 s. \
+    r.note(
+        "Running at 1 m/s (start and command), rigid ground, the same Raibert controller and gains for both knees; hops after 6 s. \
             γ = 0: the paper's exact-energy law alone (§4.3); γ = 0.5: plus our apex-energy loss estimate, which hides the knee's \
-            energy shortfall by design.");
+            energy shortfall by design.",
+    );
     ctx.plot(&mut r, "fig16.png", &charts)?;
     Ok(r)
 }
@@ -439,7 +465,12 @@ fn terrain(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let rigid: Vec<Hop> = all.iter().copied().filter(|h| h.touchdown_x_m < x_change && h.touchdown_s > 3.0).collect();
         let soft: Vec<Hop> = all.iter().copied().filter(|h| h.touchdown_x_m >= x_change).collect();
         if rigid.is_empty() || soft.len() < 5 {
-            bail!("{label}: {} rigid and {} soft hops; the run did not reach the soft ground (fell: {:?})", rigid.len(), soft.len(), fell(&sum));
+            bail!(
+                "{label}: {} rigid and {} soft hops; the run did not reach the soft ground (fell: {:?})",
+                rigid.len(),
+                soft.len(),
+                fell(&sum)
+            );
         }
         let (t_r, a_r) = (mean(rigid.iter().map(|h| h.stance_s)), mean(rigid.iter().map(|h| h.apex_m)));
         let late = &soft[soft.len().saturating_sub(5)..];
@@ -475,9 +506,11 @@ fn terrain(ctx: &mut Ctx) -> anyhow::Result<Results> {
         charts_a = charts_a.with(Series::points(label, all.iter().map(|h| (h.touchdown_x_m, h.apex_m)).collect()));
         charts_k = charts_k.with(Series::points(label, all.iter().map(|h| (h.touchdown_x_m, h.knee_n_per_m)).collect()));
     }
-    r.note("AMASC knee running at 1 m/s; ground 1e6 N/m / 2000 N s/m up to x = 4 m, then 3e4 N/m / 350 N s/m. Adaptation: each stance's \
+    r.note(
+        "AMASC knee running at 1 m/s; ground 1e6 N/m / 2000 N s/m up to x = 4 m, then 3e4 N/m / 350 N s/m. Adaptation: each stance's \
             least-squares ground estimate sets K_leg = 1/(1/K_s* - 1/k_g) (K_s* = 1e4 N/m), applied in flight only. \
-            Rigid reference: hops after 3 s before x = 4 m; soft hops counted from the first touchdown past x = 4 m.");
+            Rigid reference: hops after 3 s before x = 4 m; soft hops counted from the first touchdown past x = 4 m.",
+    );
     ctx.plot(&mut r, "terrain.png", &[charts_t, charts_a, charts_k])?;
     Ok(r)
 }

@@ -92,7 +92,13 @@ impl Ctx {
     /// `params` (`node`, dotted param, YAML value), recording into `<out>/bags/<label>`. The config must
     /// have a `record:` section whose `enabled`/`output` follow the `record` / `bag_dir` args (as
     /// `default.yaml`). Fails if any node fails.
-    pub fn launch(&mut self, label: &str, config: &str, args: &[(&str, String)], params: &[(&str, &str, String)]) -> anyhow::Result<StackRun> {
+    pub fn launch(
+        &mut self,
+        label: &str,
+        config: &str,
+        args: &[(&str, String)],
+        params: &[(&str, &str, String)],
+    ) -> anyhow::Result<StackRun> {
         self.runs += 1;
         let bag = self.out.join("bags").join(label);
         if bag.exists() {
@@ -110,7 +116,8 @@ impl Ctx {
             let value: serde_yaml_ng::Value = serde_yaml_ng::from_str(v).with_context(|| format!("param {node}:{p}={v} is not YAML"))?;
             extra.push((node.to_string(), p.to_string(), value));
         }
-        let opts = launch::LaunchOptions { extra_params: extra, quiet: !self.verbose, log_dir: Some(log_dir.clone()), ..Default::default() };
+        let opts =
+            launch::LaunchOptions { extra_params: extra, quiet: !self.verbose, log_dir: Some(log_dir.clone()), ..Default::default() };
         if self.verbose {
             eprintln!("[experiment] run {label}: {}", file.display());
         }

@@ -18,9 +18,7 @@ use std::f64::consts::{PI, TAU};
 
 use anyhow::{bail, Context as _};
 use sim_plant::optimize::{minimize, DeParams};
-use sim_plant::quadruped::{
-    linear_fit, run_metrics, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, RunMetrics, RunSample,
-};
+use sim_plant::quadruped::{linear_fit, run_metrics, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, RunMetrics, RunSample};
 use tendon_msgs::{
     msg::{CpgState, QuadrupedState},
     sensor_msgs::msg::JointState,
@@ -148,12 +146,18 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
     r.note(format!(
         "{} stack runs (cpg_node + quadruped_plant, lockstep, recorded), {sim:.1} s simulated in {wall:.1} s wall{}",
         rows.len(),
-        if duration_scale < 1.0 { format!("; durations scaled by {duration_scale} (TENDON_QUADRUPED_DURATION_SCALE)") } else { "; the paper's durations".into() }
+        if duration_scale < 1.0 {
+            format!("; durations scaled by {duration_scale} (TENDON_QUADRUPED_DURATION_SCALE)")
+        } else {
+            "; the paper's durations".into()
+        }
     ));
     speeds_x.sort_by(f64::total_cmp);
     if let (Some(lo), Some(hi)) = (speeds_x.first(), speeds_x.last()) {
         let median = speeds_x[speeds_x.len() / 2];
-        r.note(format!("lockstep speed of cpg_node + quadruped_plant (2 processes, recorded): median {median:.1}x real time, range {lo:.1}-{hi:.1}x"));
+        r.note(format!(
+            "lockstep speed of cpg_node + quadruped_plant (2 processes, recorded): median {median:.1}x real time, range {lo:.1}-{hi:.1}x"
+        ));
         r.data("lockstep_speed_x_realtime", serde_json::json!({"median": median, "min": lo, "max": hi}));
     }
     let get = |v: &str, gait: &str, f: f64| rows.iter().find(|x| x.variant == v && x.gait == gait && x.frequency_hz == f);
@@ -166,7 +170,10 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
         if let Some(fit) = linear_fit(&pts) {
             r.check(&format!("trot_speed_fit_r2_{}", v.label()), fit.r_squared, "", Target::AtLeast(0.8));
             r.check(&format!("trot_speed_fit_slope_{}", v.label()), fit.slope, "m/s per Hz", Target::AtLeast(0.0));
-            r.data(&format!("trot_speed_fit_{}", v.label()), serde_json::json!({"slope_m_per_s_per_hz": fit.slope, "intercept_m_per_s": fit.intercept, "r_squared": fit.r_squared}));
+            r.data(
+                &format!("trot_speed_fit_{}", v.label()),
+                serde_json::json!({"slope_m_per_s_per_hz": fit.slope, "intercept_m_per_s": fit.intercept, "r_squared": fit.r_squared}),
+            );
         }
         for &(f, s) in &pts {
             if s > max_speed.0 {
@@ -213,7 +220,9 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
         }
         if f == 4.0 {
             r.check("stiffness_effect_trot_4hz_speed_pct", s, "%", Target::AtLeast(10.0));
-            r.note(format!("at 4 Hz the paper's robot: best leg 37.1 % faster and 62.0 % lower COT than the worst; here speed {s:.1} %, COT {c:.1} %"));
+            r.note(format!(
+                "at 4 Hz the paper's robot: best leg 37.1 % faster and 62.0 % lower COT than the worst; here speed {s:.1} %, COT {c:.1} %"
+            ));
         }
     }
     r.data("stiffness_effect_by_frequency", serde_json::Value::Object(effects));
@@ -222,7 +231,12 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
     // Pronking: S1 resonates at 3 Hz (paper, Fig. 9); at 4 Hz the knee servo cannot keep up.
     if let (Some(p3), Some(p4)) = (get("S1", "pronk", 3.0), get("S1", "pronk", 4.0)) {
         r.check("pronk_s1_3hz_height_gain_m", p3.mean_peak_height_m - p3.standing_height_m, "m", Target::AtLeast(0.002));
-        r.check("pronk_s1_4hz_height_gain_m", p4.mean_peak_height_m - p4.standing_height_m, "m", Target::AtMost(p3.mean_peak_height_m - p3.standing_height_m));
+        r.check(
+            "pronk_s1_4hz_height_gain_m",
+            p4.mean_peak_height_m - p4.standing_height_m,
+            "m",
+            Target::AtMost(p3.mean_peak_height_m - p3.standing_height_m),
+        );
     }
     // Best variant per trot frequency (the paper: it changes with frequency) — the stiffness schedule's input.
     let mut best_by_f = Vec::new();
@@ -233,7 +247,8 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
             .fold(("", f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
         best_by_f.push(serde_json::json!({"frequency_hz": f, "fastest_variant": best.0, "speed_m_per_s": best.1}));
     }
-    let distinct: std::collections::BTreeSet<String> = best_by_f.iter().filter_map(|b| b["fastest_variant"].as_str().map(String::from)).collect();
+    let distinct: std::collections::BTreeSet<String> =
+        best_by_f.iter().filter_map(|b| b["fastest_variant"].as_str().map(String::from)).collect();
     r.figure("fastest_variant_changes_with_frequency", distinct.len() as f64, "variants", "> 1 (paper §VI-C)", distinct.len() > 1);
     r.data("fastest_trot_variant_by_frequency", serde_json::Value::Array(best_by_f));
     r.data("table", serde_json::to_value(&rows)?);
@@ -243,7 +258,12 @@ fn sweep(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let series = |gait: &str, f: &dyn Fn(&Row) -> Option<f64>| -> Vec<Series> {
         LegVariant::ALL
             .iter()
-            .map(|v| Series::line(v.label(), FREQS.iter().filter_map(|&fr| get(v.label(), gait, fr).and_then(|x| f(x).map(|y| (fr, y)))).collect()))
+            .map(|v| {
+                Series::line(
+                    v.label(),
+                    FREQS.iter().filter_map(|&fr| get(v.label(), gait, fr).and_then(|x| f(x).map(|y| (fr, y)))).collect(),
+                )
+            })
             .collect()
     };
     let mut speed = Chart::new("Trot: average speed (seed 002 Fig. 10, simulation)", "gait frequency (Hz)", "speed (m/s)");
@@ -331,7 +351,11 @@ fn de_fit(ctx: &mut Ctx) -> anyhow::Result<Results> {
         spring_params.push(("plant", k, format!("{v:?}")));
     }
     // The "measured" runs: pronk 3 Hz (peak height) and trot 3 and 4 Hz (speed), 3 s each.
-    let runs = [("pronk", 3.0, [0.1, 0.1, -0.1, -0.1, -0.5, -0.5, -0.5, -0.5]), ("trot", 3.0, [0.1, 0.1, -0.1, -0.1, 0.0, 0.0, 0.0, 0.0]), ("trot", 4.0, [0.1, 0.1, -0.1, -0.1, 0.0, 0.0, 0.0, 0.0])];
+    let runs = [
+        ("pronk", 3.0, [0.1, 0.1, -0.1, -0.1, -0.5, -0.5, -0.5, -0.5]),
+        ("trot", 3.0, [0.1, 0.1, -0.1, -0.1, 0.0, 0.0, 0.0, 0.0]),
+        ("trot", 4.0, [0.1, 0.1, -0.1, -0.1, 0.0, 0.0, 0.0, 0.0]),
+    ];
     let mut measured = Vec::new();
     for (gait, f, init) in runs {
         let run = ctx.launch(
@@ -580,7 +604,17 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
             let (send_at, dur, after) = (2.0, 10.0, 2.0);
             let mut child = std::process::Command::new(&py)
                 .arg(&script)
-                .args(["--announce-ready", "--at-s", &format!("{send_at}"), "--frequency-hz", "2.0", "--hold-s", "0.5", "--timeout-s", "90"])
+                .args([
+                    "--announce-ready",
+                    "--at-s",
+                    &format!("{send_at}"),
+                    "--frequency-hz",
+                    "2.0",
+                    "--hold-s",
+                    "0.5",
+                    "--timeout-s",
+                    "90",
+                ])
                 .stdout(std::process::Stdio::piped())
                 .stderr(std::process::Stdio::null())
                 .spawn()
@@ -617,7 +651,9 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
             ));
             rclpy_err = st.iter().map(|s| (t_s(&s.header) - t_sw + t_switch, phase_error(&s.phases_rad, &TROT_THETA))).collect();
         }
-        None => r.note("rclpy variant not run: no Python with rclpy and tendon_msgs (set TENDON_RCLPY_PYTHON or run scripts/setup-venv.sh)."),
+        None => {
+            r.note("rclpy variant not run: no Python with rclpy and tendon_msgs (set TENDON_RCLPY_PYTHON or run scripts/setup-venv.sh).")
+        }
     }
 
     // Gait diagram: commanded stance (CPG) and actual foot contact (plant), legs FL FR RL RR.
@@ -637,7 +673,10 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
         .with(Series::line("α_φ = 1 (paper)", err))
         .with(Series::line(&format!("α_φ = {a_min}"), errm));
     if !rclpy_err.is_empty() {
-        errc = errc.with(Series::line("α_φ = 1, rclpy switch (shifted to 3 s)", rclpy_err.into_iter().filter(|p| (0.0..=6.0).contains(&p.0)).collect()));
+        errc = errc.with(Series::line(
+            "α_φ = 1, rclpy switch (shifted to 3 s)",
+            rclpy_err.into_iter().filter(|p| (0.0..=6.0).contains(&p.0)).collect(),
+        ));
     }
     errc = errc.with(Series::reference("0.05 rad", vec![(0.0, tol), (6.0, tol)]));
     ctx.plot(&mut r, "cpg_gait_diagram.png", &[commanded, actual, errc])?;
@@ -689,7 +728,10 @@ fn stiffness_schedule(ctx: &mut Ctx) -> anyhow::Result<Results> {
     for (v, vb, va, _) in &fixed {
         r.data(&format!("fixed_{v}"), serde_json::json!({"speed_before_m_per_s": vb, "speed_after_m_per_s": va}));
     }
-    r.data("scheduled", serde_json::json!({"speed_before_m_per_s": sb, "speed_after_m_per_s": sa, "chosen": chosen_at, "final_variant": final_variant}));
+    r.data(
+        "scheduled",
+        serde_json::json!({"speed_before_m_per_s": sb, "speed_after_m_per_s": sa, "chosen": chosen_at, "final_variant": final_variant}),
+    );
     if let Some(c) = run.summary("plant").and_then(|s| s.get("leg_changes")) {
         r.data("plant_leg_changes", c.clone());
     }

@@ -13,7 +13,9 @@ use std::f64::consts::{PI, TAU};
 use anyhow::{bail, ensure};
 use sea_control::impedance::{impedance_sine_test, Actuation, ImpedanceMode, ImpedanceOptions};
 use sea_control::{default_gains_medium_spring, ultimate_cycle};
-use sim_plant::ident::{fidelity_percent, fit_second_order_frf, frf_h1, multisine, simulate_second_order, sine_fit, vaf_percent, MultisineSpec, Window};
+use sim_plant::ident::{
+    fidelity_percent, fit_second_order_frf, frf_h1, multisine, simulate_second_order, sine_fit, vaf_percent, MultisineSpec, Window,
+};
 use sim_plant::sea::{DISK_RADIUS_M, PEAK_TORQUE_N_M};
 use sim_plant::{SeaEffects, SeaParams, SpringSet, SpringStiffness};
 use tendon_msgs::msg::{SeaCommand, SeaState, StiffnessCommand, VirtualLegCommand, VirtualLegState};
@@ -82,7 +84,11 @@ fn spring_name(s: SpringSet) -> &'static str {
 fn plant_params(s: SpringSet, bend_rad: f64) -> SeaParams {
     SeaParams {
         spring_stiffness_n_per_m: SpringStiffness::Set(s),
-        effects: if bend_rad > 0.0 { SeaEffects::bowden(sim_plant::CableCourse { bend_angle_rad: bend_rad, bend_radius_m: 0.8 }) } else { SeaEffects::default() },
+        effects: if bend_rad > 0.0 {
+            SeaEffects::bowden(sim_plant::CableCourse { bend_angle_rad: bend_rad, bend_radius_m: 0.8 })
+        } else {
+            SeaEffects::default()
+        },
         ..SeaParams::default()
     }
 }
@@ -133,7 +139,21 @@ struct Bench {
 
 impl Bench {
     fn new(spring: SpringSet, mode: &'static str, sim_s: f64) -> Self {
-        Bench { spring, bend_rad: 0.0, mode, excitation: "none", target: "force_reference", rms: 1.0, f_max_hz: 20.0, amplitude: 0.0, frequencies_hz: vec![1.0], dwell_s: 1.0, sim_s, gains: None, imposed: None }
+        Bench {
+            spring,
+            bend_rad: 0.0,
+            mode,
+            excitation: "none",
+            target: "force_reference",
+            rms: 1.0,
+            f_max_hz: 20.0,
+            amplitude: 0.0,
+            frequencies_hz: vec![1.0],
+            dwell_s: 1.0,
+            sim_s,
+            gains: None,
+            imposed: None,
+        }
     }
 }
 
@@ -159,10 +179,16 @@ fn sea_run(ctx: &mut Ctx, label: &str, b: &Bench) -> anyhow::Result<SeaTicks> {
     ];
     let mut args = args;
     if let Some((kind, amp_m, f_hz)) = b.imposed {
-        args.extend([("load", "imposed".to_string()), ("imposed_output", kind.to_string()), ("imposed_amplitude_m", format!("{amp_m:?}")), ("imposed_frequency_hz", format!("{f_hz:?}"))]);
+        args.extend([
+            ("load", "imposed".to_string()),
+            ("imposed_output", kind.to_string()),
+            ("imposed_amplitude_m", format!("{amp_m:?}")),
+            ("imposed_frequency_hz", format!("{f_hz:?}")),
+        ]);
     }
     let freqs = format!("[{}]", b.frequencies_hz.iter().map(|f| format!("{f:?}")).collect::<Vec<_>>().join(", "));
-    let params = vec![("sea_controller", "excitation.frequencies_hz", freqs), ("sea_controller", "excitation.dwell_s", format!("{:?}", b.dwell_s))];
+    let params =
+        vec![("sea_controller", "excitation.frequencies_hz", freqs), ("sea_controller", "excitation.dwell_s", format!("{:?}", b.dwell_s))];
     let run = ctx.launch(label, "sea_bench.yaml", &args, &params)?;
     let states: Vec<SeaState> = run.messages("/sea/state")?;
     let cmds: Vec<SeaCommand> = run.messages("/sea/command")?;
@@ -232,12 +258,18 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut r = Results::new("sea_identification");
     let settle = 1.0;
     let mut timeouts = 0.0;
-    let mut bode = Chart::new("Uncontrolled actuator u -> F_a (fixed output): measured FRF and 2nd-order fit (Fig. 10)", "frequency [Hz]", "|F_a/u| / K_H [dB]").log_x();
+    let mut bode = Chart::new(
+        "Uncontrolled actuator u -> F_a (fixed output): measured FRF and 2nd-order fit (Fig. 10)",
+        "frequency [Hz]",
+        "|F_a/u| / K_H [dB]",
+    )
+    .log_x();
     let mut we_fit = Vec::new();
     let mut table = Vec::new();
     for s in SpringSet::ALL {
         let rms = 1.5;
-        let b = Bench { excitation: "multisine", target: "motor_command", rms, f_max_hz: 20.0, ..Bench::new(s, "open_loop", settle + 10.0) };
+        let b =
+            Bench { excitation: "multisine", target: "motor_command", rms, f_max_hz: 20.0, ..Bench::new(s, "open_loop", settle + 10.0) };
         let run = sea_run(ctx, &format!("ident_{}", spring_name(s)), &b)?;
         timeouts += run.timeouts;
         let frf = frf_of(&run, &run.u_v, rms, 20.0, settle)?;
@@ -250,7 +282,12 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let we_model = p.eigenfrequency_rad_per_s();
         let we = fit.model.eigenfrequency_rad_per_s;
         let name = spring_name(s);
-        r.check(&format!("ω_e fitted, {name}-compliance spring vs sqrt(c_tot/M) = {we_model:.1} rad/s"), we, "rad/s", Target::WithinRel { center: we_model, rel: 0.10 });
+        r.check(
+            &format!("ω_e fitted, {name}-compliance spring vs sqrt(c_tot/M) = {we_model:.1} rad/s"),
+            we,
+            "rad/s",
+            Target::WithinRel { center: we_model, rel: 0.10 },
+        );
         r.check(&format!("VAF of the 2nd-order fit (eq. 5), {name}-compliance spring"), vaf, "%", Target::AtLeast(70.0));
         r.check(&format!("min coherence over 0.1-20 Hz, {name}-compliance spring"), coh, "", Target::AtLeast(0.9));
         r.figure(&format!("ζ fitted, {name}-compliance spring (Table 2: 0.67/0.47/0.40)"), fit.model.damping_ratio, "", "reported", true);
@@ -258,17 +295,38 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
         we_fit.push(we);
         table.push(serde_json::json!({"spring": name, "K_H_n_per_v": fit.model.gain, "omega_e_rad_per_s": we, "zeta": fit.model.damping_ratio, "vaf_percent": vaf, "model_omega_e_rad_per_s": we_model, "table2_model_omega_e": s.table2_model_eigenfrequency_rad_per_s()}));
         bode = bode.with(bode_series(&format!("{name} measured"), &frf, fit.model.gain, Style::Points));
-        let model_pts: Vec<(f64, f64)> = frf.iter().map(|pt| (pt.frequency_hz, 20.0 * (fit.model.response(TAU * pt.frequency_hz, 0.0).norm() / fit.model.gain).log10())).collect();
+        let model_pts: Vec<(f64, f64)> = frf
+            .iter()
+            .map(|pt| (pt.frequency_hz, 20.0 * (fit.model.response(TAU * pt.frequency_hz, 0.0).norm() / fit.model.gain).log10()))
+            .collect();
         bode = bode.with(Series::line(&format!("{name} fit ω_e {we:.1} rad/s, ζ {:.2}", fit.model.damping_ratio), model_pts));
     }
     let rising = we_fit.windows(2).all(|w| w[1] > w[0]);
-    r.figure("ω_e rises with spring stiffness (high < medium < low compliance, Table 2 trend)", if rising { 1.0 } else { 0.0 }, "", "true", rising);
+    r.figure(
+        "ω_e rises with spring stiffness (high < medium < low compliance, Table 2 trend)",
+        if rising { 1.0 } else { 0.0 },
+        "",
+        "true",
+        rising,
+    );
 
     // Stick friction on (90° course): ζ at small vs large command amplitude (Table 3), 0.1–30 Hz band.
     let mut zetas = Vec::new();
-    let mut amp_chart = Chart::new("With Bowden stick friction (90°/0.8 m): FRF at two command amplitudes (Table 3, Fig. 13)", "frequency [Hz]", "|F_a/u| [dB re 60 N/V]").log_x();
+    let mut amp_chart = Chart::new(
+        "With Bowden stick friction (90°/0.8 m): FRF at two command amplitudes (Table 3, Fig. 13)",
+        "frequency [Hz]",
+        "|F_a/u| [dB re 60 N/V]",
+    )
+    .log_x();
     for rms in [1.0, 2.0] {
-        let b = Bench { bend_rad: BEND_STANDARD, excitation: "multisine", target: "motor_command", rms, f_max_hz: 30.0, ..Bench::new(SpringSet::Medium, "open_loop", settle + 10.0) };
+        let b = Bench {
+            bend_rad: BEND_STANDARD,
+            excitation: "multisine",
+            target: "motor_command",
+            rms,
+            f_max_hz: 30.0,
+            ..Bench::new(SpringSet::Medium, "open_loop", settle + 10.0)
+        };
         let run = sea_run(ctx, &format!("ident_stick_rms{rms}"), &b)?;
         timeouts += run.timeouts;
         let frf = frf_of(&run, &run.u_v, rms, 30.0, settle)?;
@@ -276,13 +334,30 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let yh = simulate_second_order(&fit.model, &run.u_v, CONTROL_DT_S);
         let skip = (settle * FS_HZ) as usize;
         let vaf = vaf_percent(&run.force_n[skip..], &yh[skip..]).map_err(|e| anyhow::anyhow!("{e}"))?;
-        r.figure(&format!("ζ fitted with stick friction, medium spring, RMS u {rms} V, 0.1-30 Hz (Table 3: 0.49 at 1.0, 0.36 at 2.0)"), fit.model.damping_ratio, "", "reported", true);
-        r.figure(&format!("ω_e fitted with stick friction, medium spring, RMS u {rms} V"), fit.model.eigenfrequency_rad_per_s, "rad/s", "reported", true);
+        r.figure(
+            &format!("ζ fitted with stick friction, medium spring, RMS u {rms} V, 0.1-30 Hz (Table 3: 0.49 at 1.0, 0.36 at 2.0)"),
+            fit.model.damping_ratio,
+            "",
+            "reported",
+            true,
+        );
+        r.figure(
+            &format!("ω_e fitted with stick friction, medium spring, RMS u {rms} V"),
+            fit.model.eigenfrequency_rad_per_s,
+            "rad/s",
+            "reported",
+            true,
+        );
         r.figure(&format!("VAF with stick friction, RMS u {rms} V"), vaf, "%", "reported", true);
         zetas.push(fit.model.damping_ratio);
         amp_chart = amp_chart.with(bode_series(&format!("RMS u {rms} V"), &frf, 60.0, Style::Points));
     }
-    r.check("ζ(RMS u 1.0 V) / ζ(RMS u 2.0 V) with stick friction (> 1: damping rises at small amplitude)", zetas[0] / zetas[1], "", Target::AtLeast(1.05));
+    r.check(
+        "ζ(RMS u 1.0 V) / ζ(RMS u 2.0 V) with stick friction (> 1: damping rises at small amplitude)",
+        zetas[0] / zetas[1],
+        "",
+        Target::AtLeast(1.05),
+    );
     timeouts_figure(&mut r, timeouts);
     r.data("fits", table);
     r.note("Open loop through the stack: sea_impedance_node mode open_loop sends the crest-optimised multisine u (10 s period, 1 kHz) to plant_simulator; F_a is sampled at the state stamps; H1 FRF over one period after 1 s settling; LM fit of eq. (1) with the known half-sample ZOH delay.");
@@ -295,7 +370,14 @@ fn identification(ctx: &mut Ctx) -> anyhow::Result<Results> {
 // ---------------------------------------------------------------------------------------------
 
 /// Gain |F_a|/|F_ref| per stepped-sine frequency (least-squares sine over the last `frac` of each dwell).
-fn stepped_gains(run: &SeaTicks, freqs: &[f64], dwell_s: f64, frac: f64, signal: &[f64], reference: &[f64]) -> anyhow::Result<Vec<(f64, f64)>> {
+fn stepped_gains(
+    run: &SeaTicks,
+    freqs: &[f64],
+    dwell_s: f64,
+    frac: f64,
+    signal: &[f64],
+    reference: &[f64],
+) -> anyhow::Result<Vec<(f64, f64)>> {
     let mut out = Vec::new();
     for (i, &f) in freqs.iter().enumerate() {
         let t1 = (i + 1) as f64 * dwell_s;
@@ -317,7 +399,14 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut bws = Vec::new();
     let small_rms = 20.0; // ≈ 0.94 N m RMS on the disk: the paper's "small torques"
     for (label, bend) in [("90°/0.8 m", BEND_STANDARD), ("180°/0.4 m", BEND_EXCESSIVE)] {
-        let b = Bench { bend_rad: bend, excitation: "multisine", target: "force_reference", rms: small_rms, f_max_hz: 30.0, ..Bench::new(SpringSet::Medium, "force", settle + 10.0) };
+        let b = Bench {
+            bend_rad: bend,
+            excitation: "multisine",
+            target: "force_reference",
+            rms: small_rms,
+            f_max_hz: 30.0,
+            ..Bench::new(SpringSet::Medium, "force", settle + 10.0)
+        };
         let run = sea_run(ctx, &format!("bw_small_{}", if bend > 2.0 { "180" } else { "90" }), &b)?;
         timeouts += run.timeouts;
         let frf = frf_of(&run, &run.f_ref_n, small_rms, 30.0, settle)?;
@@ -326,9 +415,24 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let peak_ref = run.f_ref_n.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let peak_f = run.force_n.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if bend < 2.0 {
-            r.check(&format!("−3 dB bandwidth, small force (RMS {small_rms} N ≈ {:.2} N m), 90° course{}", small_rms * DISK_RADIUS_M, if crossed { "" } else { " (no crossing up to 30 Hz)" }), bw, "Hz", Target::AtLeast(20.0));
+            r.check(
+                &format!(
+                    "−3 dB bandwidth, small force (RMS {small_rms} N ≈ {:.2} N m), 90° course{}",
+                    small_rms * DISK_RADIUS_M,
+                    if crossed { "" } else { " (no crossing up to 30 Hz)" }
+                ),
+                bw,
+                "Hz",
+                Target::AtLeast(20.0),
+            );
         } else {
-            r.figure(&format!("−3 dB bandwidth, small force, 180° course{}", if crossed { "" } else { " (no crossing up to 30 Hz)" }), bw, "Hz", "reported (must be below the 90° one)", true);
+            r.figure(
+                &format!("−3 dB bandwidth, small force, 180° course{}", if crossed { "" } else { " (no crossing up to 30 Hz)" }),
+                bw,
+                "Hz",
+                "reported (must be below the 90° one)",
+                true,
+            );
             r.check("180° course: peak |F_a| / peak |F_ref| (stable: bounded)", peak_f / peak_ref, "", Target::AtMost(2.0));
         }
         bws.push(bw);
@@ -339,7 +443,15 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
     // Large force: 500 N stepped sines (the command limit is 600 N of motor force).
     let freqs = vec![1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0];
     let dwell = 0.5;
-    let b = Bench { bend_rad: BEND_STANDARD, excitation: "stepped_sine", target: "force_reference", amplitude: 500.0, frequencies_hz: freqs.clone(), dwell_s: dwell, ..Bench::new(SpringSet::Medium, "force", dwell * freqs.len() as f64) };
+    let b = Bench {
+        bend_rad: BEND_STANDARD,
+        excitation: "stepped_sine",
+        target: "force_reference",
+        amplitude: 500.0,
+        frequencies_hz: freqs.clone(),
+        dwell_s: dwell,
+        ..Bench::new(SpringSet::Medium, "force", dwell * freqs.len() as f64)
+    };
     let run = sea_run(ctx, "bw_large", &b)?;
     timeouts += run.timeouts;
     let gains = stepped_gains(&run, &freqs, dwell, 0.6, &run.force_n, &run.f_ref_n)?;
@@ -349,8 +461,18 @@ fn force_bandwidth(ctx: &mut Ctx) -> anyhow::Result<Results> {
     // command limit at ω = ω_e sqrt(1 + F_m,max/|F_a|): √2 ω_e at full force, the paper's "≈ sqrt(c/M)".
     let f_m_max = sea_control::DEFAULT_COMMAND_LIMIT_V * SeaParams::default().motor_gain_n_per_v;
     let f_sat = f_e_hz * (1.0 + f_m_max / 500.0).sqrt();
-    r.check(&format!("large-force (500 N ≈ 23.5 N m) −3 dB bandwidth vs saturation limit f_e·sqrt(1 + F_m,max/F) = {f_sat:.2} Hz"), bw_large, "Hz", Target::WithinRel { center: f_sat, rel: 0.15 });
-    r.check(&format!("large-force bandwidth / (sqrt(c_tot/M)/2π = {f_e_hz:.2} Hz) (paper: 11 Hz / 8.75 Hz = 1.26)"), bw_large / f_e_hz, "", Target::Between(1.0, 2.0));
+    r.check(
+        &format!("large-force (500 N ≈ 23.5 N m) −3 dB bandwidth vs saturation limit f_e·sqrt(1 + F_m,max/F) = {f_sat:.2} Hz"),
+        bw_large,
+        "Hz",
+        Target::WithinRel { center: f_sat, rel: 0.15 },
+    );
+    r.check(
+        &format!("large-force bandwidth / (sqrt(c_tot/M)/2π = {f_e_hz:.2} Hz) (paper: 11 Hz / 8.75 Hz = 1.26)"),
+        bw_large / f_e_hz,
+        "",
+        Target::Between(1.0, 2.0),
+    );
     r.check("large force: fraction of ticks with the command saturated (saturation is what limits it)", sat, "", Target::AtLeast(0.05));
     r.check("large-force bandwidth below the small-force one", bw_large / bws[0], "", Target::AtMost(0.9));
     chart = chart.with(Series::line("500 N stepped sines, 90°", gains.iter().map(|&(f, g)| (f, 20.0 * g.log10())).collect()));
@@ -377,35 +499,59 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let settle = 1.0;
     let f_max = PEAK_TORQUE_N_M / DISK_RADIUS_M;
     // The excited lines of the plant's multisine (same band and period; the bins do not depend on the rate).
-    let spec = MultisineSpec { f_min_hz: HAND_BAND_HZ.0, f_max_hz: HAND_BAND_HZ.1, period_s: HAND_PERIOD_S, sample_rate_hz: FS_HZ, rms: 1.0, crest_iterations: 0 };
+    let spec = MultisineSpec {
+        f_min_hz: HAND_BAND_HZ.0,
+        f_max_hz: HAND_BAND_HZ.1,
+        period_s: HAND_PERIOD_S,
+        sample_rate_hz: FS_HZ,
+        rms: 1.0,
+        crest_iterations: 0,
+    };
     let bins = multisine(&spec).map_err(|e| anyhow::anyhow!("{e}"))?.excited_bins;
     let n = (HAND_PERIOD_S * FS_HZ).round() as usize;
-    let mut chart = Chart::new("Output impedance |F_a/x3|, medium spring, 0.7-4 Hz multisine x3 (5 mm peak) imposed (Fig. 16)", "frequency [Hz]", "|Z| [dB re 1 N/m]").log_x();
+    let mut chart = Chart::new(
+        "Output impedance |F_a/x3|, medium spring, 0.7-4 Hz multisine x3 (5 mm peak) imposed (Fig. 16)",
+        "frequency [Hz]",
+        "|Z| [dB re 1 N/m]",
+    )
+    .log_x();
     let mut zs = Vec::new();
     for (label, mode) in [("uncontrolled (open_loop, u = 0)", "open_loop"), ("zero-force mode", "zero_force")] {
-        let b = Bench { excitation: "none", imposed: Some(("multisine", amp, 4.0)), ..Bench::new(SpringSet::Medium, mode, settle + HAND_PERIOD_S) };
+        let b = Bench {
+            excitation: "none",
+            imposed: Some(("multisine", amp, 4.0)),
+            ..Bench::new(SpringSet::Medium, mode, settle + HAND_PERIOD_S)
+        };
         let run = sea_run(ctx, &format!("impedance_{mode}"), &b)?;
         timeouts += run.timeouts;
         let rg = run.range(settle, settle + HAND_PERIOD_S);
         ensure!(rg.len() == n, "need one multisine period ({n} ticks) after {settle} s, have {}", rg.len());
         let x3_peak = run.x3_m[rg.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
         ensure!((x3_peak - amp).abs() < 0.05 * amp, "imposed x3 peak {x3_peak} m, expected {amp} m: is the output moving?");
-        let frf = frf_h1(&run.x3_m[rg.clone()], &run.force_n[rg], FS_HZ, n, 0, Window::Rectangular, Some(&bins)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let frf = frf_h1(&run.x3_m[rg.clone()], &run.force_n[rg], FS_HZ, n, 0, Window::Rectangular, Some(&bins))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         chart = chart.with(bode_series(label, &frf, 1.0, Style::Points));
         zs.push(frf);
     }
-    let reduction: Vec<(f64, f64)> = zs[0].iter().zip(&zs[1]).map(|(u, c)| (u.frequency_hz, 20.0 * (u.h.norm() / c.h.norm()).log10())).collect();
+    let reduction: Vec<(f64, f64)> =
+        zs[0].iter().zip(&zs[1]).map(|(u, c)| (u.frequency_hz, 20.0 * (u.h.norm() / c.h.norm()).log10())).collect();
     let worst = reduction.iter().fold((f64::NAN, f64::INFINITY), |w, p| if p.1 < w.1 { *p } else { w });
     let best = reduction.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
     r.check(
-        &format!("stack: min impedance reduction zero-force vs uncontrolled over 0.7-4 Hz ({} multisine lines; at {:.1} Hz)", reduction.len(), worst.0),
+        &format!(
+            "stack: min impedance reduction zero-force vs uncontrolled over 0.7-4 Hz ({} multisine lines; at {:.1} Hz)",
+            reduction.len(),
+            worst.0
+        ),
         worst.1,
         "dB",
         Target::AtLeast(10.0),
     );
     r.figure("stack: max impedance reduction over 0.7-4 Hz (paper: 10-13 dB)", best, "dB", "reported", true);
     for (i, name) in [(0, "uncontrolled"), (1, "zero-force")] {
-        let at = |f: f64| zs[i].iter().min_by(|a, b| (a.frequency_hz - f).abs().total_cmp(&(b.frequency_hz - f).abs())).map_or(f64::NAN, |p| p.h.norm());
+        let at = |f: f64| {
+            zs[i].iter().min_by(|a, b| (a.frequency_hz - f).abs().total_cmp(&(b.frequency_hz - f).abs())).map_or(f64::NAN, |p| p.h.norm())
+        };
         r.figure(&format!("stack: |Z| {name} at 1 Hz"), at(1.0), "N/m", "reported", true);
         r.figure(&format!("stack: |Z| {name} at 4 Hz"), at(4.0), "N/m", "reported", true);
     }
@@ -413,27 +559,58 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let g = default_gains_medium_spring();
     let opts = ImpedanceOptions::default();
     let ctl = Actuation::Controlled { mode: &ImpedanceMode::ZeroForce, options: &opts, loop_params: &g };
-    let lib_u = impedance_sine_test(&SeaParams::default(), Actuation::Uncontrolled, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let lib_u = impedance_sine_test(&SeaParams::default(), Actuation::Uncontrolled, amp, 4.0, 3, 4, CONTROL_DT_S, 5)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let lib_c = impedance_sine_test(&SeaParams::default(), ctl, amp, 4.0, 3, 4, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
     let lib_db = 20.0 * (lib_u.magnitude_n_per_m / lib_c.magnitude_n_per_m).log10();
     let stack_4 = reduction.iter().min_by(|a, b| (a.0 - 4.0).abs().total_cmp(&(b.0 - 4.0).abs())).map_or(f64::NAN, |p| p.1);
-    r.check(&format!("stack 4 Hz reduction − library harness (sea_control::impedance, 4 Hz sine: {lib_db:.2} dB)"), stack_4 - lib_db, "dB", Target::Between(-1.0, 1.0));
+    r.check(
+        &format!("stack 4 Hz reduction − library harness (sea_control::impedance, 4 Hz sine: {lib_db:.2} dB)"),
+        stack_4 - lib_db,
+        "dB",
+        Target::Between(-1.0, 1.0),
+    );
     let coh = zs.iter().flatten().map(|p| p.coherence).fold(1.0, f64::min);
     // With the Bowden stick friction on (90° course), as the paper's hardware: reported (nonlinear, so
     // the "impedance" is the describing function at this 5 mm multisine).
     let mut zf = Vec::new();
     for mode in ["open_loop", "zero_force"] {
-        let b = Bench { bend_rad: BEND_STANDARD, excitation: "none", imposed: Some(("multisine", amp, 4.0)), ..Bench::new(SpringSet::Medium, mode, settle + HAND_PERIOD_S) };
+        let b = Bench {
+            bend_rad: BEND_STANDARD,
+            excitation: "none",
+            imposed: Some(("multisine", amp, 4.0)),
+            ..Bench::new(SpringSet::Medium, mode, settle + HAND_PERIOD_S)
+        };
         let run = sea_run(ctx, &format!("impedance_stick_{mode}"), &b)?;
         timeouts += run.timeouts;
         let rg = run.range(settle, settle + HAND_PERIOD_S);
         ensure!(rg.len() == n, "need one multisine period ({n} ticks) after {settle} s, have {}", rg.len());
-        zf.push(frf_h1(&run.x3_m[rg.clone()], &run.force_n[rg], FS_HZ, n, 0, Window::Rectangular, Some(&bins)).map_err(|e| anyhow::anyhow!("{e}"))?);
+        zf.push(
+            frf_h1(&run.x3_m[rg.clone()], &run.force_n[rg], FS_HZ, n, 0, Window::Rectangular, Some(&bins))
+                .map_err(|e| anyhow::anyhow!("{e}"))?,
+        );
     }
     let red_f: Vec<f64> = zf[0].iter().zip(&zf[1]).map(|(u, c)| 20.0 * (u.h.norm() / c.h.norm()).log10()).collect();
-    r.figure("stack, stick friction on (90°): min impedance reduction over 0.7-4 Hz", red_f.iter().copied().fold(f64::INFINITY, f64::min), "dB", "reported", true);
-    r.figure("stack, stick friction on (90°): max impedance reduction over 0.7-4 Hz", red_f.iter().copied().fold(f64::NEG_INFINITY, f64::max), "dB", "reported", true);
-    chart = chart.with(bode_series("uncontrolled, stick on (90°)", &zf[0], 1.0, Style::Points)).with(bode_series("zero-force, stick on (90°)", &zf[1], 1.0, Style::Points));
+    r.figure(
+        "stack, stick friction on (90°): min impedance reduction over 0.7-4 Hz",
+        red_f.iter().copied().fold(f64::INFINITY, f64::min),
+        "dB",
+        "reported",
+        true,
+    );
+    r.figure(
+        "stack, stick friction on (90°): max impedance reduction over 0.7-4 Hz",
+        red_f.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        "dB",
+        "reported",
+        true,
+    );
+    chart = chart.with(bode_series("uncontrolled, stick on (90°)", &zf[0], 1.0, Style::Points)).with(bode_series(
+        "zero-force, stick on (90°)",
+        &zf[1],
+        1.0,
+        Style::Points,
+    ));
     r.check("stack: min coherence x3 -> F_a over the band, both runs", coh, "", Target::AtLeast(0.9));
 
     // Stick friction on (90° course): torque under a 4 Hz, 5 mm imposed sine (Fig. 17).
@@ -441,9 +618,15 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let periods = 4.0;
     let sim = (periods_settle + periods) / 4.0;
     let mut peaks = Vec::new();
-    let mut td = Chart::new("Torque under 4 Hz imposed motion (5 mm), stick friction on, 90° course (Fig. 17)", "t [s]", "torque [N m] / x3 [mm]");
+    let mut td =
+        Chart::new("Torque under 4 Hz imposed motion (5 mm), stick friction on, 90° course (Fig. 17)", "t [s]", "torque [N m] / x3 [mm]");
     for (label, mode) in [("zero-force", "zero_force"), ("uncontrolled", "open_loop")] {
-        let b = Bench { bend_rad: BEND_STANDARD, excitation: "none", imposed: Some(("sine", amp, 4.0)), ..Bench::new(SpringSet::Medium, mode, sim) };
+        let b = Bench {
+            bend_rad: BEND_STANDARD,
+            excitation: "none",
+            imposed: Some(("sine", amp, 4.0)),
+            ..Bench::new(SpringSet::Medium, mode, sim)
+        };
         let run = sea_run(ctx, &format!("stick_4hz_{mode}"), &b)?;
         timeouts += run.timeouts;
         let rg = run.range(periods_settle / 4.0, sim);
@@ -451,12 +634,23 @@ fn output_impedance(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let mean = seg.iter().sum::<f64>() / seg.len().max(1) as f64;
         let peak = seg.iter().map(|f| (f - mean).abs()).fold(0.0, f64::max);
         peaks.push(peak);
-        td = td.with(Series::line(&format!("torque F_a r, {label}"), run.t_s[rg.clone()].iter().copied().zip(run.force_n[rg.clone()].iter().map(|f| f * DISK_RADIUS_M)).collect()));
+        td = td.with(Series::line(
+            &format!("torque F_a r, {label}"),
+            run.t_s[rg.clone()].iter().copied().zip(run.force_n[rg.clone()].iter().map(|f| f * DISK_RADIUS_M)).collect(),
+        ));
         if mode == "zero_force" {
-            td = td.with(Series::reference("x3 [mm]", run.t_s[rg.clone()].iter().copied().zip(run.x3_m[rg].iter().map(|x| x * 1e3)).collect()));
+            td = td.with(Series::reference(
+                "x3 [mm]",
+                run.t_s[rg.clone()].iter().copied().zip(run.x3_m[rg].iter().map(|x| x * 1e3)).collect(),
+            ));
         }
     }
-    r.check("stack: peak |torque| under 4 Hz imposed motion, zero-force, stick on (90°), % of 30 N m", 100.0 * peaks[0] / f_max, "%", Target::AtMost(2.5));
+    r.check(
+        "stack: peak |torque| under 4 Hz imposed motion, zero-force, stick on (90°), % of 30 N m",
+        100.0 * peaks[0] / f_max,
+        "%",
+        Target::AtMost(2.5),
+    );
     r.figure("stack: that peak torque (paper: ≈ 0.7 N m)", peaks[0] * DISK_RADIUS_M, "N m", "reported", true);
     r.figure("stack: peak torque uncontrolled under the same motion", peaks[1] * DISK_RADIUS_M, "N m", "reported", true);
     timeouts_figure(&mut r, timeouts);
@@ -477,8 +671,18 @@ fn fidelity(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let dwell = 1.0;
     let amp_n = 2.0 / DISK_RADIUS_M; // 2 N m peak (§4.3.4)
     let mut curves = Vec::new();
-    for (label, mode, target, amplitude) in [("closed loop", "force", "force_reference", amp_n), ("uncontrolled", "open_loop", "motor_command", 1.3)] {
-        let b = Bench { bend_rad: BEND_STANDARD, excitation: "stepped_sine", target, amplitude, frequencies_hz: freqs.clone(), dwell_s: dwell, ..Bench::new(SpringSet::Low, mode, dwell * freqs.len() as f64) };
+    for (label, mode, target, amplitude) in
+        [("closed loop", "force", "force_reference", amp_n), ("uncontrolled", "open_loop", "motor_command", 1.3)]
+    {
+        let b = Bench {
+            bend_rad: BEND_STANDARD,
+            excitation: "stepped_sine",
+            target,
+            amplitude,
+            frequencies_hz: freqs.clone(),
+            dwell_s: dwell,
+            ..Bench::new(SpringSet::Low, mode, dwell * freqs.len() as f64)
+        };
         let run = sea_run(ctx, &format!("fidelity_{mode}"), &b)?;
         timeouts += run.timeouts;
         let mut pts = Vec::new();
@@ -502,15 +706,27 @@ fn fidelity(ctx: &mut Ctx) -> anyhow::Result<Results> {
         r.figure(&format!("fidelity uncontrolled at {} Hz (output {:.2} N m peak)", p.0, p.2), p.1, "%", "reported", true);
     }
     let better = closed.iter().zip(open).filter(|(c, _)| c.0 < 15.0).all(|(c, o)| c.1 >= o.1);
-    r.figure("controller improves fidelity below 15 Hz (closed >= uncontrolled at 1, 2, 5, 10 Hz)", if better { 1.0 } else { 0.0 }, "", "true", better);
+    r.figure(
+        "controller improves fidelity below 15 Hz (closed >= uncontrolled at 1, 2, 5, 10 Hz)",
+        if better { 1.0 } else { 0.0 },
+        "",
+        "true",
+        better,
+    );
     timeouts_figure(&mut r, timeouts);
     let chart = Chart::new("Force fidelity vs frequency, low-compliance spring, stick on (Fig. 20)", "frequency [Hz]", "fidelity [%]")
         .log_x()
         .with(Series::line("closed loop, 2 N m reference", closed.iter().map(|p| (p.0, p.1)).collect()))
         .with(Series::line("uncontrolled, u = 1.3 V sine", open.iter().map(|p| (p.0, p.1)).collect()))
         .with(Series::reference("95 %", vec![(1.0, 95.0), (30.0, 95.0)]));
-    r.data("closed_loop", closed.iter().map(|p| serde_json::json!({"f_hz": p.0, "fidelity_percent": p.1, "torque_amplitude_n_m": p.2})).collect::<Vec<_>>());
-    r.data("uncontrolled", open.iter().map(|p| serde_json::json!({"f_hz": p.0, "fidelity_percent": p.1, "torque_amplitude_n_m": p.2})).collect::<Vec<_>>());
+    r.data(
+        "closed_loop",
+        closed.iter().map(|p| serde_json::json!({"f_hz": p.0, "fidelity_percent": p.1, "torque_amplitude_n_m": p.2})).collect::<Vec<_>>(),
+    );
+    r.data(
+        "uncontrolled",
+        open.iter().map(|p| serde_json::json!({"f_hz": p.0, "fidelity_percent": p.1, "torque_amplitude_n_m": p.2})).collect::<Vec<_>>(),
+    );
     r.note("Stepped sines through the stack, 1 s per frequency, eq. (6) over the last 0.5 s. Uncontrolled: a fixed 1.3 V command sine (≈ 2 N m at low frequency with friction) instead of the paper's per-frequency amplitude search. No measurement noise is simulated, so the 100 Hz filter of §4.3.4 is not applied.");
     ctx.plot(&mut r, "fidelity.png", &[chart])?;
     Ok(r)
@@ -531,12 +747,29 @@ fn spring_tradeoff(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let uc = ultimate_cycle(&p, CONTROL_DT_S, 5).map_err(|e| anyhow::anyhow!("{e}"))?;
         let ku = uc.ku_v_per_m / p.c_s();
         let gm_db = 20.0 * (ku / kp_force).log10();
-        r.figure(&format!("library (ultimate cycle, 1 kHz ZOH P loop): max stable force gain K_u, {}-compliance spring", spring_name(s)), ku, "V/N", "reported", true);
-        r.check(&format!("library: gain margin of K_p = {kp_force:.3} V/N on the {}-compliance spring", spring_name(s)), gm_db, "dB", Target::AtLeast(0.0));
+        r.figure(
+            &format!("library (ultimate cycle, 1 kHz ZOH P loop): max stable force gain K_u, {}-compliance spring", spring_name(s)),
+            ku,
+            "V/N",
+            "reported",
+            true,
+        );
+        r.check(
+            &format!("library: gain margin of K_p = {kp_force:.3} V/N on the {}-compliance spring", spring_name(s)),
+            gm_db,
+            "dB",
+            Target::AtLeast(0.0),
+        );
         ku_force.push(ku);
     }
     let lowest = ku_force[2] < ku_force[1] && ku_force[1] < ku_force[0];
-    r.figure("stiffest spring allows the lowest stable gain (K_u low < medium < high compliance)", if lowest { 1.0 } else { 0.0 }, "", "true", lowest);
+    r.figure(
+        "stiffest spring allows the lowest stable gain (K_u low < medium < high compliance)",
+        if lowest { 1.0 } else { 0.0 },
+        "",
+        "true",
+        lowest,
+    );
 
     // Through the stack: a P gain between K_u(low) and K_u(medium) is stable on medium, not on low.
     let kp_test = 0.5 * (ku_force[1] + ku_force[2]);
@@ -552,18 +785,34 @@ fn spring_tradeoff(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let mean = seg.iter().sum::<f64>() / seg.len() as f64;
         let dev = (seg.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / seg.len() as f64).sqrt();
         osc.push(dev);
-        chart_p = chart_p.with(Series::line(&format!("{}-compliance spring", spring_name(s)), run.t_s.iter().copied().zip(run.force_n.iter().copied()).collect()));
+        chart_p = chart_p.with(Series::line(
+            &format!("{}-compliance spring", spring_name(s)),
+            run.t_s.iter().copied().zip(run.force_n.iter().copied()).collect(),
+        ));
     }
     r.check(&format!("stack: P gain {kp_test:.3} V/N, medium spring settles (RMS oscillation 1.5-2 s)"), osc[0], "N", Target::AtMost(1.0));
-    r.check(&format!("stack: P gain {kp_test:.3} V/N, low-compliance (stiffest) spring oscillates (RMS oscillation 1.5-2 s)"), osc[1], "N", Target::AtLeast(10.0));
+    r.check(
+        &format!("stack: P gain {kp_test:.3} V/N, low-compliance (stiffest) spring oscillates (RMS oscillation 1.5-2 s)"),
+        osc[1],
+        "N",
+        Target::AtLeast(10.0),
+    );
 
     // Saturation: 400 N stepped sines, same force-domain PID on each spring.
     let freqs = vec![2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0];
     let dwell = 0.5;
     let mut onset = Vec::new();
-    let mut chart_s = Chart::new("Fraction of saturated ticks, 400 N sines (same V/N gains on each spring)", "frequency [Hz]", "saturated fraction");
+    let mut chart_s =
+        Chart::new("Fraction of saturated ticks, 400 N sines (same V/N gains on each spring)", "frequency [Hz]", "saturated fraction");
     for s in SpringSet::ALL {
-        let b = Bench { excitation: "stepped_sine", target: "force_reference", amplitude: 400.0, frequencies_hz: freqs.clone(), dwell_s: dwell, ..Bench::new(s, "force", dwell * freqs.len() as f64) };
+        let b = Bench {
+            excitation: "stepped_sine",
+            target: "force_reference",
+            amplitude: 400.0,
+            frequencies_hz: freqs.clone(),
+            dwell_s: dwell,
+            ..Bench::new(s, "force", dwell * freqs.len() as f64)
+        };
         let run = sea_run(ctx, &format!("saturation_{}", spring_name(s)), &b)?;
         timeouts += run.timeouts;
         let mut pts = Vec::new();
@@ -576,12 +825,24 @@ fn spring_tradeoff(ctx: &mut Ctx) -> anyhow::Result<Results> {
         let first = pts.iter().find(|p| p.1 > 0.01).map(|p| p.0);
         let shown = first.unwrap_or(2.0 * freqs[freqs.len() - 1]);
         let note = if first.is_some() { "" } else { " (none up to 20 Hz; shown as 40)" };
-        r.figure(&format!("stack: lowest frequency with > 1 % saturated ticks at 400 N, {}-compliance spring{note}", spring_name(s)), shown, "Hz", "reported", true);
+        r.figure(
+            &format!("stack: lowest frequency with > 1 % saturated ticks at 400 N, {}-compliance spring{note}", spring_name(s)),
+            shown,
+            "Hz",
+            "reported",
+            true,
+        );
         onset.push(shown);
         chart_s = chart_s.with(Series::line(&format!("{}-compliance", spring_name(s)), pts));
     }
     let soft_first = onset[0] < onset[1] && onset[0] <= onset[2];
-    r.figure("softest spring saturates first (lowest saturation frequency: high-compliance)", if soft_first { 1.0 } else { 0.0 }, "", "true", soft_first);
+    r.figure(
+        "softest spring saturates first (lowest saturation frequency: high-compliance)",
+        if soft_first { 1.0 } else { 0.0 },
+        "",
+        "true",
+        soft_first,
+    );
     timeouts_figure(&mut r, timeouts);
     r.note("Gain margins: ultimate P gain of the 1 kHz sample-and-hold loop on each spring (sea_control::ultimate_cycle, motor limit lifted), in V per N of force error so the springs compare at equal force-loop gain; the margin is of the default K_p (ZN, medium spring) carried over in V/N. The stack P-loop runs check the ordering at one gain between the low and medium K_u.");
     ctx.plot(&mut r, "spring_tradeoff.png", &[chart_p, chart_s])?;
@@ -635,7 +896,8 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let times = "[0.0, 1.0, 4.0, 5.0, 8.0]";
     let ks = "[20000.0, 20000.0, 5000.0, 5000.0, 20000.0]";
     let sim = 9.0;
-    let mut err_chart = Chart::new("Stiffness deviation vs desired K_virtual (Fig. 12)", "desired K_virtual [kN/m]", "(K_meas − K_des)/K_des [%]");
+    let mut err_chart =
+        Chart::new("Stiffness deviation vs desired K_virtual (Fig. 12)", "desired K_virtual [kN/m]", "(K_meas − K_des)/K_des [%]");
     let mut time_chart = Chart::new("K_virtual 20 -> 5 -> 20 kN/m, 70 kg standing (Fig. 11)", "t [s]", "K_virtual [kN/m]");
     let mut band_err = Vec::new();
     for law in ["tba", "sfa"] {
@@ -643,11 +905,22 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
             ("leg_controller", "stiffness.schedule_times_s", times.to_string()),
             ("leg_controller", "stiffness.schedule_stiffness_n_per_m", ks.to_string()),
         ];
-        let args = [("sim_duration_s", format!("{sim}")), ("scenario", "standing".to_string()), ("law", law.to_string()), ("stiffness_source", "schedule".to_string())];
+        let args = [
+            ("sim_duration_s", format!("{sim}")),
+            ("scenario", "standing".to_string()),
+            ("law", law.to_string()),
+            ("stiffness_source", "schedule".to_string()),
+        ];
         let run = leg_run(ctx, "virtual_leg.yaml", &format!("tracking_{law}"), &args, &params)?;
         timeouts += run.timeouts;
         // Skip the first 0.5 s (settling from the initial x_d).
-        let pts: Vec<(f64, f64)> = run.t_s.iter().zip(run.k_des.iter().zip(&run.k_meas)).filter(|(t, _)| **t >= 0.5).map(|(_, (d, m))| (*d, (m - d) / d)).collect();
+        let pts: Vec<(f64, f64)> = run
+            .t_s
+            .iter()
+            .zip(run.k_des.iter().zip(&run.k_meas))
+            .filter(|(t, _)| **t >= 0.5)
+            .map(|(_, (d, m))| (*d, (m - d) / d))
+            .collect();
         let max_low = pts.iter().filter(|p| p.0 <= 10e3).map(|p| p.1.abs()).fold(0.0, f64::max);
         let high: Vec<f64> = pts.iter().filter(|p| (15e3..=20e3).contains(&p.0)).map(|p| p.1.abs()).collect();
         let mean_high = high.iter().sum::<f64>() / high.len().max(1) as f64;
@@ -659,11 +932,20 @@ fn virtual_leg_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
         band_err.push(mean_high);
         err_chart = err_chart.with(Series::points(&up, pts.iter().step_by(20).map(|p| (p.0 / 1e3, 100.0 * p.1)).collect()));
         if law == "tba" {
-            time_chart = time_chart.with(Series::reference("desired", run.t_s.iter().copied().zip(run.k_des.iter().map(|k| k / 1e3)).collect()));
+            time_chart =
+                time_chart.with(Series::reference("desired", run.t_s.iter().copied().zip(run.k_des.iter().map(|k| k / 1e3)).collect()));
         }
-        time_chart = time_chart.with(Series::line(&format!("{up} measured (eq. 2)"), run.t_s.iter().copied().zip(run.k_meas.iter().map(|k| k / 1e3)).filter(|p| p.0 >= 0.2).collect()));
+        time_chart = time_chart.with(Series::line(
+            &format!("{up} measured (eq. 2)"),
+            run.t_s.iter().copied().zip(run.k_meas.iter().map(|k| k / 1e3)).filter(|p| p.0 >= 0.2).collect(),
+        ));
     }
-    r.check("mean |error| 15-20 kN/m: TBA / SFA (< 1: TBA more accurate, as the paper found)", band_err[0] / band_err[1], "", Target::AtMost(1.0));
+    r.check(
+        "mean |error| 15-20 kN/m: TBA / SFA (< 1: TBA more accurate, as the paper found)",
+        band_err[0] / band_err[1],
+        "",
+        Target::AtMost(1.0),
+    );
     timeouts_figure(&mut r, timeouts);
     r.note("K_meas is eq. (2): the foot force over l_0 − l with l from Appendix 2, as the plant's load cell and kinematics report it. Two legs carry the 70 kg body (§4.1 the robot stands); both laws fitted offline at node start.");
     ctx.plot(&mut r, "virtual_leg_tracking.png", &[time_chart, err_chart])?;
@@ -682,7 +964,9 @@ fn virtual_leg_landing(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut peaks = Vec::new();
     let mut rates = Vec::new();
     let mut grf_chain = Vec::new();
-    for (label, law, start) in [("variable stiffness (TBA, scheduler phase profile)", "tba", "0.03"), ("position-controlled leg", "position", "0.04")] {
+    for (label, law, start) in
+        [("variable stiffness (TBA, scheduler phase profile)", "tba", "0.03"), ("position-controlled leg", "position", "0.04")]
+    {
         let args = [
             ("sim_duration_s", format!("{sim}")),
             ("law", law.to_string()),
@@ -703,12 +987,23 @@ fn virtual_leg_landing(ctx: &mut Ctx) -> anyhow::Result<Results> {
             let missing = run.k_sched.iter().filter(|k| k.is_nan()).count();
             r.check("ticks without a scheduler answer (/leg/scheduled_stiffness stamped t_k)", missing as f64, "", Target::AtMost(0.0));
             let dk = run.k_des.iter().zip(&run.k_sched).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            r.check("max |K in /leg/command − scheduler's K| over all ticks (leg controller uses the scheduler's value)", dk, "N/m", Target::AtMost(1e-9));
-            kchart = kchart.with(Series::line("K from the scheduler", run.t_s.iter().copied().zip(run.k_sched.iter().map(|k| k / 1e3)).collect()));
+            r.check(
+                "max |K in /leg/command − scheduler's K| over all ticks (leg controller uses the scheduler's value)",
+                dk,
+                "N/m",
+                Target::AtMost(1e-9),
+            );
+            kchart = kchart
+                .with(Series::line("K from the scheduler", run.t_s.iter().copied().zip(run.k_sched.iter().map(|k| k / 1e3)).collect()));
             // The ramp must start at contact: first tick with GRF > threshold vs first tick with K > 10 kN/m.
             let td = run.t_s.iter().zip(&run.grf_n).find(|(_, f)| **f >= 30.0).map_or(f64::NAN, |(t, _)| *t);
             let ramp = run.t_s.iter().zip(&run.k_des).find(|(_, k)| **k > 10e3 + 1.0).map_or(f64::NAN, |(t, _)| *t);
-            r.check("ramp start − touchdown (first GRF ≥ 30 N), s (contact-triggered: within 2 ticks)", ramp - td, "s", Target::Between(0.0, 0.0021));
+            r.check(
+                "ramp start − touchdown (first GRF ≥ 30 N), s (contact-triggered: within 2 ticks)",
+                ramp - td,
+                "s",
+                Target::Between(0.0, 0.0021),
+            );
             let k_td = run.t_s.iter().zip(&run.k_des).find(|(t, _)| (**t - td).abs() < 1e-9).map_or(f64::NAN, |(_, k)| *k);
             r.check("K at touchdown", k_td, "N/m", Target::WithinRel { center: 10e3, rel: 1e-6 });
             let end_k = run.k_des.last().copied().unwrap_or(f64::NAN);

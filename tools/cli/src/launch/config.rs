@@ -83,17 +83,7 @@ const RECORD_KEYS: &[&str] = &[
 ];
 const ENTRY_KEYS: &[&str] = &["arg", "node"];
 const ARG_KEYS: &[&str] = &["name", "default", "description"];
-const NODE_KEYS: &[&str] = &[
-    "pkg",
-    "exec",
-    "name",
-    "namespace",
-    "required",
-    "on_exit",
-    "param",
-    "remap",
-    "env",
-];
+const NODE_KEYS: &[&str] = &["pkg", "exec", "name", "namespace", "required", "on_exit", "param", "remap", "env"];
 
 struct Ctx<'a> {
     file: &'a Path,
@@ -119,12 +109,7 @@ impl Ctx<'_> {
     }
 
     fn wrong_type(&self, at: &str, expected: &str, found: &Value) -> LaunchError {
-        LaunchError::WrongType {
-            file: self.file(),
-            at: at.to_string(),
-            expected: expected.to_string(),
-            found: kind(found).to_string(),
-        }
+        LaunchError::WrongType { file: self.file(), at: at.to_string(), expected: expected.to_string(), found: kind(found).to_string() }
     }
 
     fn map<'v>(&self, v: &'v Value, at: &str) -> Result<&'v Mapping, LaunchError> {
@@ -142,12 +127,7 @@ impl Ctx<'_> {
     }
 
     /// Checks that all keys are strings from `allowed`; returns them as a string-keyed view.
-    fn keys<'v>(
-        &self,
-        m: &'v Mapping,
-        at: &str,
-        allowed: &[&str],
-    ) -> Result<BTreeMap<&'v str, &'v Value>, LaunchError> {
+    fn keys<'v>(&self, m: &'v Mapping, at: &str, allowed: &[&str]) -> Result<BTreeMap<&'v str, &'v Value>, LaunchError> {
         let mut out = BTreeMap::new();
         for (k, v) in m {
             let Value::String(key) = k else {
@@ -167,11 +147,7 @@ impl Ctx<'_> {
     }
 
     fn missing(&self, at: &str, key: &str) -> LaunchError {
-        LaunchError::MissingKey {
-            file: self.file(),
-            at: at.to_string(),
-            key: key.to_string(),
-        }
+        LaunchError::MissingKey { file: self.file(), at: at.to_string(), key: key.to_string() }
     }
 
     /// A string value with `$(var ..)` substituted.
@@ -234,11 +210,7 @@ impl Ctx<'_> {
                     }
                 },
                 _ => {
-                    return Err(LaunchError::UnsupportedSubstitution {
-                        file: self.file(),
-                        at: at.to_string(),
-                        text: format!("$({body})"),
-                    })
+                    return Err(LaunchError::UnsupportedSubstitution { file: self.file(), at: at.to_string(), text: format!("$({body})") })
                 }
             }
             changed = true;
@@ -257,9 +229,7 @@ impl Ctx<'_> {
                 let (text, changed) = self.subst(s, at)?;
                 if changed {
                     match serde_yaml_ng::from_str::<Value>(&text) {
-                        Ok(parsed @ (Value::Bool(_) | Value::Number(_) | Value::String(_))) => {
-                            parsed
-                        }
+                        Ok(parsed @ (Value::Bool(_) | Value::Number(_) | Value::String(_))) => parsed,
                         _ => Value::String(text),
                     }
                 } else {
@@ -267,11 +237,7 @@ impl Ctx<'_> {
                 }
             }
             Value::Sequence(items) => Value::Sequence(
-                items
-                    .iter()
-                    .enumerate()
-                    .map(|(i, item)| self.subst_value(item, &format!("{at}[{i}]")))
-                    .collect::<Result<_, _>>()?,
+                items.iter().enumerate().map(|(i, item)| self.subst_value(item, &format!("{at}[{i}]"))).collect::<Result<_, _>>()?,
             ),
             Value::Mapping(m) => {
                 let mut out = Mapping::new();
@@ -311,15 +277,11 @@ pub(crate) fn check_node_name(name: &str) -> Result<(), String> {
     let mut chars = name.chars();
     match chars.next() {
         None => return Err("must not be empty".into()),
-        Some(c) if !c.is_ascii_alphabetic() => {
-            return Err("must start with a letter ([A-Za-z][A-Za-z0-9_]*)".into())
-        }
+        Some(c) if !c.is_ascii_alphabetic() => return Err("must start with a letter ([A-Za-z][A-Za-z0-9_]*)".into()),
         Some(_) => {}
     }
     if let Some(bad) = chars.find(|c| !(c.is_ascii_alphanumeric() || *c == '_')) {
-        return Err(format!(
-            "character '{bad}' is not allowed ([A-Za-z][A-Za-z0-9_]*)"
-        ));
+        return Err(format!("character '{bad}' is not allowed ([A-Za-z][A-Za-z0-9_]*)"));
     }
     Ok(())
 }
@@ -329,11 +291,7 @@ fn normalise_namespace(ns: &str) -> Result<String, String> {
     if ns.is_empty() || ns == "/" {
         return Ok("/".into());
     }
-    let abs = if ns.starts_with('/') {
-        ns.to_string()
-    } else {
-        format!("/{ns}")
-    };
+    let abs = if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
     if abs.ends_with('/') {
         return Err("must not end with '/'".into());
     }
@@ -348,9 +306,7 @@ fn normalise_namespace(ns: &str) -> Result<String, String> {
             }
         }
         if let Some(bad) = chars.find(|c| !(c.is_ascii_alphanumeric() || *c == '_')) {
-            return Err(format!(
-                "character '{bad}' is not allowed in token '{token}'"
-            ));
+            return Err(format!("character '{bad}' is not allowed in token '{token}'"));
         }
     }
     Ok(abs)
@@ -360,27 +316,19 @@ fn check_topic(name: &str) -> Result<(), String> {
     if name.is_empty() {
         return Err("must not be empty".into());
     }
-    if let Some(bad) = name
-        .chars()
-        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '~' | '{' | '}')))
-    {
+    if let Some(bad) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '~' | '{' | '}'))) {
         return Err(format!("character '{bad}' is not allowed in a topic name"));
     }
     Ok(())
 }
 
 fn is_executable(p: &Path) -> bool {
-    std::fs::metadata(p)
-        .map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
-        .unwrap_or(false)
+    std::fs::metadata(p).map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0).unwrap_or(false)
 }
 
 /// The directory searched first for bare executable names: the one holding the running binary.
 pub fn node_dir() -> PathBuf {
-    std::env::current_exe()
-        .ok()
-        .and_then(|p| p.parent().map(Path::to_path_buf))
-        .unwrap_or_else(|| PathBuf::from("."))
+    std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf)).unwrap_or_else(|| PathBuf::from("."))
 }
 
 /// Resolves `exec`: a path (with `/`) is taken relative to the launch file's directory; a bare
@@ -397,11 +345,7 @@ fn resolve_exe(exec: &str, launch_dir: &Path, node: &str) -> Result<PathBuf, Lau
         return if is_executable(&path) {
             Ok(path)
         } else {
-            Err(LaunchError::ExecutableNotFound {
-                exec: exec.into(),
-                node: node.into(),
-                path,
-            })
+            Err(LaunchError::ExecutableNotFound { exec: exec.into(), node: node.into(), path })
         };
     }
     let dir = node_dir();
@@ -419,44 +363,22 @@ fn resolve_exe(exec: &str, launch_dir: &Path, node: &str) -> Result<PathBuf, Lau
             }
         }
     }
-    Err(LaunchError::UnknownExecutable {
-        exec: exec.into(),
-        node: node.into(),
-        dir,
-    })
+    Err(LaunchError::UnknownExecutable { exec: exec.into(), node: node.into(), dir })
 }
 
 /// Parses and validates `text` (the contents of `file`) with CLI launch arguments `args`.
-pub(crate) fn parse(
-    file: &Path,
-    text: &str,
-    args: &[(String, String)],
-) -> Result<LaunchConfig, LaunchError> {
+pub(crate) fn parse(file: &Path, text: &str, args: &[(String, String)]) -> Result<LaunchConfig, LaunchError> {
     let root: Value = serde_yaml_ng::from_str(text).map_err(|e| {
-        let (line, column) = e
-            .location()
-            .map(|l| (l.line(), l.column()))
-            .unwrap_or((0, 0));
-        LaunchError::Yaml {
-            file: file.to_path_buf(),
-            line,
-            column,
-            message: e.to_string(),
-        }
+        let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((0, 0));
+        LaunchError::Yaml { file: file.to_path_buf(), line, column, message: e.to_string() }
     })?;
-    let mut ctx = Ctx {
-        file,
-        vars: HashMap::new(),
-        declared: Vec::new(),
-    };
+    let mut ctx = Ctx { file, vars: HashMap::new(), declared: Vec::new() };
     let top = ctx.map(&root, "top level")?;
     let top = ctx.keys(top, "top level", TOP_KEYS)?;
     let duration_s = match top.get("duration_s") {
         None => None,
         Some(v) => {
-            let d = v
-                .as_f64()
-                .ok_or_else(|| ctx.wrong_type("duration_s", "a number of seconds", v))?;
+            let d = v.as_f64().ok_or_else(|| ctx.wrong_type("duration_s", "a number of seconds", v))?;
             if !(d.is_finite() && d > 0.0) {
                 return Err(LaunchError::InvalidValue {
                     file: file.to_path_buf(),
@@ -467,9 +389,7 @@ pub(crate) fn parse(
             Some(d)
         }
     };
-    let entries = top
-        .get("launch")
-        .ok_or_else(|| ctx.missing("top level", "launch"))?;
+    let entries = top.get("launch").ok_or_else(|| ctx.missing("top level", "launch"))?;
     let entries = ctx.list(entries, "launch")?;
 
     // Pass 1: entries' shape and launch arguments (defaults may use earlier arguments).
@@ -483,11 +403,7 @@ pub(crate) fn parse(
             return Err(LaunchError::InvalidValue {
                 file: file.to_path_buf(),
                 at,
-                reason: format!(
-                    "each entry must have exactly one of the keys {} (found {})",
-                    ENTRY_KEYS.join(", "),
-                    keys.len()
-                ),
+                reason: format!("each entry must have exactly one of the keys {} (found {})", ENTRY_KEYS.join(", "), keys.len()),
             });
         }
         if let Some(arg) = keys.get("arg") {
@@ -523,13 +439,7 @@ pub(crate) fn parse(
                 Some(Value::String(s)) => Some(s.clone()),
                 Some(Value::Number(n)) => Some(n.to_string()),
                 Some(Value::Bool(b)) => Some(b.to_string()),
-                Some(other) => {
-                    return Err(ctx.wrong_type(
-                        &format!("{at}.default"),
-                        "a string, number or bool",
-                        other,
-                    ))
-                }
+                Some(other) => return Err(ctx.wrong_type(&format!("{at}.default"), "a string, number or bool", other)),
             };
             defaults.push((name, default, at));
         } else if let Some(node) = keys.get("node") {
@@ -540,11 +450,7 @@ pub(crate) fn parse(
     ctx.declared = defaults.iter().map(|(n, _, _)| n.clone()).collect();
     for (name, _) in args {
         if !ctx.declared.contains(name) {
-            return Err(LaunchError::UnknownArg {
-                file: file.to_path_buf(),
-                name: name.clone(),
-                declared: list_or_none(&ctx.declared),
-            });
+            return Err(LaunchError::UnknownArg { file: file.to_path_buf(), name: name.clone(), declared: list_or_none(&ctx.declared) });
         }
     }
     let mut resolved_args = Vec::new();
@@ -554,12 +460,7 @@ pub(crate) fn parse(
             Some((_, v)) => v.clone(),
             None => match default {
                 Some(d) => ctx.subst(d, &format!("{at}.default"))?.0,
-                None => {
-                    return Err(LaunchError::ArgWithoutValue {
-                        file: file.to_path_buf(),
-                        name: name.clone(),
-                    })
-                }
+                None => return Err(LaunchError::ArgWithoutValue { file: file.to_path_buf(), name: name.clone() }),
             },
         };
         ctx.vars.insert(name.clone(), value.clone());
@@ -569,10 +470,7 @@ pub(crate) fn parse(
     // Pass 2: nodes.
     // Absolute, so a relative `exec: ./x` never turns into a PATH lookup when spawned.
     let abs_file = std::path::absolute(file).unwrap_or_else(|_| file.to_path_buf());
-    let launch_dir = abs_file
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("/"));
+    let launch_dir = abs_file.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("/"));
     let mut nodes: Vec<NodeSpec> = Vec::new();
     for (at, m) in node_entries {
         let node = parse_node(&ctx, &at, m, &launch_dir)?;
@@ -611,32 +509,15 @@ pub(crate) fn parse(
     }
     let labels: Vec<String> = nodes
         .iter()
-        .map(|n| {
-            if nodes.iter().filter(|o| o.name == n.name).count() > 1 {
-                n.fq_name.clone()
-            } else {
-                n.name.clone()
-            }
-        })
+        .map(|n| if nodes.iter().filter(|o| o.name == n.name).count() > 1 { n.fq_name.clone() } else { n.name.clone() })
         .collect();
     for (node, label) in nodes.iter_mut().zip(labels) {
         node.label = label;
     }
-    Ok(LaunchConfig {
-        file: file.to_path_buf(),
-        args: resolved_args,
-        nodes,
-        duration_s,
-        recorder,
-    })
+    Ok(LaunchConfig { file: file.to_path_buf(), args: resolved_args, nodes, duration_s, recorder })
 }
 
-fn parse_node(
-    ctx: &Ctx<'_>,
-    at: &str,
-    m: &Mapping,
-    launch_dir: &Path,
-) -> Result<NodeSpec, LaunchError> {
+fn parse_node(ctx: &Ctx<'_>, at: &str, m: &Mapping, launch_dir: &Path) -> Result<NodeSpec, LaunchError> {
     let file = ctx.file();
     // Name the node in every message that comes after we know its name, unknown keys included.
     let early_at = match m.get("name") {
@@ -659,21 +540,10 @@ fn parse_node(
     let exec_v = keys.get("exec").ok_or_else(|| ctx.missing(at, "exec"))?;
     let exec = ctx.string(exec_v, &format!("{at}.exec"))?;
     if exec.is_empty() {
-        return Err(LaunchError::InvalidValue {
-            file,
-            at: format!("{at}.exec"),
-            reason: "must not be empty".into(),
-        });
+        return Err(LaunchError::InvalidValue { file, at: format!("{at}.exec"), reason: "must not be empty".into() });
     }
-    let pkg = keys
-        .get("pkg")
-        .map(|v| ctx.string(v, &format!("{at}.pkg")))
-        .transpose()?;
-    let ns_raw = keys
-        .get("namespace")
-        .map(|v| ctx.string(v, &format!("{at}.namespace")))
-        .transpose()?
-        .unwrap_or_else(|| "/".into());
+    let pkg = keys.get("pkg").map(|v| ctx.string(v, &format!("{at}.pkg"))).transpose()?;
+    let ns_raw = keys.get("namespace").map(|v| ctx.string(v, &format!("{at}.namespace"))).transpose()?.unwrap_or_else(|| "/".into());
     let namespace = normalise_namespace(&ns_raw).map_err(|reason| LaunchError::InvalidName {
         file: file.clone(),
         at: format!("{at}.namespace"),
@@ -681,16 +551,8 @@ fn parse_node(
         value: ns_raw.clone(),
         reason,
     })?;
-    let fq_name = if namespace == "/" {
-        format!("/{name}")
-    } else {
-        format!("{namespace}/{name}")
-    };
-    let required = keys
-        .get("required")
-        .map(|v| ctx.bool(v, &format!("{at}.required")))
-        .transpose()?
-        .unwrap_or(true);
+    let fq_name = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
+    let required = keys.get("required").map(|v| ctx.bool(v, &format!("{at}.required"))).transpose()?.unwrap_or(true);
     let shutdown_on_exit = match keys.get("on_exit") {
         None => false,
         Some(v) => {
@@ -715,19 +577,10 @@ fn parse_node(
             let ik = ctx.keys(im, &iat, &["name", "value", "from"])?;
             if let Some(from) = ik.get("from") {
                 if ik.len() != 1 {
-                    return Err(LaunchError::InvalidValue {
-                        file,
-                        at: iat,
-                        reason: "a 'from' entry takes no other keys".into(),
-                    });
+                    return Err(LaunchError::InvalidValue { file, at: iat, reason: "a 'from' entry takes no other keys".into() });
                 }
                 let rel = ctx.string(from, &format!("{iat}.from"))?;
-                let tree = load_params_file(
-                    ctx,
-                    &format!("{iat}.from"),
-                    &launch_dir.join(&rel),
-                    &fq_name,
-                )?;
+                let tree = load_params_file(ctx, &format!("{iat}.from"), &launch_dir.join(&rel), &fq_name)?;
                 params::merge_tree(&mut params, tree);
                 continue;
             }
@@ -792,10 +645,7 @@ fn parse_node(
                     reason: "must be non-empty without '=' or NUL".into(),
                 });
             }
-            env.push((
-                key.clone(),
-                ctx.scalar_string(val, &format!("{eat}.{key}"))?,
-            ));
+            env.push((key.clone(), ctx.scalar_string(val, &format!("{eat}.{key}"))?));
         }
     }
 
@@ -948,12 +798,7 @@ fn parse_record(ctx: &Ctx<'_>, v: &Value, launch_dir: &Path) -> Result<Option<No
 }
 
 /// Reads a ROS 2 params file and merges (in file order) every section that applies to `fq_name`.
-fn load_params_file(
-    ctx: &Ctx<'_>,
-    at: &str,
-    path: &Path,
-    fq_name: &str,
-) -> Result<Mapping, LaunchError> {
+fn load_params_file(ctx: &Ctx<'_>, at: &str, path: &Path, fq_name: &str) -> Result<Mapping, LaunchError> {
     let text = std::fs::read_to_string(path).map_err(|source| LaunchError::ParamsFileRead {
         file: ctx.file(),
         at: at.to_string(),
@@ -961,23 +806,11 @@ fn load_params_file(
         source,
     })?;
     let root: Value = serde_yaml_ng::from_str(&text).map_err(|e| {
-        let (line, column) = e
-            .location()
-            .map(|l| (l.line(), l.column()))
-            .unwrap_or((0, 0));
-        LaunchError::Yaml {
-            file: path.to_path_buf(),
-            line,
-            column,
-            message: e.to_string(),
-        }
+        let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((0, 0));
+        LaunchError::Yaml { file: path.to_path_buf(), line, column, message: e.to_string() }
     })?;
     // Errors inside the params file are reported against that file.
-    let pctx = Ctx {
-        file: path,
-        vars: HashMap::new(),
-        declared: Vec::new(),
-    };
+    let pctx = Ctx { file: path, vars: HashMap::new(), declared: Vec::new() };
     let top = pctx.map(&root, "top level")?;
     let mut tree = Mapping::new();
     let mut sections = Vec::new();
@@ -1037,10 +870,7 @@ mod tests {
     fn namespaces_are_normalised_and_checked() {
         assert_eq!(normalise_namespace("sea").ok(), Some("/sea".to_string()));
         assert_eq!(normalise_namespace("/").ok(), Some("/".to_string()));
-        assert_eq!(
-            normalise_namespace("/a/b_c").ok(),
-            Some("/a/b_c".to_string())
-        );
+        assert_eq!(normalise_namespace("/a/b_c").ok(), Some("/a/b_c".to_string()));
         assert!(normalise_namespace("/a/").is_err());
         assert!(normalise_namespace("/a//b").is_err());
         assert!(normalise_namespace("/1a").is_err());
@@ -1048,19 +878,11 @@ mod tests {
 
     #[test]
     fn substitution_in_a_param_value_keeps_the_yaml_type() {
-        let mut ctx = Ctx {
-            file: Path::new("x.yaml"),
-            vars: HashMap::new(),
-            declared: vec!["seed".into()],
-        };
+        let mut ctx = Ctx { file: Path::new("x.yaml"), vars: HashMap::new(), declared: vec!["seed".into()] };
         ctx.vars.insert("seed".into(), "7".into());
-        let v = ctx
-            .subst_value(&Value::String("$(var seed)".into()), "v")
-            .ok();
+        let v = ctx.subst_value(&Value::String("$(var seed)".into()), "v").ok();
         assert_eq!(v, Some(Value::Number(7.into())));
-        let v = ctx
-            .subst_value(&Value::String("run_$(var seed)".into()), "v")
-            .ok();
+        let v = ctx.subst_value(&Value::String("run_$(var seed)".into()), "v").ok();
         assert_eq!(v, Some(Value::String("run_7".into())));
         assert!(ctx.subst("$(env HOME)", "v").is_err());
         assert!(ctx.subst("$(var nope)", "v").is_err());

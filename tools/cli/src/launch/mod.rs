@@ -25,16 +25,12 @@ use std::path::Path;
 pub use config::{node_dir, LaunchConfig, NodeSpec};
 pub use error::LaunchError;
 pub use runner::{
-    dry_run, format_float, format_summary, plan, run, ExitKind, LaunchOptions, LaunchOutcome,
-    NodeExit, PlannedNode, StopReason,
+    dry_run, format_float, format_summary, plan, run, ExitKind, LaunchOptions, LaunchOutcome, NodeExit, PlannedNode, StopReason,
 };
 
 /// Reads, parses and validates a launch file; `args` are `name:=value` overrides of its `arg:`s.
 /// Every executable is resolved here, so a config that loads can be started.
 pub fn load(path: &Path, args: &[(String, String)]) -> Result<LaunchConfig, LaunchError> {
-    let text = std::fs::read_to_string(path).map_err(|source| LaunchError::Read {
-        file: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|source| LaunchError::Read { file: path.to_path_buf(), source })?;
     config::parse(path, &text, args)
 }

@@ -17,10 +17,7 @@ pub(crate) struct ParamProblem {
 }
 
 fn problem(sub_path: &str, reason: impl Into<String>) -> ParamProblem {
-    ParamProblem {
-        sub_path: sub_path.to_string(),
-        reason: reason.into(),
-    }
+    ParamProblem { sub_path: sub_path.to_string(), reason: reason.into() }
 }
 
 /// Checks one name token of a parameter (between dots).
@@ -29,10 +26,7 @@ fn check_token(token: &str, sub_path: &str) -> Result<(), ParamProblem> {
         return Err(problem(sub_path, "empty parameter name segment"));
     }
     if !token.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-        return Err(problem(
-            sub_path,
-            format!("parameter name segment '{token}' may only contain [A-Za-z0-9_]"),
-        ));
+        return Err(problem(sub_path, format!("parameter name segment '{token}' may only contain [A-Za-z0-9_]")));
     }
     Ok(())
 }
@@ -72,10 +66,7 @@ pub(crate) fn normalise(value: &Value, sub_path: &str) -> Result<Value, ParamPro
     match value {
         Value::Bool(_) | Value::Number(_) | Value::String(_) => Ok(value.clone()),
         Value::Null => Err(problem(sub_path, "a parameter value cannot be null")),
-        Value::Tagged(t) => Err(problem(
-            sub_path,
-            format!("YAML tag '{}' is not allowed in a parameter value", t.tag),
-        )),
+        Value::Tagged(t) => Err(problem(sub_path, format!("YAML tag '{}' is not allowed in a parameter value", t.tag))),
         Value::Sequence(items) => {
             let mut first: Option<&'static str> = None;
             for (i, item) in items.iter().enumerate() {
@@ -91,9 +82,7 @@ pub(crate) fn normalise(value: &Value, sub_path: &str) -> Result<Value, ParamPro
                     Some(f) if f != k => {
                         return Err(problem(
                             &format!("{sub_path}[{i}]"),
-                            format!(
-                                "list elements must share one type (first is {f}, this is {k})"
-                            ),
+                            format!("list elements must share one type (first is {f}, this is {k})"),
                         ))
                     }
                     Some(_) => {}
@@ -105,10 +94,7 @@ pub(crate) fn normalise(value: &Value, sub_path: &str) -> Result<Value, ParamPro
             let mut out = Mapping::new();
             for (k, v) in map {
                 let Value::String(key) = k else {
-                    return Err(problem(
-                        sub_path,
-                        format!("parameter names must be strings, found {}", kind(k)),
-                    ));
+                    return Err(problem(sub_path, format!("parameter names must be strings, found {}", kind(k))));
                 };
                 let here = join(sub_path, key);
                 let tokens = split_name(key).map_err(|p| problem(&here, p.reason))?;
@@ -180,10 +166,7 @@ fn match_segments(p: &[&str], n: &[&str]) -> bool {
 /// Renders the params file of the contract: `{fq_name: {ros__parameters: tree}}`.
 pub(crate) fn params_file_yaml(fq_name: &str, tree: &Mapping) -> Result<String, String> {
     let mut inner = Mapping::new();
-    inner.insert(
-        Value::String("ros__parameters".into()),
-        Value::Mapping(tree.clone()),
-    );
+    inner.insert(Value::String("ros__parameters".into()), Value::Mapping(tree.clone()));
     let mut top = Mapping::new();
     top.insert(Value::String(fq_name.into()), Value::Mapping(inner));
     serde_yaml_ng::to_string(&Value::Mapping(top)).map_err(|e| e.to_string())
@@ -200,16 +183,8 @@ mod tests {
     #[test]
     fn dotted_and_nested_names_merge_into_one_tree_later_wins() {
         let mut t = Mapping::new();
-        insert_path(
-            &mut t,
-            &["plant".into()],
-            normalise(&y("{mass_kg: 14.0, k: 1}"), "").unwrap_or_default(),
-        );
-        insert_path(
-            &mut t,
-            &split_name("plant.mass_kg").unwrap_or_default(),
-            y("15.5"),
-        );
+        insert_path(&mut t, &["plant".into()], normalise(&y("{mass_kg: 14.0, k: 1}"), "").unwrap_or_default());
+        insert_path(&mut t, &split_name("plant.mass_kg").unwrap_or_default(), y("15.5"));
         assert_eq!(Value::Mapping(t), y("{plant: {mass_kg: 15.5, k: 1}}"));
     }
 

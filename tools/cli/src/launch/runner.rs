@@ -43,14 +43,7 @@ pub struct LaunchOptions {
 
 impl Default for LaunchOptions {
     fn default() -> Self {
-        Self {
-            grace_s: 5.0,
-            duration_s: None,
-            extra_params: Vec::new(),
-            quiet: false,
-            log_dir: None,
-            stop: None,
-        }
+        Self { grace_s: 5.0, duration_s: None, extra_params: Vec::new(), quiet: false, log_dir: None, stop: None }
     }
 }
 
@@ -176,83 +169,41 @@ fn file_stem(fq_name: &str) -> String {
 }
 
 fn find_node(cfg: &LaunchConfig, node: &str, param: &str) -> Result<usize, LaunchError> {
-    let names = || {
-        cfg.nodes
-            .iter()
-            .map(|n| n.fq_name.clone())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    if let Some(i) = cfg
-        .nodes
-        .iter()
-        .position(|n| n.fq_name == node || n.label == node)
-    {
+    let names = || cfg.nodes.iter().map(|n| n.fq_name.clone()).collect::<Vec<_>>().join(", ");
+    if let Some(i) = cfg.nodes.iter().position(|n| n.fq_name == node || n.label == node) {
         return Ok(i);
     }
-    let by_name: Vec<usize> = (0..cfg.nodes.len())
-        .filter(|&i| cfg.nodes[i].name == node)
-        .collect();
+    let by_name: Vec<usize> = (0..cfg.nodes.len()).filter(|&i| cfg.nodes[i].name == node).collect();
     match by_name.as_slice() {
         [i] => Ok(*i),
-        [] => Err(LaunchError::UnknownNodeForParam {
-            node: node.into(),
-            param: param.into(),
-            nodes: names(),
-        }),
+        [] => Err(LaunchError::UnknownNodeForParam { node: node.into(), param: param.into(), nodes: names() }),
         _ => Err(LaunchError::InvalidExtraParam {
             node: node.into(),
             param: param.into(),
-            reason: format!(
-                "several nodes are named '{node}'; use the fully-qualified name ({})",
-                names()
-            ),
+            reason: format!("several nodes are named '{node}'; use the fully-qualified name ({})", names()),
         }),
     }
 }
 
 /// The processes `run` would start, with params files placed in `params_dir`.
-pub fn plan(
-    cfg: &LaunchConfig,
-    opts: &LaunchOptions,
-    params_dir: &Path,
-    launch_id: &str,
-) -> Result<Vec<PlannedNode>, LaunchError> {
-    let mut trees: Vec<serde_yaml_ng::Mapping> =
-        cfg.nodes.iter().map(|n| n.params.clone()).collect();
+pub fn plan(cfg: &LaunchConfig, opts: &LaunchOptions, params_dir: &Path, launch_id: &str) -> Result<Vec<PlannedNode>, LaunchError> {
+    let mut trees: Vec<serde_yaml_ng::Mapping> = cfg.nodes.iter().map(|n| n.params.clone()).collect();
     for (node, param, value) in &opts.extra_params {
         let i = find_node(cfg, node, param)?;
-        let bad = |reason: String| LaunchError::InvalidExtraParam {
-            node: node.clone(),
-            param: param.clone(),
-            reason,
-        };
+        let bad = |reason: String| LaunchError::InvalidExtraParam { node: node.clone(), param: param.clone(), reason };
         let tokens = params::split_name(param).map_err(|p| bad(p.reason))?;
         let value = params::normalise(value, param).map_err(|p| bad(p.reason))?;
         if let Some(tree) = trees.get_mut(i) {
             params::insert_path(tree, &tokens, value);
         }
     }
-    cfg.nodes
-        .iter()
-        .zip(trees)
-        .map(|(n, tree)| plan_node(n, &tree, params_dir, launch_id))
-        .collect()
+    cfg.nodes.iter().zip(trees).map(|(n, tree)| plan_node(n, &tree, params_dir, launch_id)).collect()
 }
 
-fn plan_node(
-    n: &NodeSpec,
-    tree: &serde_yaml_ng::Mapping,
-    params_dir: &Path,
-    launch_id: &str,
-) -> Result<PlannedNode, LaunchError> {
+fn plan_node(n: &NodeSpec, tree: &serde_yaml_ng::Mapping, params_dir: &Path, launch_id: &str) -> Result<PlannedNode, LaunchError> {
     let params_file = params_dir.join(format!("{}.yaml", file_stem(&n.fq_name)));
-    let params_yaml = params::params_file_yaml(&n.fq_name, tree).map_err(|message| {
-        LaunchError::SerialiseParams {
-            node: n.label.clone(),
-            message,
-        }
-    })?;
+    let params_yaml =
+        params::params_file_yaml(&n.fq_name, tree).map_err(|message| LaunchError::SerialiseParams { node: n.label.clone(), message })?;
     let mut args = n.args.clone();
     args.extend([
         "--ros-args".to_string(),
@@ -269,30 +220,16 @@ fn plan_node(
     }
     let mut env = n.env.clone();
     env.push(("TENDON_LAUNCH_ID".into(), launch_id.to_string()));
-    Ok(PlannedNode {
-        label: n.label.clone(),
-        fq_name: n.fq_name.clone(),
-        exe: n.exe_path.clone(),
-        args,
-        params_file,
-        params_yaml,
-        env,
-    })
+    Ok(PlannedNode { label: n.label.clone(), fq_name: n.fq_name.clone(), exe: n.exe_path.clone(), args, params_file, params_yaml, env })
 }
 
 fn new_launch_id() -> String {
-    let nanos = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
+    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
     format!("{:x}-{:x}", std::process::id(), nanos)
 }
 
 fn shell_quote(s: &str) -> String {
-    if !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "/_-.:=,+@%".contains(c))
-    {
+    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "/_-.:=,+@%".contains(c)) {
         s.to_string()
     } else {
         format!("'{}'", s.replace('\'', r"'\''"))
@@ -322,19 +259,11 @@ pub fn dry_run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<String, Launc
             n.required,
             if n.shutdown_on_exit { "shutdown" } else { "-" }
         ));
-        let env: Vec<String> = p
-            .env
-            .iter()
-            .map(|(k, v)| format!("{k}={}", shell_quote(v)))
-            .collect();
+        let env: Vec<String> = p.env.iter().map(|(k, v)| format!("{k}={}", shell_quote(v))).collect();
         let mut cmd = vec![shell_quote(&p.exe.display().to_string())];
         cmd.extend(p.args.iter().map(|a| shell_quote(a)));
         out.push_str(&format!("{} {}\n", env.join(" "), cmd.join(" ")));
-        out.push_str(&format!(
-            "# --- {}\n{}",
-            p.params_file.display(),
-            p.params_yaml
-        ));
+        out.push_str(&format!("# --- {}\n{}", p.params_file.display(), p.params_yaml));
     }
     Ok(out)
 }
@@ -343,10 +272,7 @@ fn validate_options(opts: &LaunchOptions) -> Result<(), LaunchError> {
     if !(opts.grace_s.is_finite() && opts.grace_s >= 0.0) {
         return Err(LaunchError::InvalidOption {
             option: "grace_s",
-            reason: format!(
-                "must be a non-negative number of seconds, got {}",
-                opts.grace_s
-            ),
+            reason: format!("must be a non-negative number of seconds, got {}", opts.grace_s),
         });
     }
     if let Some(d) = opts.duration_s {
@@ -432,18 +358,12 @@ impl Forward {
                 if let Some(rest) = line.strip_prefix("TENDON_SUMMARY ") {
                     match serde_json::from_str::<serde_json::Value>(rest.trim()) {
                         Ok(v @ serde_json::Value::Object(_)) => {
-                            self.summaries
-                                .lock()
-                                .unwrap_or_else(|e| e.into_inner())
-                                .push((self.idx, self.label.clone(), v));
+                            self.summaries.lock().unwrap_or_else(|e| e.into_inner()).push((self.idx, self.label.clone(), v));
                             continue;
                         }
                         _ => launcher_note(
                             self.quiet,
-                            &format!(
-                                "node '{}': TENDON_SUMMARY line is not a JSON object; forwarded as is",
-                                self.label
-                            ),
+                            &format!("node '{}': TENDON_SUMMARY line is not a JSON object; forwarded as is", self.label),
                         ),
                     }
                 }
@@ -475,27 +395,19 @@ fn signal_group(child: &Child, sig: Signal) {
 /// Runs the launch to its end. Blocks; must be called from a thread that outlives the launch.
 pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, LaunchError> {
     validate_options(opts)?;
-    let dir = tempfile::Builder::new()
-        .prefix("tendon-launch-")
-        .tempdir()
-        .map_err(LaunchError::TempDir)?;
+    let dir = tempfile::Builder::new().prefix("tendon-launch-").tempdir().map_err(LaunchError::TempDir)?;
     let launch_id = new_launch_id();
     let planned = plan(cfg, opts, dir.path(), &launch_id)?;
     for p in &planned {
-        std::fs::write(&p.params_file, &p.params_yaml).map_err(|source| {
-            LaunchError::WriteParams {
-                node: p.label.clone(),
-                path: p.params_file.clone(),
-                source,
-            }
+        std::fs::write(&p.params_file, &p.params_yaml).map_err(|source| LaunchError::WriteParams {
+            node: p.label.clone(),
+            path: p.params_file.clone(),
+            source,
         })?;
     }
     let mut logs = Vec::new();
     if let Some(log_dir) = &opts.log_dir {
-        std::fs::create_dir_all(log_dir).map_err(|source| LaunchError::LogFile {
-            path: log_dir.clone(),
-            source,
-        })?;
+        std::fs::create_dir_all(log_dir).map_err(|source| LaunchError::LogFile { path: log_dir.clone(), source })?;
         for p in &planned {
             let path = log_dir.join(format!("{}.log", file_stem(&p.fq_name)));
             let f = File::create(&path).map_err(|source| LaunchError::LogFile { path, source })?;
@@ -512,11 +424,7 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
     let mut readers = 0usize;
     for (idx, p) in planned.iter().enumerate() {
         let mut cmd = Command::new(&p.exe);
-        cmd.args(&p.args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .process_group(0);
+        cmd.args(&p.args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
         for (k, v) in &p.env {
             cmd.env(k, v);
         }
@@ -529,29 +437,13 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
                     signal_group(&r.child, Signal::SIGKILL);
                     let _ = r.child.wait();
                 }
-                return Err(LaunchError::Spawn {
-                    node: p.label.clone(),
-                    exe: p.exe.clone(),
-                    source,
-                });
+                return Err(LaunchError::Spawn { node: p.label.clone(), exe: p.exe.clone(), source });
             }
         };
         let log = logs.get(idx).cloned().flatten();
         let pipes: [(bool, Option<Box<dyn Read + Send>>); 2] = [
-            (
-                true,
-                child
-                    .stdout
-                    .take()
-                    .map(|s| Box::new(s) as Box<dyn Read + Send>),
-            ),
-            (
-                false,
-                child
-                    .stderr
-                    .take()
-                    .map(|s| Box::new(s) as Box<dyn Read + Send>),
-            ),
+            (true, child.stdout.take().map(|s| Box::new(s) as Box<dyn Read + Send>)),
+            (false, child.stderr.take().map(|s| Box::new(s) as Box<dyn Read + Send>)),
         ];
         for (is_stdout, pipe) in pipes {
             if let Some(pipe) = pipe {
@@ -568,24 +460,8 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
                 readers += 1;
             }
         }
-        launcher_note(
-            opts.quiet,
-            &format!(
-                "started node '{}' ({}) pid {}",
-                p.label,
-                p.fq_name,
-                child.id()
-            ),
-        );
-        children.push(Running {
-            idx,
-            child,
-            exit: None,
-            before_stop: false,
-            asked: false,
-            asked_at: None,
-            killed_after_grace: false,
-        });
+        launcher_note(opts.quiet, &format!("started node '{}' ({}) pid {}", p.label, p.fq_name, child.id()));
+        children.push(Running { idx, child, exit: None, before_stop: false, asked: false, asked_at: None, killed_after_grace: false });
     }
     drop(done_tx);
 
@@ -610,19 +486,12 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
             r.before_stop = true;
             let node = &cfg.nodes[r.idx];
             let reason = if node.shutdown_on_exit && status == ExitKind::Code(0) {
-                Some(StopReason::NodeShutdown {
-                    node: node.label.clone(),
-                })
+                Some(StopReason::NodeShutdown { node: node.label.clone() })
             } else if node.required {
                 trigger = Some(r.idx);
-                Some(StopReason::RequiredNodeExited {
-                    node: node.label.clone(),
-                })
+                Some(StopReason::RequiredNodeExited { node: node.label.clone() })
             } else {
-                launcher_note(
-                    opts.quiet,
-                    &format!("node '{}' (not required) exited with {status}", node.label),
-                );
+                launcher_note(opts.quiet, &format!("node '{}' (not required) exited with {status}", node.label));
                 None
             };
             if let Some(reason) = reason {
@@ -652,9 +521,7 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
         }
         // `stop_last` nodes (the recorder) are asked only once every other node is gone, so
         // they see the others' final messages; each node's grace counts from its own SIGINT.
-        let others_running = children
-            .iter()
-            .any(|r| r.exit.is_none() && !r.killed_after_grace && !cfg.nodes[r.idx].stop_last);
+        let others_running = children.iter().any(|r| r.exit.is_none() && !r.killed_after_grace && !cfg.nodes[r.idx].stop_last);
         for r in children.iter_mut().filter(|r| r.exit.is_none() && !r.asked) {
             if cfg.nodes[r.idx].stop_last && others_running {
                 continue;
@@ -666,15 +533,12 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
         if all_done {
             break;
         }
-        for r in children.iter_mut().filter(|r| {
-            r.exit.is_none() && !r.killed_after_grace && r.asked_at.is_some_and(|a| a.elapsed() >= grace)
-        }) {
+        for r in
+            children.iter_mut().filter(|r| r.exit.is_none() && !r.killed_after_grace && r.asked_at.is_some_and(|a| a.elapsed() >= grace))
+        {
             launcher_note(
                 opts.quiet,
-                &format!(
-                    "node '{}' still running {} s after SIGINT: sending SIGKILL",
-                    cfg.nodes[r.idx].label, opts.grace_s
-                ),
+                &format!("node '{}' still running {} s after SIGINT: sending SIGKILL", cfg.nodes[r.idx].label, opts.grace_s),
             );
             signal_group(&r.child, Signal::SIGKILL);
             r.killed_after_grace = true;
@@ -712,23 +576,12 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
                 node.fq_name, opts.grace_s
             ))
         } else if r.exit.is_none() || status == ExitKind::Unknown {
-            Some(format!(
-                "node '{label}' ({}) could not be reaped",
-                node.fq_name
-            ))
+            Some(format!("node '{label}' ({}) could not be reaped", node.fq_name))
         } else if r.before_stop {
             let allowed = !node.required || (node.shutdown_on_exit && status == ExitKind::Code(0));
-            (!allowed).then(|| {
-                format!(
-                    "required node '{label}' ({}) exited with {status} before shutdown was requested",
-                    node.fq_name
-                )
-            })
+            (!allowed).then(|| format!("required node '{label}' ({}) exited with {status} before shutdown was requested", node.fq_name))
         } else if status != ExitKind::Code(0) {
-            Some(format!(
-                "node '{label}' ({}) exited with {status} after being asked to stop",
-                node.fq_name
-            ))
+            Some(format!("node '{label}' ({}) exited with {status} after being asked to stop", node.fq_name))
         } else {
             None
         };
@@ -748,14 +601,7 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
     problems.sort_by_key(|(is_trigger, _, _)| !*is_trigger);
     let failed_node = problems.first().map(|(_, l, _)| l.clone());
     drop(dir);
-    Ok(LaunchOutcome {
-        launch_id,
-        stop_reason,
-        summaries,
-        exit,
-        failed_node,
-        problems: problems.into_iter().map(|(_, _, m)| m).collect(),
-    })
+    Ok(LaunchOutcome { launch_id, stop_reason, summaries, exit, failed_node, problems: problems.into_iter().map(|(_, _, m)| m).collect() })
 }
 
 /// Formats a summary block: `== summary ==`, then `node: key = value` per entry.
@@ -776,9 +622,7 @@ pub fn format_summary(summaries: &[(String, serde_json::Value)]) -> String {
 
 fn format_json(v: &serde_json::Value) -> String {
     match v {
-        serde_json::Value::Number(n) if n.is_f64() => {
-            n.as_f64().map(format_float).unwrap_or_default()
-        }
+        serde_json::Value::Number(n) if n.is_f64() => n.as_f64().map(format_float).unwrap_or_default(),
         serde_json::Value::String(s) => s.clone(),
         other => other.to_string(),
     }

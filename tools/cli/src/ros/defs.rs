@@ -9,9 +9,7 @@ use super::ToolError;
 
 /// The full type (root and every nested type) for `type_name` (`pkg/msg/Type` or `pkg/Type`).
 pub fn message_type(type_name: &str) -> Result<MessageType, ToolError> {
-    let t = TypeName::parse(type_name).map_err(|_| {
-        ToolError::input(format!("'{type_name}' is not a message type name (pkg/msg/Type)"))
-    })?;
+    let t = TypeName::parse(type_name).map_err(|_| ToolError::input(format!("'{type_name}' is not a message type name (pkg/msg/Type)")))?;
     if t.ns != "msg" {
         return Err(ToolError::input(format!("'{type_name}' is not a message type (pkg/msg/Type)")));
     }

@@ -166,12 +166,7 @@ pub fn run(cmd: &ParamCmd) -> Result<(), ToolError> {
             if r.successful {
                 println!("Set parameter successful");
             } else {
-                return Err(ToolError::graph(format!(
-                    "Setting parameter '{}' on {} failed: {}",
-                    a.name,
-                    client.target(),
-                    r.reason
-                )));
+                return Err(ToolError::graph(format!("Setting parameter '{}' on {} failed: {}", a.name, client.target(), r.reason)));
             }
         }
         (ParamCmd::Set(_), None) => return Err(ToolError::input("no value")),

@@ -176,19 +176,25 @@ fn list(a: &ListArgs) -> Result<(), ToolError> {
     let min = secs("--spin-time", a.spin_time)?;
     let max = min + Duration::from_secs(1);
     let mut rt = tool_node()?;
-    let topics = settle(&mut rt, min, Duration::from_millis(500), max, |rt| {
-        graph_of(rt)
-            .topics
-            .into_iter()
-            .map(|t| {
-                let mut types = t.type_names;
-                types.sort();
-                (t.name, types)
-            })
-            .collect::<Vec<_>>()
-    }, |_| true);
-    let shown: Vec<(String, Vec<String>)> =
-        topics.into_iter().filter(|(n, _)| a.include_hidden_topics || !is_hidden(n)).collect();
+    let topics = settle(
+        &mut rt,
+        min,
+        Duration::from_millis(500),
+        max,
+        |rt| {
+            graph_of(rt)
+                .topics
+                .into_iter()
+                .map(|t| {
+                    let mut types = t.type_names;
+                    types.sort();
+                    (t.name, types)
+                })
+                .collect::<Vec<_>>()
+        },
+        |_| true,
+    );
+    let shown: Vec<(String, Vec<String>)> = topics.into_iter().filter(|(n, _)| a.include_hidden_topics || !is_hidden(n)).collect();
     if a.count_topics {
         println!("{}", shown.len());
     } else {
@@ -438,7 +444,11 @@ fn hz(a: &HzArgs) -> Result<(), ToolError> {
         if let Some(s) = rate_stats(intervals) {
             println!(
                 "average rate: {:.3}\n\tmin: {:.6}s max: {:.6}s std dev: {:.6}s window: {}",
-                s.rate_hz, s.min_s, s.max_s, s.std_dev_s, s.window + 1
+                s.rate_hz,
+                s.min_s,
+                s.max_s,
+                s.std_dev_s,
+                s.window + 1
             );
         }
     };

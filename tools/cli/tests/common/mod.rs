@@ -52,13 +52,7 @@ fn drain(mut r: impl Read + Send + 'static) -> JoinHandle<String> {
 }
 
 pub fn spawn_tendon(args: &[&str]) -> Running {
-    let mut child = Command::new(tendon())
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = Command::new(tendon()).args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let out = Some(drain(child.stdout.take().unwrap()));
     let err = Some(drain(child.stderr.take().unwrap()));
     Running { child, out, err }
@@ -72,12 +66,7 @@ impl Running {
             if let Some(status) = self.child.try_wait().unwrap() {
                 let stdout = self.out.take().unwrap().join().unwrap();
                 let stderr = self.err.take().unwrap().join().unwrap();
-                return Finished {
-                    status,
-                    stdout,
-                    stderr,
-                    elapsed: start.elapsed(),
-                };
+                return Finished { status, stdout, stderr, elapsed: start.elapsed() };
             }
             if start.elapsed() > timeout {
                 let _ = self.child.kill();
@@ -111,9 +100,7 @@ pub fn pid_alive(pid: u32) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         Err(_) => false,
         Ok(stat) => {
-            let state = stat
-                .rsplit_once(") ")
-                .and_then(|(_, rest)| rest.chars().next());
+            let state = stat.rsplit_once(") ").and_then(|(_, rest)| rest.chars().next());
             !matches!(state, Some('Z') | Some('X') | None)
         }
     }
@@ -124,9 +111,7 @@ pub fn read_pid(path: &Path, timeout: Duration) -> u32 {
     let mut pid = None;
     assert!(
         wait_for(timeout, || {
-            pid = std::fs::read_to_string(path)
-                .ok()
-                .and_then(|s| s.trim().parse().ok());
+            pid = std::fs::read_to_string(path).ok().and_then(|s| s.trim().parse().ok());
             pid.is_some()
         }),
         "no pid in {} within {timeout:?}",
@@ -141,9 +126,6 @@ pub fn trap_node(dir: &Path, name: &str) -> PathBuf {
     script(
         dir,
         &format!("{name}.sh"),
-        &format!(
-            "trap 'echo got SIGINT; exit 0' INT\necho $$ > {}\nwhile true; do sleep 0.05; done",
-            pidfile.display()
-        ),
+        &format!("trap 'echo got SIGINT; exit 0' INT\necho $$ > {}\nwhile true; do sleep 0.05; done", pidfile.display()),
     )
 }

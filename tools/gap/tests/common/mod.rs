@@ -49,37 +49,16 @@ pub const SEA_NOISE_FA_N: f64 = 0.3;
 
 fn noisy_sea_record(t: Vec<f64>, u: Vec<f64>, y: Vec<[f64; 2]>, seed: u64) -> Record {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let x1 = y
-        .iter()
-        .map(|v| v[0] + SEA_NOISE_X1_M * gauss(&mut rng))
-        .collect();
-    let fa = y
-        .iter()
-        .map(|v| v[1] + SEA_NOISE_FA_N * gauss(&mut rng))
-        .collect();
-    Record {
-        time: t,
-        inputs: vec![u],
-        outputs: vec![x1, fa],
-    }
+    let x1 = y.iter().map(|v| v[0] + SEA_NOISE_X1_M * gauss(&mut rng)).collect();
+    let fa = y.iter().map(|v| v[1] + SEA_NOISE_FA_N * gauss(&mut rng)).collect();
+    Record { time: t, inputs: vec![u], outputs: vec![x1, fa] }
 }
 
 /// SEA truth with effects in the vocabulary (sim_plant::effects), noise added.
 pub fn sea_truth(effects: &[EffectSpec], rms_v: &[f64], seed: u64) -> Record {
     let (t, u) = sea_excitation(rms_v);
     let b = SeaBench::new(&SeaBenchParams::default(), effects).unwrap_or_else(|e| panic!("{e}"));
-    let y = b
-        .simulate(
-            &t,
-            InputSignal {
-                t: &t,
-                v: &u,
-                hold: Hold::Zoh,
-            },
-            0.0,
-            0.0,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+    let y = b.simulate(&t, InputSignal { t: &t, v: &u, hold: Hold::Zoh }, 0.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
     noisy_sea_record(t, u, y, seed)
 }
 
@@ -97,9 +76,7 @@ pub fn sea_truth_native(fx: SeaEffects, rms_v: &[f64], seed: u64) -> Record {
         let s = plant.state();
         y.push([s.x1_m, s.force_n]);
         for _ in 0..4 {
-            plant
-                .step(uk, None, 0.25e-3)
-                .unwrap_or_else(|e| panic!("{e}"));
+            plant.step(uk, None, 0.25e-3).unwrap_or_else(|e| panic!("{e}"));
         }
     }
     noisy_sea_record(t, u, y, seed)
@@ -136,67 +113,32 @@ pub const AMASC_NOISE_RAD: f64 = 2e-4;
 pub fn amasc_truth(effects: &[EffectSpec], levels_m: &[f64], amp_rad: f64, seed: u64) -> Record {
     let (t, th1, x3) = amasc_excitation(levels_m, amp_rad);
     let m = amasc_model();
-    let PlantSpec::Amasc(p) = m.plant else {
-        panic!("not amasc")
-    };
+    let PlantSpec::Amasc(p) = m.plant else { panic!("not amasc") };
     let mut p = p;
     p.max_substep_s = 0.25e-3;
     let b = AmascBench::new(&p, effects).unwrap_or_else(|e| panic!("{e}"));
     let y = b
-        .simulate(
-            &t,
-            InputSignal {
-                t: &t,
-                v: &th1,
-                hold: Hold::Linear,
-            },
-            InputSignal {
-                t: &t,
-                v: &x3,
-                hold: Hold::Linear,
-            },
-            0.0,
-            0.0,
-        )
+        .simulate(&t, InputSignal { t: &t, v: &th1, hold: Hold::Linear }, InputSignal { t: &t, v: &x3, hold: Hold::Linear }, 0.0, 0.0)
         .unwrap_or_else(|e| panic!("{e}"));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let th2 = y
-        .iter()
-        .map(|v| v[0] + AMASC_NOISE_RAD * gauss(&mut rng))
-        .collect();
+    let th2 = y.iter().map(|v| v[0] + AMASC_NOISE_RAD * gauss(&mut rng)).collect();
     let th1n = th1.iter().map(|v| v + 2e-5 * gauss(&mut rng)).collect();
     let x3n = x3.iter().map(|v| v + 2e-6 * gauss(&mut rng)).collect();
-    Record {
-        time: t,
-        inputs: vec![th1n, x3n],
-        outputs: vec![th2],
-    }
+    Record { time: t, inputs: vec![th1n, x3n], outputs: vec![th2] }
 }
 
 pub fn run(model: &ModelFile, rec: &Record) -> Diagnosis {
     let t0 = std::time::Instant::now();
-    rec.validate(model, "truth")
-        .unwrap_or_else(|e| panic!("{e}"));
+    rec.validate(model, "truth").unwrap_or_else(|e| panic!("{e}"));
     let d = diagnose(model, rec, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(
         "diagnosed in {:.1} s: found {:?}; stop: {}",
         t0.elapsed().as_secs_f64(),
-        d.found
-            .iter()
-            .map(|f| (&f.spec.effect, &f.spec.params))
-            .collect::<Vec<_>>(),
+        d.found.iter().map(|f| (&f.spec.effect, &f.spec.params)).collect::<Vec<_>>(),
         d.stop_reason
     );
-    for c in d
-        .candidates
-        .iter()
-        .filter(|c| c.round > 0 || c.delta_bic_heldout < 0.0)
-        .take(12)
-    {
-        eprintln!(
-            "  r{} {} {:?} dBIC {:.1} excess {:.2}",
-            c.round, c.spec.effect, c.spec.params, c.delta_bic_heldout, c.excess_fraction
-        );
+    for c in d.candidates.iter().filter(|c| c.round > 0 || c.delta_bic_heldout < 0.0).take(12) {
+        eprintln!("  r{} {} {:?} dBIC {:.1} excess {:.2}", c.round, c.spec.effect, c.spec.params, c.delta_bic_heldout, c.excess_fraction);
     }
     d
 }
@@ -208,28 +150,13 @@ pub fn check(d: &Diagnosis, names: &[&str], main: &[(&str, &str, f64)]) {
     got.sort();
     let mut want: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     want.sort();
-    assert_eq!(
-        got, want,
-        "found {got:?}, expected {want:?}; stop: {}",
-        d.stop_reason
-    );
+    assert_eq!(got, want, "found {got:?}, expected {want:?}; stop: {}", d.stop_reason);
     for (effect, param, truth) in main {
-        let f = d
-            .found
-            .iter()
-            .find(|f| f.spec.effect == *effect)
-            .unwrap_or_else(|| panic!("{effect} not found"));
+        let f = d.found.iter().find(|f| f.spec.effect == *effect).unwrap_or_else(|| panic!("{effect} not found"));
         let v = f.spec.params[*param];
         let rel = (v / truth - 1.0).abs();
-        eprintln!(
-            "  {effect}.{param}: fitted {v:.5e}, truth {truth:.5e}, error {:.2} %",
-            100.0 * rel
-        );
-        assert!(
-            rel <= 0.15,
-            "{effect}.{param} = {v}, truth {truth} ({:.1} % off)",
-            100.0 * rel
-        );
+        eprintln!("  {effect}.{param}: fitted {v:.5e}, truth {truth:.5e}, error {:.2} %", 100.0 * rel);
+        assert!(rel <= 0.15, "{effect}.{param} = {v}, truth {truth} ({:.1} % off)", 100.0 * rel);
     }
     let held = Some(d.heldout.as_slice());
     let before = d.nrmse_map(&d.before, held);
@@ -237,16 +164,9 @@ pub fn check(d: &Diagnosis, names: &[&str], main: &[(&str, &str, f64)]) {
     let floor = d.noise_nrmse();
     for (o, b) in &before {
         let a = after[o];
-        eprintln!(
-            "  {o}: held-out NRMSE {b:.5} -> {a:.5} (noise floor {:.5})",
-            floor[o]
-        );
+        eprintln!("  {o}: held-out NRMSE {b:.5} -> {a:.5} (noise floor {:.5})", floor[o]);
         if !names.is_empty() {
-            assert!(
-                a <= 0.5 * b || a <= 1.5 * floor[o],
-                "{o}: held-out NRMSE {b} -> {a}, floor {}",
-                floor[o]
-            );
+            assert!(a <= 0.5 * b || a <= 1.5 * floor[o], "{o}: held-out NRMSE {b} -> {a}, floor {}", floor[o]);
         }
     }
 }
