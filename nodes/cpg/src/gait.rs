@@ -25,29 +25,34 @@ use tendon_msgs::{
 pub const JOINT_NAMES: [&str; 8] = ["fl_hip", "fr_hip", "rl_hip", "rr_hip", "fl_knee", "fr_knee", "rl_knee", "rr_knee"];
 
 /// A gait switch at a simulated time (lockstep: exact and repeatable).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SwitchParams {
     /// Time of the switch counted from the first state, s; < 0 = no switch.
     pub at_s: f64,
     /// Gait after the switch.
+    #[schemars(extend("enum" = ["pronk", "trot", "bound", "pace", "walk"]))]
     pub gait: String,
     /// f after the switch, Hz (with `table_i`, Table I's preset at this f).
+    #[schemars(extend("x-constraints" = "at_s >= 0: a valid CPG frequency (with table_i, one of Table I’s)"))]
     pub frequency_hz: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CpgNodeParams {
     /// pronk | trot | bound | pace | walk.
+    #[schemars(extend("enum" = ["pronk", "trot", "bound", "pace", "walk"]))]
     pub gait: String,
-    /// S1 | S2 | S3: which leg's Table I trot o_r to use.
+    /// S1 | S2 | S3 ("" = S1): which leg's Table I trot o_r to use.
+    #[schemars(extend("enum" = ["S1", "S2", "S3", ""]))]
     pub leg_variant: String,
     /// true: the targets are Table I's preset for (gait, cpg.frequency_hz, leg_variant) — pronk for
     /// pronk, the trot row for every other gait — with `cpg`'s two gains; false: `cpg.*` as given.
     pub table_i: bool,
     /// eq. (1)–(6) parameters (Table I trot 4 Hz, α_φ = 1, α_p = 10).
     pub cpg: CpgParams,
+    /// An optional gait switch at a simulated time.
     pub switch: SwitchParams,
 }
 
@@ -226,6 +231,11 @@ impl Controller for CpgNode {
         // 100 Hz: the paper's microcontroller rate. The state only ticks the open-loop CPG, so a bad
         // one is no reason to stop it (hold_last); a bad gait command is ignored, the targets stay.
         RunParams::at(cpg::PAPER_RATE_HZ).input("state", Policy::HoldLast).input("gait_command", Policy::HoldLast)
+    }
+
+    /// rate_hz: at least 1 / MAX_DT_S (the CPG's longest step), as `validate` says.
+    fn run_schema() -> Vec<(&'static str, serde_json::Value)> {
+        vec![("rate_hz", serde_json::json!({ "minimum": 1.0 / cpg::MAX_DT_S }))]
     }
 
     fn validate(p: &CpgNodeParams, run: &RunParams) -> Result<(), String> {

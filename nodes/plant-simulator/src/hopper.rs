@@ -24,7 +24,7 @@ use sim_plant::hopper::{HopperInput, HopperParams, HopperPlant, HopperState as P
 use tendon_contract::plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand};
 use tendon_msgs::msg::{AmascCommand, AmascState, HopperCommand, HopperState};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Knee {
     /// AMASC rotational model, §4.3 running springs (a1 = 30 000 N/m).
@@ -34,16 +34,20 @@ pub enum Knee {
 }
 
 /// Ground segments as parallel arrays (ROS 2 parameters cannot hold a list of structs).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TerrainArrays {
     /// Start of each segment, m (entry 0 ignored: the first segment extends to −∞); increasing.
+    #[schemars(extend("x-constraints" = "increasing, same length as the other terrain arrays"))]
     pub x_start_m: Vec<f64>,
     /// `k_g`, N/m (> 0; rigid ≥ 1e6, soft ≈ 3e4).
+    #[schemars(extend("x-constraints" = "each > 0, same length as x_start_m"))]
     pub stiffness_n_per_m: Vec<f64>,
     /// `b_g`, N s/m (≥ 0).
+    #[schemars(inner(range(min = 0.0)), extend("x-constraints" = "same length as x_start_m"))]
     pub damping_n_s_per_m: Vec<f64>,
     /// Coulomb `μ` (≥ 0).
+    #[schemars(inner(range(min = 0.0)), extend("x-constraints" = "same length as x_start_m"))]
     pub friction: Vec<f64>,
 }
 
@@ -87,15 +91,26 @@ impl TerrainArrays {
 }
 
 /// Body and leg (defaults: `sim_plant::hopper` module table — 29 kg body + 1 kg foot, 1 m leg).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Body {
+    /// Body (torso) mass, kg. Hip at its centre of mass.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub body_mass_kg: f64,
+    /// Body pitch inertia about its centre of mass, kg m².
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub body_pitch_inertia_kg_m2: f64,
+    /// Unsprung foot point mass, kg (the leg itself is massless).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub foot_mass_kg: f64,
+    /// Leg length at zero knee deflection l0, m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "> leg_min_length_m"))]
     pub leg_rest_length_m: f64,
+    /// Smallest leg length before the step is refused, m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "< leg_rest_length_m"))]
     pub leg_min_length_m: f64,
     /// `b2` along the leg, N s/m (Table 3: 38).
+    #[schemars(range(min = 0.0))]
     pub leg_damping_n_s_per_m: f64,
 }
 
@@ -114,16 +129,19 @@ impl Default for Body {
 }
 
 /// State at t = 0: standing still in the air, leg vertical at rest length.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Initial {
     /// Foot height above the ground, m (≥ 0).
+    #[schemars(range(min = 0.0))]
     pub drop_height_m: f64,
     /// Forward speed of body and foot, m/s.
     pub forward_speed_m_per_s: f64,
     /// AMASC `x3(0)`, m (inside [0, 0.12]).
+    #[schemars(extend("x-constraints" = "knee amasc: inside the AMASC pretension range [0, 0.12] m"))]
     pub pretension_m: f64,
     /// Ideal knee `k(0)`, N/m.
+    #[schemars(range(min = 0.0))]
     pub ideal_stiffness_n_per_m: f64,
 }
 
@@ -133,23 +151,43 @@ impl Default for Initial {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 pub struct HopperPlantParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     pub mode: Mode,
     /// Integration rate, Hz (10 kHz: foot on rigid ground `sqrt(k_g/m_f)` = 1000 rad/s).
+    #[schemars(
+        range(max = tendon_contract::lockstep::MAX_RATE_HZ),
+        extend("exclusiveMinimum" = 0.0, "x-constraints" = "a multiple of publish_rate_hz")
+    )]
     pub plant_rate_hz: f64,
+    /// State publication rate, Hz: a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     pub publish_rate_hz: f64,
+    /// Rate of the command input, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     pub command_rate_hz: f64,
+    /// /clock rate, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     pub clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s. 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     pub sim_duration_s: f64,
+    /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
     /// `amasc` | `ideal`.
     pub knee: Knee,
+    /// Ground along x, as segments (parallel arrays).
     pub terrain: TerrainArrays,
+    /// Body and leg.
     pub body: Body,
+    /// State at t = 0.
     pub initial: Initial,
     /// The run ends when |pitch| exceeds this, rad.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub fall_pitch_rad: f64,
     /// The run ends when the body is below this height, m.
     pub fall_height_m: f64,

@@ -24,14 +24,16 @@ use sim_plant::amasc::{PulleyFit, PulleyGeometry, RUNNING_FIBERGLASS_RATE_N_PER_
 use tendon_contract::{Backend, Binder, Controller, In, InputSpec, Io, Out, OutputSpec, Policy, RunParams, Stamped, Tick};
 use tendon_msgs::msg::{AmascImpedance, HopCommand as HopCommandMsg, HopperCommand, HopperState, StiffnessCommand};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Knee {
+    /// The AMASC knee: also publish `knee/impedance` for `amasc_setpoint_node`.
     Amasc,
+    /// An ideal spring: `k` and `s` in the hop command only.
     Ideal,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StiffnessSource {
     /// The controller's own schedule (`controller.schedule`).
@@ -40,20 +42,24 @@ pub enum StiffnessSource {
     Upstream,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RaibertNodeParams {
     /// `amasc` (publish `knee/impedance`) | `ideal`. Read at start.
+    #[schemars(extend("readOnly" = true))]
     pub knee: Knee,
     /// Read at start (it decides the inputs).
+    #[schemars(extend("readOnly" = true))]
     pub stiffness_source: StiffnessSource,
     /// Desired apex height, speed, pitch (also on `hop_command`).
     pub command: HopCommand,
     /// The Raibert law (gains, limits, energy, schedule).
     pub controller: RaibertParams,
     /// `a1` of the AMASC plates for the stiffness → pretension inversion, N/m (§4.3 running: 30 000).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub fiberglass_rate_n_per_m: f64,
     /// Pretension range of the inversion, m.
+    #[schemars(extend("x-constraints" = "0 <= min < max"))]
     pub pretension_range_m: [f64; 2],
 }
 

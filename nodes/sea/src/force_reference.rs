@@ -9,11 +9,12 @@ use serde::{Deserialize, Serialize};
 use tendon_contract::{Backend, Binder, Controller, Io, Out, OutputSpec, RunParams, Tick};
 use tendon_msgs::msg::{ForceCommand, SeaState};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RefParams {
     /// Joint name copied into each command.
     pub joint: String,
+    /// F_ref(t), N (sea_control::ReferenceProfile: constant, step, sine or a sequence of them, t counted from the first state).
     pub reference: ReferenceProfile,
 }
 

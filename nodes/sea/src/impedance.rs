@@ -19,38 +19,48 @@ use serde::{Deserialize, Serialize};
 use tendon_contract::{lockstep::Due, Backend, Binder, Controller, In, InputSpec, Io, Out, OutputSpec, Policy, RunParams, Stamped, Tick};
 use tendon_msgs::msg::{ForceCommand, ImpedanceCommand, SeaCommand, SeaState};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SeaNodeParams {
+    /// Joint name, stamped into every command (frame_id).
     pub joint: String,
     /// |F_ref| above this is clamped with a warning, N: 30 N m peak torque (seed 003 §3) on the 0.047 m disk.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub max_force_n: f64,
     /// `force` | `stiffness` | `zero_force` | `open_loop` (see the module doc). A set to another name is refused.
+    #[schemars(extend("enum" = ["force", "stiffness", "zero_force", "open_loop"]))]
     pub mode: String,
     /// The stiffness mode's rendered impedance and the ranges commands are clamped to.
     pub impedance: ImpedanceParams,
+    /// The §4.3.2 spring-length PID: gains and limits (sea_control::ForceLoopParams).
     pub force_loop: ForceLoopParams,
+    /// F_ref(t) in force mode, N (sea_control::ReferenceProfile: constant, step, sine or a sequence of them).
     pub reference: ReferenceProfile,
     /// Identification signal: F_ref in force mode (`target: force_reference`) or u in open_loop
     /// (`target: motor_command`); `kind: none` = off.
     pub excitation: ExcitationParams,
     /// Where F_ref comes from: `profile` (the `reference` parameter; a `force_command` overrides it) or
     /// `upstream` (a chained lockstep node: wait for the `force_command` stamped with the state's t_k).
+    #[schemars(extend("readOnly" = true))]
     pub reference_source: ReferenceSource,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImpedanceParams {
     /// K_d, N/m, in [0, max_stiffness_n_per_m].
+    #[schemars(range(min = 0.0), extend("x-constraints" = "<= max_stiffness_n_per_m"))]
     pub stiffness_n_per_m: f64,
     /// B_d, N s/m, in [0, max_damping_n_s_per_m].
+    #[schemars(range(min = 0.0), extend("x-constraints" = "<= max_damping_n_s_per_m"))]
     pub damping_n_s_per_m: f64,
     /// x3_0, m.
     pub rest_position_m: f64,
     /// Topic commands above this are clamped, N/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = ">= stiffness_n_per_m"))]
     pub max_stiffness_n_per_m: f64,
     /// Topic commands above this are clamped, N s/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = ">= damping_n_s_per_m"))]
     pub max_damping_n_s_per_m: f64,
     /// In stiffness/zero_force, feed the D term x1' − x3' (see `sea_control::impedance`).
     pub d_term_on_spring_rate: bool,
@@ -70,10 +80,12 @@ impl Default for ImpedanceParams {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ReferenceSource {
+    /// The `reference` parameter; a `force_command` overrides it.
     Profile,
+    /// A chained lockstep node: wait for the `force_command` stamped with the state's t_k.
     Upstream,
 }
 

@@ -26,16 +26,19 @@ use tendon_contract::RunParams;
 /// The node's default name (all profiles).
 pub const NODE_NAME: &str = "stiffness_scheduler";
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SchedulerNodeParams {
-    /// Where requests come from besides live commands.
+    /// Where requests come from besides live commands. It picks the node's inputs and outputs, so it
+    /// is read once, at start.
+    #[schemars(extend("readOnly" = true))]
     pub profile: ProfileKind,
     /// `direct` profile: timed requests.
     pub direct: DirectParams,
     /// Which fits to use (`small_deflection` default; `bench_fit`; `params` = `scheduler.*` as given).
     pub calibration: Calibration,
     /// `a1` of the plant's fiberglass plates for the calibration, N/m (bench 3000, running 30000).
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub fiberglass_rate_n_per_m: f64,
     /// The scheduler law (joint, fits, inversion `closed_form` | `numerical`, range, rate limit).
     pub scheduler: SchedulerParams,
