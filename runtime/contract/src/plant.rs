@@ -679,7 +679,7 @@ mod tests {
         stop_at_x: f64,
     }
 
-    #[derive(Debug, Clone, Serialize, Deserialize)]
+    #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
     struct Params {
         mode: Mode,
         plant_rate_hz: f64,

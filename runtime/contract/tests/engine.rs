@@ -26,7 +26,7 @@ struct Toy {
     safe_sent: u64,
 }
 
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, tendon_contract::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 struct ToyParams {
     gain: f64,
