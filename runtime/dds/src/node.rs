@@ -220,7 +220,8 @@ impl<P: NodeParams> Runtime<P> {
         opts = opts
             .parameter_validator(Box::new(move |name, value| {
                 if name == "use_sim_time" {
-                    return sim_time_check.check_set(&params::to_json(value));
+                    let value = params::to_json(value);
+                    return if v.declaring() { sim_time_check.check(&value) } else { sim_time_check.check_set(&value) };
                 }
                 v.check(name, value).map(|_| ())
             }))
@@ -242,7 +243,10 @@ impl<P: NodeParams> Runtime<P> {
         let context = context()?;
         let node_name = NodeName::new(&namespace, &name)
             .map_err(|e| RuntimeError::BadName { name: fqn.clone(), reason: leak_reason(format!("{e:?}")) })?;
-        let mut node = context.new_node(node_name, opts).map_err(|e| RuntimeError::Dds(format!("node {fqn}: {e:?}")))?;
+        shared.set_declaring(true);
+        let node = context.new_node(node_name, opts);
+        shared.set_declaring(false);
+        let mut node = node.map_err(|e| RuntimeError::Dds(format!("node {fqn}: {e:?}")))?;
         let spinner = node.spinner().map_err(|e| RuntimeError::Dds(format!("spinner: {e:?}")))?;
         let spinner = std::thread::Builder::new()
             .name("ros-spinner".into())

@@ -12,7 +12,7 @@ use std::{
     collections::BTreeMap,
     path::Path,
     sync::{
-        atomic::{AtomicU64, Ordering},
+        atomic::{AtomicBool, AtomicU64, Ordering},
         Arc, Mutex,
     },
 };
@@ -328,6 +328,9 @@ pub struct ParamShared<P> {
     flat: Mutex<BTreeMap<String, Json>>,
     typed: Mutex<P>,
     version: AtomicU64,
+    /// While ros2-client declares the parameters (it runs the validator on each start value), a
+    /// read-only one is not refused: it is being fixed, not set.
+    declaring: AtomicBool,
 }
 
 impl<P: NodeParams> ParamShared<P> {
@@ -351,7 +354,18 @@ impl<P: NodeParams> ParamShared<P> {
             flat: Mutex::new(flat),
             typed: Mutex::new(typed),
             version: AtomicU64::new(0),
+            declaring: AtomicBool::new(false),
         }))
+    }
+
+    /// Brackets the node's creation, when ros2-client validates each declared start value.
+    pub fn set_declaring(&self, on: bool) {
+        self.declaring.store(on, Ordering::SeqCst);
+    }
+
+    /// See [`Self::set_declaring`].
+    pub fn declaring(&self) -> bool {
+        self.declaring.load(Ordering::SeqCst)
     }
 
     /// The declaration of `name` (every declared leaf has one).
@@ -376,7 +390,11 @@ impl<P: NodeParams> ParamShared<P> {
         let mut flat = self.flat.lock().unwrap_or_else(|e| e.into_inner()).clone();
         overlay(&mut flat, name, to_json(value), &self.node).map_err(|e| e.to_string())?;
         if let (Some(d), Some(v)) = (self.decls.get(name), flat.get(name)) {
-            d.check_set(v)?;
+            if self.declaring() {
+                d.check(v)?;
+            } else {
+                d.check_set(v)?;
+            }
         }
         let p: P = typed_from(&flat)?;
         p.validate()?;
@@ -516,6 +534,13 @@ mod tests {
         assert!(e.starts_with("inner.count is read-only"), "{e}");
         let b = ParamShared::<P>::build("n", vec![("inner.count".into(), Json::from(4))]).map(|s| s.get().inner.count);
         assert_eq!(b.ok(), Some(4));
+        // While the node declares its parameters, ros2-client validates each start value: a
+        // read-only one passes then (in range), and is refused again afterwards.
+        s.set_declaring(true);
+        assert!(s.check("inner.count", &ParameterValue::Integer(4)).is_ok());
+        assert!(s.check("inner.count", &ParameterValue::Integer(9)).is_err());
+        s.set_declaring(false);
+        assert!(s.check("inner.count", &ParameterValue::Integer(4)).is_err());
         let e = ParamShared::<P>::build("n", vec![("inner.count".into(), Json::from(9))]).err().map(|e| e.to_string());
         assert_eq!(e.as_deref(), Some("node n: invalid parameters: inner.count = 9 is outside its range [1, 8]"));
     }
