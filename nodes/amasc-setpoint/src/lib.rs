@@ -18,20 +18,24 @@ use serde::{Deserialize, Serialize};
 use tendon_contract::{Backend, Binder, Controller, In, InputSpec, Io, Out, OutputSpec, Policy, RunParams, Tick};
 use tendon_msgs::msg::{AmascCommand, AmascImpedance, AmascState, AmascStatus};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ImpedanceSource {
+    /// The stiffness scheduler's `impedance`, chained lockstep (stamped t_k).
     Upstream,
+    /// The `fixed.*` parameters; no scheduler.
     Fixed,
 }
 
 /// Impedance used with `impedance_source: fixed`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct FixedImpedance {
     /// `K*`, N/m (0 = `K_eff` at the measured x3: tuned).
+    #[schemars(range(min = 0.0))]
     pub stiffness_n_per_m: f64,
     /// `b*`, N s/m (38 = Table 3's b2: no damping added).
+    #[schemars(range(min = 0.0))]
     pub damping_n_s_per_m: f64,
     /// `x2*`, m.
     pub setpoint_m: f64,
@@ -54,15 +58,20 @@ impl Default for FixedImpedance {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SetpointNodeParams {
+    /// Joint name, stamped into every command and status (frame_id).
     pub joint: String,
+    /// Where K*, b*, x2*, x3* come from. Its input is declared at start, so it cannot change later.
+    #[schemars(extend("readOnly" = true))]
     pub impedance_source: ImpedanceSource,
+    /// The impedance with impedance_source fixed.
     pub fixed: FixedImpedance,
     /// Which fits to use (`small_deflection` default; `bench_fit`; `params` = `law.*` as given).
     pub calibration: Calibration,
     /// `a1` of the plant's fiberglass plates for the calibration, N/m.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub fiberglass_rate_n_per_m: f64,
     /// The set-point law (gains, limits, fits, `k_eff_model`).
     pub law: SetpointParams,

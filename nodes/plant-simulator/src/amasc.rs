@@ -17,16 +17,20 @@ use sim_plant::amasc::{
 use tendon_contract::plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand};
 use tendon_msgs::msg::{AmascCommand, AmascState};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PlantModeName {
+    /// Motor torque input, nonlinear springs (Fig. 4(a)).
     Full,
+    /// Motor position imposed (`imposed`, Fig. 13(b) bench test), leg free.
     Bench,
+    /// Leg angle imposed (`imposed`, the impedance experiment of Fig. 14), motor torque input.
     LegImposed,
+    /// F_eff = K_eff(x3) Δx with `linear_k_eff` (Fig. 4(b)), motor torque input.
     Linear,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Springs {
     /// a1 = 3000 N/m (bench; our choice, the rate is not published).
@@ -35,26 +39,49 @@ pub enum Springs {
     Running,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The plant reads its parameters once, at start: every one is read-only.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("readOnly" = true))]
 pub struct AmascPlantParams {
+    /// lockstep (reliable QoS: wait for every command stamped t_k) or realtime (best-effort, step on the wall clock). The QoS is fixed at start.
     pub mode: Mode,
+    /// Integration rate, Hz (fixed step 1/plant_rate_hz).
+    #[schemars(
+        range(max = tendon_contract::lockstep::MAX_RATE_HZ),
+        extend("exclusiveMinimum" = 0.0, "x-constraints" = "a multiple of publish_rate_hz")
+    )]
     pub plant_rate_hz: f64,
+    /// State publication rate, Hz: a divisor of plant_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides plant_rate_hz (a whole number of plant steps per state)"))]
     pub publish_rate_hz: f64,
+    /// Rate of the command input, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     pub command_rate_hz: f64,
+    /// /clock rate, Hz: a divisor of publish_rate_hz.
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "divides publish_rate_hz"))]
     pub clock_rate_hz: f64,
+    /// Stop (exit 0) after this much simulated time, s. 0 = run until stopped.
+    #[schemars(range(min = 0.0))]
     pub sim_duration_s: f64,
+    /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
+    /// Joint name, stamped into every state (frame_id).
     pub joint: String,
+    /// Which model runs (sim_plant::amasc::PlantMode).
     pub plant_mode: PlantModeName,
+    /// Fiberglass plate rate a1 of the spring law.
     pub springs: Springs,
     /// `K_eff(x3) = a0 + a1 x3 + a2 x3²` of the linear model (default: `ThreeTermFit::BENCH`).
     pub linear_k_eff: ThreeTermFit,
     /// `x3` at t = 0, m (inside `pretension_range_m`).
+    #[schemars(extend("x-constraints" = "inside pretension_range_m"))]
     pub initial_pretension_m: f64,
     /// `[min, max]` pretension, m (default [0, 0.12]).
+    #[schemars(extend("x-constraints" = "0 <= min < max, 2 max below the spiral pulley’s cable domain"))]
     pub pretension_range_m: [f64; 2],
     /// Constant velocity of the pretension drive (§4.2), m/s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub pretension_rate_limit_m_per_s: f64,
     /// Optional "measured robot" effects, all off by default.
     pub effects: AmascEffects,

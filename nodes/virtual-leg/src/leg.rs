@@ -21,19 +21,24 @@ use tendon_contract::{Backend, Binder, Controller, In, InputSpec, Io, Out, Outpu
 use tendon_msgs::msg::{StiffnessCommand, VirtualLegCommand, VirtualLegState};
 use virtual_leg::{StiffnessLaw, SurfaceFit, TorqueBalance};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct StiffnessParams {
     /// `schedule`, `phase_profile` (in this node) or `upstream` (`scheduled_stiffness`, chained
     /// lockstep). Read at start.
+    #[schemars(extend("enum" = ["schedule", "phase_profile", "upstream"], "readOnly" = true))]
     pub source: String,
     /// Schedule knots, s (increasing); K is linear between knots and held outside.
+    #[schemars(extend("x-constraints" = "finite, increasing, same non-zero length as schedule_stiffness_n_per_m"))]
     pub schedule_times_s: Vec<f64>,
     /// Schedule values, N/m (same length as the times).
+    #[schemars(extend("x-constraints" = "each in [min_stiffness_n_per_m, max_stiffness_n_per_m]"))]
     pub schedule_stiffness_n_per_m: Vec<f64>,
     /// Commands below this are clamped, N/m (§4: the robot's range is 5–20 kN/m).
+    #[schemars(extend("exclusiveMinimum" = 0.0, "x-constraints" = "<= max_stiffness_n_per_m"))]
     pub min_stiffness_n_per_m: f64,
     /// Commands above this are clamped, N/m.
+    #[schemars(extend("x-constraints" = ">= min_stiffness_n_per_m"))]
     pub max_stiffness_n_per_m: f64,
     /// The landing profile (source `phase_profile`).
     pub phase_profile: PhaseProfileParams,
@@ -52,7 +57,7 @@ impl Default for StiffnessParams {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PositionParams {
     /// Position law: hold the actuator at this x_d, m (a rigid, position-controlled actuator:
@@ -66,15 +71,20 @@ impl Default for PositionParams {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct LegNodeParams {
+    /// Leg name, stamped into every command (frame_id).
     pub leg: String,
     /// `tba` (eqs. 4–6), `sfa` (eq. 8) or `position` (no stiffness control; baseline of Fig. 14).
+    #[schemars(extend("enum" = ["tba", "sfa", "position"]))]
     pub law: String,
+    /// Where K_virtual comes from, and its limits.
     pub stiffness: StiffnessParams,
+    /// The position law (law position).
     pub position: PositionParams,
     /// Geometry and VSEU the laws are fitted to (must describe the plant). Read at start (the fits).
+    #[schemars(extend("readOnly" = true))]
     pub model: VirtualLegParams,
 }
 

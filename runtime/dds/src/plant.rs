@@ -16,6 +16,7 @@ use std::{
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use tendon_contract::{
     plant::{validate, Backend, End, Mode, Plant, PlantEngine},
+    schemars::{self, JsonSchema},
     LogLine, Msg,
 };
 use tendon_msgs::{diagnostic_msgs::msg::DiagnosticArray, rosgraph_msgs::msg::Clock as ClockMsg};
@@ -53,6 +54,15 @@ impl<P: Plant> Serialize for Served<P> {
 impl<'de, P: Plant> Deserialize<'de> for Served<P> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         P::Params::deserialize(d).map(Served)
+    }
+}
+/// The plant's own declaration, unchanged.
+impl<P: Plant> JsonSchema for Served<P> {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        P::Params::schema_name()
+    }
+    fn json_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        P::Params::json_schema(generator)
     }
 }
 impl<P: Plant> NodeParams for Served<P> {
