@@ -859,7 +859,8 @@ mod tests {
     }
 
     fn validate(p: &P) -> Result<(), String> {
-        if !(p.rate_hz > 0.0) {
+        // `is_finite() && > 0` refuses NaN, as a validate() must.
+        if !(p.rate_hz.is_finite() && p.rate_hz > 0.0) {
             return Err("rate_hz must be > 0".into());
         }
         if !(0.0..=1e5).contains(&p.inner.kp_v_per_m) {
@@ -869,7 +870,7 @@ mod tests {
             return Err("count".into());
         }
         if let Load::Mass { mass_kg } = p.load {
-            if !(mass_kg > 0.0) {
+            if !(mass_kg.is_finite() && mass_kg > 0.0) {
                 return Err("mass".into());
             }
         }
