@@ -48,8 +48,8 @@ fn malformed_yaml_reports_line_and_column() {
 
 #[test]
 fn unknown_key_is_named_with_its_node() {
-    let msg = rejected("launch:\n  - node: {exec: ./ok.sh, name: a, respawn: true}\n", &[]);
-    assert_has(&msg, &["launch[0].node (node 'a')", "unknown key 'respawn'", "allowed: pkg, exec"]);
+    let msg = rejected("launch:\n  - node: {exec: ./ok.sh, name: a, output: screen}\n", &[]);
+    assert_has(&msg, &["launch[0].node (node 'a')", "unknown key 'output'", "allowed: pkg, exec"]);
 }
 
 #[test]

@@ -366,3 +366,69 @@ fn extra_params_override_file_params() {
     let err = launch::run(&cfg, &bad).unwrap_err().to_string();
     assert!(err.contains("'nobody'") && err.contains("/plant"), "{err}");
 }
+
+/// `respawn: true` + `respawn_delay` (ROS 2 launch's names): a node that dies before shutdown —
+/// here it exits 3 twice, then is SIGKILLed — is started again after the delay, each time, and the
+/// launch ends cleanly at its duration with the respawns counted. A stop cancels a pending respawn.
+#[test]
+fn respawn_restarts_a_dead_node_after_its_delay_until_the_launch_stops() {
+    let d = tempfile::tempdir().unwrap();
+    let runs = d.path().join("runs");
+    let pidfile = d.path().join("flaky.pid");
+    script(
+        d.path(),
+        "flaky.sh",
+        &format!(
+            "n=$(cat {runs} 2>/dev/null || echo 0); n=$((n+1)); echo $n > {runs}; echo \"run $n\"\n\
+             if [ $n -lt 3 ]; then exit 3; fi\n\
+             trap 'echo got SIGINT; exit 0' INT\necho $$ > {pid}.tmp; mv {pid}.tmp {pid}\nwhile true; do sleep 0.05; done",
+            runs = runs.display(),
+            pid = pidfile.display()
+        ),
+    );
+    trap_node(d.path(), "plant");
+    let cfg = write(
+        d.path(),
+        "cfg.yaml",
+        "launch:\n  - node: {exec: ./plant.sh, name: plant}\n  - node: {exec: ./flaky.sh, name: flaky, respawn: true, respawn_delay: 0.2}\n",
+    );
+    let cfg = launch::load(&cfg, &[]).unwrap();
+    assert!(cfg.nodes[1].respawn && !cfg.nodes[0].respawn);
+    assert_eq!(cfg.nodes[1].respawn_delay_s, 0.2);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let opts = LaunchOptions { quiet: true, stop: Some(stop.clone()), ..Default::default() };
+    let started = std::time::Instant::now();
+    let run = std::thread::spawn(move || launch::run(&cfg, &opts).unwrap());
+    // Third run: it traps SIGINT and stays up. Kill it hard: it must come back as run 4.
+    let pid3 = read_pid(&pidfile, T);
+    let after_two = started.elapsed();
+    assert!(after_two >= Duration::from_millis(400), "two exits, each restarted after 0.2 s: run 3 up after {after_two:?}");
+    std::fs::remove_file(&pidfile).unwrap();
+    nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid3 as i32), nix::sys::signal::Signal::SIGKILL).unwrap();
+    let killed = std::time::Instant::now();
+    let pid4 = read_pid(&pidfile, T);
+    let back = killed.elapsed();
+    assert_ne!(pid3, pid4);
+    assert!(back >= Duration::from_millis(200), "respawned {back:?} after SIGKILL, before its 0.2 s delay");
+    assert_eq!(std::fs::read_to_string(&runs).unwrap().trim(), "4");
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let o = run.join().unwrap();
+    assert_eq!(o.stop_reason, StopReason::Requested);
+    assert!(o.success(), "{:?}", o.problems);
+    assert_eq!(o.exit[1].respawns, 3, "{:?}", o.exit[1]);
+    assert_eq!(o.exit[1].pid, pid4);
+    assert_eq!(o.exit[1].status, ExitKind::Code(0));
+    assert!(!o.exit[1].before_stop);
+    assert_eq!(o.exit[0].respawns, 0);
+}
+
+#[test]
+fn respawn_delay_must_be_seconds() {
+    let d = tempfile::tempdir().unwrap();
+    for bad in ["-1", "forever", ".nan"] {
+        let cfg =
+            write(d.path(), "cfg.yaml", &format!("launch:\n  - node: {{exec: ./x.sh, name: x, respawn: true, respawn_delay: {bad}}}\n"));
+        let e = launch::load(&cfg, &[]).unwrap_err().to_string();
+        assert!(e.contains("respawn_delay") && e.contains("[0, 3600]"), "{bad}: {e}");
+    }
+}

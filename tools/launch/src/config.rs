@@ -50,6 +50,11 @@ pub struct NodeSpec {
     pub required: bool,
     /// `on_exit: shutdown`: its exit with status 0 ends the launch normally.
     pub shutdown_on_exit: bool,
+    /// `respawn: true` (ROS 2 launch's name): an exit before shutdown was requested restarts the node
+    /// after `respawn_delay_s` instead of stopping the launch (`on_exit: shutdown` with status 0 still ends it).
+    pub respawn: bool,
+    /// `respawn_delay` (ROS 2 launch's name), s: wait this long before restarting.
+    pub respawn_delay_s: f64,
     /// Merged parameter tree (nested form), written under `ros__parameters`.
     pub params: Mapping,
     /// Remappings `from` → `to`, in order.
@@ -83,7 +88,8 @@ const RECORD_KEYS: &[&str] = &[
 ];
 const ENTRY_KEYS: &[&str] = &["arg", "node"];
 const ARG_KEYS: &[&str] = &["name", "default", "description"];
-const NODE_KEYS: &[&str] = &["pkg", "exec", "name", "namespace", "required", "on_exit", "param", "remap", "env"];
+const NODE_KEYS: &[&str] =
+    &["pkg", "exec", "name", "namespace", "required", "on_exit", "respawn", "respawn_delay", "param", "remap", "env"];
 
 struct Ctx<'a> {
     file: &'a Path,
@@ -553,6 +559,23 @@ fn parse_node(ctx: &Ctx<'_>, at: &str, m: &Mapping, launch_dir: &Path) -> Result
     })?;
     let fq_name = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
     let required = keys.get("required").map(|v| ctx.bool(v, &format!("{at}.required"))).transpose()?.unwrap_or(true);
+    let respawn = keys.get("respawn").map(|v| ctx.bool(v, &format!("{at}.respawn"))).transpose()?.unwrap_or(false);
+    let respawn_delay_s = match keys.get("respawn_delay") {
+        None => 0.0,
+        Some(v) => {
+            let s = ctx.scalar_string(v, &format!("{at}.respawn_delay"))?;
+            match s.trim().parse::<f64>() {
+                Ok(d) if d.is_finite() && (0.0..=3600.0).contains(&d) => d,
+                _ => {
+                    return Err(LaunchError::InvalidValue {
+                        file,
+                        at: format!("{at}.respawn_delay"),
+                        reason: format!("must be a number of seconds in [0, 3600], got '{s}'"),
+                    })
+                }
+            }
+        }
+    };
     let shutdown_on_exit = match keys.get("on_exit") {
         None => false,
         Some(v) => {
@@ -659,6 +682,8 @@ fn parse_node(ctx: &Ctx<'_>, at: &str, m: &Mapping, launch_dir: &Path) -> Result
         label: name,
         required,
         shutdown_on_exit,
+        respawn,
+        respawn_delay_s,
         params,
         remaps,
         env,
@@ -788,6 +813,8 @@ fn parse_record(ctx: &Ctx<'_>, v: &Value, launch_dir: &Path) -> Result<Option<No
         namespace: "/".into(),
         required: true,
         shutdown_on_exit: false,
+        respawn: false,
+        respawn_delay_s: 0.0,
         params: Mapping::new(),
         remaps: Vec::new(),
         env: vec![("TENDON_LAUNCH_NAME".into(), stem)],

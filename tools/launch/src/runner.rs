@@ -122,6 +122,8 @@ pub struct NodeExit {
     pub before_stop: bool,
     /// It was still running `grace_s` after SIGINT and was SIGKILLed.
     pub killed_after_grace: bool,
+    /// How many times it was respawned (`respawn: true`); `pid` and `status` are the last process's.
+    pub respawns: u32,
 }
 
 /// What a finished launch reports.
@@ -314,6 +316,10 @@ struct Running {
     asked: bool,
     asked_at: Option<Instant>,
     killed_after_grace: bool,
+    /// `respawn: true` and it exited: start it again at this time (unless the launch stops first).
+    respawn_at: Option<Instant>,
+    /// How many times it was respawned.
+    respawns: u32,
 }
 
 type Summaries = Arc<Mutex<Vec<(usize, String, serde_json::Value)>>>;
@@ -422,24 +428,16 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
     let (done_tx, done_rx) = mpsc::channel();
     let mut children: Vec<Running> = Vec::new();
     let mut readers = 0usize;
-    for (idx, p) in planned.iter().enumerate() {
+    // Starts node `idx` with its output forwarded (also for a respawn: same params file, same log).
+    let spawn = |idx: usize, readers: &mut usize| -> std::io::Result<Child> {
+        let p = &planned[idx];
         let mut cmd = Command::new(&p.exe);
         cmd.args(&p.args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
         for (k, v) in &p.env {
             cmd.env(k, v);
         }
         arm_parent_death_signal(&mut cmd, launcher_pid);
-        let mut child = match cmd.spawn() {
-            Ok(c) => c,
-            Err(source) => {
-                // No partial launch: take down what was already started.
-                for r in &mut children {
-                    signal_group(&r.child, Signal::SIGKILL);
-                    let _ = r.child.wait();
-                }
-                return Err(LaunchError::Spawn { node: p.label.clone(), exe: p.exe.clone(), source });
-            }
-        };
+        let mut child = cmd.spawn()?;
         let log = logs.get(idx).cloned().flatten();
         let pipes: [(bool, Option<Box<dyn Read + Send>>); 2] = [
             (true, child.stdout.take().map(|s| Box::new(s) as Box<dyn Read + Send>)),
@@ -457,13 +455,36 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
                     done: done_tx.clone(),
                 };
                 std::thread::spawn(move || fwd.run(pipe));
-                readers += 1;
+                *readers += 1;
             }
         }
+        Ok(child)
+    };
+    for (idx, p) in planned.iter().enumerate() {
+        let child = match spawn(idx, &mut readers) {
+            Ok(c) => c,
+            Err(source) => {
+                // No partial launch: take down what was already started.
+                for r in &mut children {
+                    signal_group(&r.child, Signal::SIGKILL);
+                    let _ = r.child.wait();
+                }
+                return Err(LaunchError::Spawn { node: p.label.clone(), exe: p.exe.clone(), source });
+            }
+        };
         launcher_note(opts.quiet, &format!("started node '{}' ({}) pid {}", p.label, p.fq_name, child.id()));
-        children.push(Running { idx, child, exit: None, before_stop: false, asked: false, asked_at: None, killed_after_grace: false });
+        children.push(Running {
+            idx,
+            child,
+            exit: None,
+            before_stop: false,
+            asked: false,
+            asked_at: None,
+            killed_after_grace: false,
+            respawn_at: None,
+            respawns: 0,
+        });
     }
-    drop(done_tx);
 
     let grace = Duration::from_secs_f64(opts.grace_s);
     let duration_s = opts.duration_s.or(cfg.duration_s);
@@ -487,6 +508,13 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
             let node = &cfg.nodes[r.idx];
             let reason = if node.shutdown_on_exit && status == ExitKind::Code(0) {
                 Some(StopReason::NodeShutdown { node: node.label.clone() })
+            } else if node.respawn {
+                launcher_note(
+                    opts.quiet,
+                    &format!("node '{}' exited with {status}: respawning in {} s (respawn: true)", node.label, node.respawn_delay_s),
+                );
+                r.respawn_at = Some(Instant::now() + Duration::from_secs_f64(node.respawn_delay_s));
+                None
             } else if node.required {
                 trigger = Some(r.idx);
                 Some(StopReason::RequiredNodeExited { node: node.label.clone() })
@@ -499,7 +527,31 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
                 stop = Some((reason, Instant::now()));
             }
         }
-        let all_done = children.iter().all(|r| r.exit.is_some());
+        if stop.is_none() {
+            for r in children.iter_mut().filter(|r| r.respawn_at.is_some_and(|at| Instant::now() >= at)) {
+                r.respawn_at = None;
+                let node = &planned[r.idx];
+                match spawn(r.idx, &mut readers) {
+                    Ok(child) => {
+                        r.respawns += 1;
+                        launcher_note(
+                            opts.quiet,
+                            &format!("respawned node '{}' ({}) pid {} (respawn {})", node.label, node.fq_name, child.id(), r.respawns),
+                        );
+                        r.child = child;
+                        r.exit = None;
+                        r.before_stop = false;
+                    }
+                    Err(e) => launcher_note(opts.quiet, &format!("node '{}': respawn failed: {e}; it stays down", node.label)),
+                }
+            }
+        } else {
+            // A stop cancels every pending respawn: the node stays down.
+            for r in &mut children {
+                r.respawn_at = None;
+            }
+        }
+        let all_done = children.iter().all(|r| r.exit.is_some() && r.respawn_at.is_none());
         if stop.is_none() {
             let reason = if opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst)) {
                 Some(StopReason::Requested)
@@ -551,6 +603,7 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
         std::thread::sleep(poll);
     }
     let stop_reason = stop.map(|(r, _)| r).unwrap_or(StopReason::AllExited);
+    drop(done_tx);
 
     // Output may still be in the pipes; a grandchild holding a pipe open must not hang us.
     let wait_until = Instant::now() + Duration::from_secs(2);
@@ -595,6 +648,7 @@ pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, La
             status,
             before_stop: r.before_stop,
             killed_after_grace: r.killed_after_grace,
+            respawns: r.respawns,
         });
     }
     // The node that stopped the launch comes first; the rest in launch order.
