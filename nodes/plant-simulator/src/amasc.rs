@@ -14,7 +14,9 @@ use sim_plant::amasc::{
     AmascEffects, AmascInput, AmascParams, AmascPlant, AmascState as PlantState, ImposedMotion, PlantMode, SpringLaw, ThreeTermFit,
     BENCH_FIBERGLASS_RATE_N_PER_M, RUNNING_FIBERGLASS_RATE_N_PER_M,
 };
-use tendon_contract::plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand};
+use tendon_contract::plant::{
+    Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, RealtimeLoopParams, SafeCommand,
+};
 use tendon_msgs::msg::{AmascCommand, AmascState};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -66,6 +68,8 @@ pub struct AmascPlantParams {
     pub sim_duration_s: f64,
     /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
+    /// Real time: the command watchdog (maximum command age, what applies when a command is too old).
+    pub realtime: RealtimeLoopParams,
     /// Joint name, stamped into every state (frame_id).
     pub joint: String,
     /// Which model runs (sim_plant::amasc::PlantMode).
@@ -100,6 +104,7 @@ impl Default for AmascPlantParams {
             clock_rate_hz: 100.0,
             sim_duration_s: 10.0,
             lockstep: LockstepParams::default(),
+            realtime: RealtimeLoopParams::default(),
             joint: "knee".into(),
             plant_mode: PlantModeName::Full,
             springs: Springs::Bench,

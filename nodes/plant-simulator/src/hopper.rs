@@ -21,7 +21,9 @@
 use serde::{Deserialize, Serialize};
 use sim_plant::amasc::{AmascParams, CableSpring};
 use sim_plant::hopper::{HopperInput, HopperParams, HopperPlant, HopperState as PlantState, KneeModel, Terrain, TerrainSegment};
-use tendon_contract::plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand};
+use tendon_contract::plant::{
+    Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, RealtimeLoopParams, SafeCommand,
+};
 use tendon_msgs::msg::{AmascCommand, AmascState, HopperCommand, HopperState};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -178,6 +180,8 @@ pub struct HopperPlantParams {
     pub sim_duration_s: f64,
     /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
+    /// Real time: the command watchdog (maximum command age, what applies when a command is too old).
+    pub realtime: RealtimeLoopParams,
     /// `amasc` | `ideal`.
     pub knee: Knee,
     /// Ground along x, as segments (parallel arrays).
@@ -203,6 +207,7 @@ impl Default for HopperPlantParams {
             clock_rate_hz: 100.0,
             sim_duration_s: 10.0,
             lockstep: LockstepParams::default(),
+            realtime: RealtimeLoopParams::default(),
             knee: Knee::Amasc,
             terrain: TerrainArrays::default(),
             body: Body::default(),

@@ -25,4 +25,4 @@ pub mod virtual_leg;
 #[cfg(test)]
 mod testing;
 
-pub use tendon_contract::plant::{LockstepParams, LoopParams, Mode, SafeCommand};
+pub use tendon_contract::plant::{LockstepParams, LoopParams, Mode, RealtimeLoopParams, SafeCommand};

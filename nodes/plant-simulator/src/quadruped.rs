@@ -19,7 +19,9 @@
 use serde::{Deserialize, Serialize};
 use sim_plant::quadruped::{cost_of_transport, LegVariant, QuadrupedInput, QuadrupedParams, QuadrupedPlant, QuadrupedState as PlantState};
 use tendon_contract::{
-    plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand},
+    plant::{
+        Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, RealtimeLoopParams, SafeCommand,
+    },
     LogLine,
 };
 use tendon_msgs::{
@@ -78,6 +80,8 @@ pub struct QuadrupedPlantParams {
     pub sim_duration_s: f64,
     /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
+    /// Real time: the command watchdog (maximum command age, what applies when a command is too old).
+    pub realtime: RealtimeLoopParams,
     /// S1 | S2 | S3 (seed 002 §V-A springs, `sim_plant::quadruped::LegVariant`) | custom.
     pub leg_variant: Variant,
     /// fixed | upstream (run-time changes from `leg_variant_command`).
@@ -106,6 +110,7 @@ impl Default for QuadrupedPlantParams {
             clock_rate_hz: 100.0,
             sim_duration_s: 10.0,
             lockstep: LockstepParams::default(),
+            realtime: RealtimeLoopParams::default(),
             leg_variant: Variant::S1,
             leg_variant_source: VariantSource::Fixed,
             leg_change_timeout_s: 0.5,

@@ -10,7 +10,9 @@
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 use sim_plant::{SeaParams, SeaPlant, SeaPlantState};
-use tendon_contract::plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand};
+use tendon_contract::plant::{
+    Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, RealtimeLoopParams, SafeCommand,
+};
 use tendon_msgs::msg::{SeaCommand, SeaState};
 
 use crate::imposed::{ImposedKind, ImposedOutput, ImposedOutputParams};
@@ -48,6 +50,8 @@ pub struct PlantNodeParams {
     pub sea: SeaParams,
     /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
+    /// Real time: the command watchdog (maximum command age, what applies when a command is too old).
+    pub realtime: RealtimeLoopParams,
     /// Output motion x3(t) for `sea.load.kind: imposed` (seed 003 §4.3.3; `kind: off` = none). Read at start.
     pub imposed_output: ImposedOutputParams,
     /// Gap model file (issue 8; the format of `sim-plant/models/sea_bench.yaml`, e.g. the
@@ -75,6 +79,7 @@ impl Default for PlantNodeParams {
             joint: "knee".into(),
             sea: SeaParams::default(),
             lockstep: LockstepParams::default(),
+            realtime: RealtimeLoopParams::default(),
             imposed_output: ImposedOutputParams::default(),
             model_file: String::new(),
             effects: String::new(),

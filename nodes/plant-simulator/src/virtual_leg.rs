@@ -10,7 +10,9 @@
 
 use serde::{Deserialize, Serialize};
 use sim_plant::virtual_leg::{VirtualLegParams, VirtualLegPlant};
-use tendon_contract::plant::{Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, SafeCommand};
+use tendon_contract::plant::{
+    Backend, Binder, LockstepParams, LoopParams, Mode, Out, Outbox, Plant, PlantParams, PlantTick, RealtimeLoopParams, SafeCommand,
+};
 use tendon_msgs::msg::{VirtualLegCommand, VirtualLegState};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -49,6 +51,8 @@ pub struct LegPlantParams {
     pub sim_duration_s: f64,
     /// Lockstep: the command wait, the safe command and the start barrier.
     pub lockstep: LockstepParams,
+    /// Real time: the command watchdog (maximum command age, what applies when a command is too old).
+    pub realtime: RealtimeLoopParams,
     /// Leg name, stamped into every state (frame_id).
     pub leg_name: String,
     /// How the run starts.
@@ -73,6 +77,7 @@ impl Default for LegPlantParams {
             clock_rate_hz: 100.0,
             sim_duration_s: 10.0,
             lockstep: LockstepParams::default(),
+            realtime: RealtimeLoopParams::default(),
             leg_name: "left".into(),
             scenario: Scenario::Standing,
             actuator_start_m: 0.024,

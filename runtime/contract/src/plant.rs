@@ -77,6 +77,27 @@ impl Default for LockstepParams {
     }
 }
 
+/// Real time: the watchdog on every command input.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RealtimeLoopParams {
+    /// A command input whose newest command is older than this many command periods
+    /// (1/command_rate_hz) gets the watchdog's safe command every tick until a fresh one arrives. Age
+    /// is counted on this process's monotonic clock from the command's arrival (never from the
+    /// sender's stamp), to the plant tick.
+    #[schemars(range(max = 1e6), extend("exclusiveMinimum" = 0.0))]
+    pub max_command_age_periods: f64,
+    /// What the watchdog applies while a command is too old (`zero`: the plant's zero command;
+    /// `hold_last`: keep the last one, i.e. count and report only).
+    pub watchdog_command: SafeCommand,
+}
+
+impl Default for RealtimeLoopParams {
+    fn default() -> Self {
+        RealtimeLoopParams { max_command_age_periods: 3.0, watchdog_command: SafeCommand::Zero }
+    }
+}
+
 /// The timing parameters every plant node has (flat fields of each node's params struct, so
 /// `ros2 param` shows the same names on each; [`loop_params!`](crate::loop_params) copies them).
 #[derive(Debug, Clone)]
@@ -95,11 +116,12 @@ pub struct LoopParams {
     /// Stop (exit 0) after this much simulated time, s; 0 = run until stopped.
     pub sim_duration_s: f64,
     pub lockstep: LockstepParams,
+    pub realtime: RealtimeLoopParams,
 }
 
 /// `loop_params!(self)`: the [`LoopParams`] of a plant node's params struct, copied from its flat
 /// timing fields (`mode`, `plant_rate_hz`, `publish_rate_hz`, `command_rate_hz`, `clock_rate_hz`,
-/// `sim_duration_s`, `lockstep`), so no plant writes the copy by hand.
+/// `sim_duration_s`, `lockstep`, `realtime`), so no plant writes the copy by hand.
 #[macro_export]
 macro_rules! loop_params {
     ($p:expr) => {
@@ -111,6 +133,7 @@ macro_rules! loop_params {
             clock_rate_hz: $p.clock_rate_hz,
             sim_duration_s: $p.sim_duration_s,
             lockstep: $p.lockstep.clone(),
+            realtime: $p.realtime.clone(),
         }
     };
 }
@@ -152,6 +175,10 @@ impl LoopParams {
         let l = &self.lockstep;
         if !(l.timeout_s > 0.0 && l.timeout_s.is_finite() && l.startup_timeout_s > 0.0 && l.startup_timeout_s.is_finite()) {
             return Err(format!("lockstep timeouts must be finite and > 0, got {} and {}", l.timeout_s, l.startup_timeout_s));
+        }
+        let a = self.realtime.max_command_age_periods;
+        if !(a.is_finite() && a > 0.0 && a <= 1e6) {
+            return Err(format!("realtime.max_command_age_periods must be in (0, 1e6], got {a}"));
         }
         Ok(())
     }
@@ -363,8 +390,10 @@ trait AnyCommand<P> {
     fn has(&self, t_ns: i64) -> bool;
     /// Lockstep: applies the command stamped `t_ns`, or the safe command if it is missing or refused.
     fn apply_tick(&mut self, plant: &mut P, t_ns: i64, safe: SafeCommand) -> Applied;
-    /// Real time: applies every arrival in order; returns the refusals.
-    fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> Vec<String>;
+    /// Real time: applies every arrival in order; returns the refusals and whether any arrived.
+    fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> (Vec<String>, bool);
+    /// The plant's safe command for this input.
+    fn apply_safe(&mut self, plant: &mut P, safe: SafeCommand);
 }
 
 struct Command<P, C: Msg> {
@@ -410,15 +439,20 @@ impl<P, C: Msg> AnyCommand<P> for Command<P, C> {
             }
         }
     }
-    fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> Vec<String> {
+    fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> (Vec<String>, bool) {
         let mut refused = Vec::new();
-        for c in std::mem::take(&mut self.fresh) {
+        let fresh = std::mem::take(&mut self.fresh);
+        let arrived = !fresh.is_empty();
+        for c in fresh {
             if let Err(why) = (self.apply)(plant, &c) {
                 (self.safe)(plant, safe);
                 refused.push(why);
             }
         }
-        refused
+        (refused, arrived)
+    }
+    fn apply_safe(&mut self, plant: &mut P, safe: SafeCommand) {
+        (self.safe)(plant, safe);
     }
 }
 
@@ -437,6 +471,27 @@ pub struct PlantCounters {
     pub rejected: u64,
     /// Output (or `/clock`, `/diagnostics`) publications that failed.
     pub publish_failures: u64,
+    /// Real time: ticks at which an input's newest command was older than the maximum age (one per
+    /// input and tick), each given the watchdog's safe command.
+    pub stale_ticks: u64,
+    /// Real time: times an input went stale (a fresh command ends each).
+    pub watchdog_trips: u64,
+}
+
+/// A stale episode this many maximum ages long is logged even if its start was not (a dead sender,
+/// not a late sample).
+const LONG_STALE_PERIODS: i64 = 10;
+
+/// Real time: the watchdog's view of one input.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Freshness {
+    /// Monotonic time of the newest arrival, ns (None: none yet, and the watchdog is not armed: before
+    /// its first command a plant runs on its initial, zero, command).
+    last_arrival_ns: Option<i64>,
+    /// Stale since this monotonic time, ns.
+    stale_since_ns: Option<i64>,
+    /// This episode was logged (at its start, or once it had lasted [`LONG_STALE_PERIODS`] max ages).
+    logged: bool,
 }
 
 /// Why the run ends.
@@ -459,6 +514,8 @@ pub struct PlantEngine<P: Plant> {
     /// Index of the current publish tick: t_k = k · publish period.
     k: i64,
     finished: Option<String>,
+    /// Real time: per input, its arrivals as the watchdog sees them.
+    freshness: Vec<Freshness>,
 }
 
 impl<P: Plant> fmt::Debug for PlantEngine<P> {
@@ -477,7 +534,8 @@ impl<P: Plant> PlantEngine<P> {
         let mut b = Binder { backend, mode: lp.mode, inputs: Vec::new(), outputs: Vec::new() };
         let plant = P::new(params, &mut b)?;
         let (inputs, outputs) = (b.inputs, b.outputs);
-        Ok(PlantEngine { plant, lp, per, inputs, outputs, counters: PlantCounters::default(), k: 0, finished: None })
+        let freshness = vec![Freshness::default(); inputs.len()];
+        Ok(PlantEngine { plant, lp, per, inputs, outputs, counters: PlantCounters::default(), k: 0, finished: None, freshness })
     }
 
     pub fn plant(&self) -> &P {
@@ -592,19 +650,69 @@ impl<P: Plant> PlantEngine<P> {
         logs
     }
 
-    /// Real time: applies every command that arrived, in order; returns what to log.
-    pub fn apply_arrivals(&mut self) -> Vec<LogLine> {
+    /// Real time: applies every command that arrived, in order, then the watchdog: an input whose
+    /// newest command arrived more than `realtime.max_command_age_periods` command periods before
+    /// `now_mono_ns` (the driver's monotonic clock; the arrivals were taken just before this call)
+    /// gets `realtime.watchdog_command`, is counted, and is logged when it goes stale and when a
+    /// fresh command returns. Returns what to log.
+    pub fn apply_arrivals(&mut self, now_mono_ns: i64) -> Vec<LogLine> {
         let safe = self.lp.lockstep.safe_command;
         let t_s = self.t_ns() as f64 * 1e-9;
+        let max_age_ns = (self.lp.realtime.max_command_age_periods * self.per.command_ns as f64).round() as i64;
+        let wd = self.lp.realtime.watchdog_command;
         let mut logs = Vec::new();
-        for i in self.inputs.iter_mut() {
-            for why in i.apply_all(&mut self.plant, safe) {
+        for (i, f) in self.inputs.iter_mut().zip(self.freshness.iter_mut()) {
+            let (refused, arrived) = i.apply_all(&mut self.plant, safe);
+            for why in refused {
                 self.counters.rejected += 1;
                 logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
+            }
+            if arrived {
+                f.last_arrival_ns = Some(now_mono_ns);
+                if let Some(since) = f.stale_since_ns.take() {
+                    if std::mem::take(&mut f.logged) {
+                        logs.push(LogLine::Info(format!(
+                            "fresh command on {} at t = {t_s:.6} s after {:.3} s stale: watchdog cleared",
+                            i.topic(),
+                            (now_mono_ns - since) as f64 * 1e-9
+                        )));
+                    }
+                }
+            } else if let Some(last) = f.last_arrival_ns.filter(|&last| now_mono_ns - last > max_age_ns) {
+                i.apply_safe(&mut self.plant, wd);
+                self.counters.stale_ticks += 1;
+                let age_s = (now_mono_ns - last) as f64 * 1e-9;
+                let why = |what: String| {
+                    LogLine::Warn(format!(
+                        "watchdog: {what}: newest command on {} is {age_s:.3} s old at t = {t_s:.6} s (max {} periods = {:.3} s); \
+                         applying {wd:?} until a fresh one arrives",
+                        i.topic(),
+                        self.lp.realtime.max_command_age_periods,
+                        max_age_ns as f64 * 1e-9
+                    ))
+                };
+                if f.stale_since_ns.is_none() {
+                    f.stale_since_ns = Some(now_mono_ns);
+                    self.counters.watchdog_trips += 1;
+                    // Late samples trip it often on a busy host: log trips 1, 2, 4, … (all are counted).
+                    let n = self.counters.watchdog_trips;
+                    if n.is_power_of_two() {
+                        f.logged = true;
+                        logs.push(why(format!("trip {n} (logged at 1, 2, 4, …)")));
+                    }
+                } else if !f.logged && now_mono_ns - last > LONG_STALE_PERIODS * max_age_ns {
+                    f.logged = true;
+                    logs.push(why(format!("trip {} lasts", self.counters.watchdog_trips)));
+                }
             }
         }
         logs.extend(self.plant.drain_logs());
         logs
+    }
+
+    /// Real time: the inputs the watchdog holds stale now.
+    pub fn stale_inputs(&self) -> Vec<&str> {
+        self.inputs.iter().zip(&self.freshness).filter(|(_, f)| f.stale_since_ns.is_some()).map(|(i, _)| i.topic()).collect()
     }
 
     /// Integrates to t_{k+1}: publish period / plant period steps of the plant period.
@@ -623,19 +731,34 @@ impl<P: Plant> PlantEngine<P> {
     pub fn diagnostics(&self, stamp_ns: i64, node: &str, sim_per_wall: f64) -> DiagnosticArray {
         let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
         let c = &self.counters;
-        let level = if c.timeouts > 0 || c.rejected > 0 || c.publish_failures > 0 { 1 } else { 0 };
+        let stale = self.stale_inputs();
+        // ERROR while the watchdog holds an input (REP 107 levels: 0 OK, 1 WARN, 2 ERROR).
+        let level = if !stale.is_empty() {
+            2
+        } else if c.timeouts > 0 || c.rejected > 0 || c.publish_failures > 0 {
+            1
+        } else {
+            0
+        };
+        let message = match level {
+            0 => "ok".to_string(),
+            1 => "controller answers missing or rejected".to_string(),
+            _ => format!("watchdog: no fresh command on {} (applying {:?})", stale.join(", "), self.lp.realtime.watchdog_command),
+        };
         DiagnosticArray {
             header: Header { stamp: ns_to_time(stamp_ns), frame_id: String::new() },
             status: vec![DiagnosticStatus {
                 level,
                 name: format!("{node}: lockstep"),
-                message: if level == 0 { "ok".into() } else { "controller answers missing or rejected".into() },
+                message,
                 hardware_id: node.to_string(),
                 values: vec![
                     kv("ticks", c.ticks.to_string()),
                     kv("command_timeouts", c.timeouts.to_string()),
                     kv("rejected_commands", c.rejected.to_string()),
                     kv("publish_failures", c.publish_failures.to_string()),
+                    kv("stale_command_ticks", c.stale_ticks.to_string()),
+                    kv("watchdog_trips", c.watchdog_trips.to_string()),
                     kv("sim_seconds_per_wall_second", format!("{sim_per_wall:.3}")),
                 ],
             }],
@@ -655,6 +778,10 @@ impl<P: Plant> PlantEngine<P> {
         m.insert("command_timeouts".into(), json!(self.counters.timeouts));
         m.insert("rejected_commands".into(), json!(self.counters.rejected));
         m.insert("publish_failures".into(), json!(self.counters.publish_failures));
+        if self.lp.mode == Mode::Realtime {
+            m.insert("stale_command_ticks".into(), json!(self.counters.stale_ticks));
+            m.insert("watchdog_trips".into(), json!(self.counters.watchdog_trips));
+        }
         m.insert("finished".into(), json!(self.finished));
         if let Json::Object(extra) = self.plant.summary() {
             m.extend(extra);
@@ -688,6 +815,7 @@ mod tests {
         clock_rate_hz: f64,
         sim_duration_s: f64,
         lockstep: LockstepParams,
+        realtime: RealtimeLoopParams,
         stop_at_x: f64,
     }
     impl Default for Params {
@@ -700,6 +828,7 @@ mod tests {
                 clock_rate_hz: 100.0,
                 sim_duration_s: 0.01,
                 lockstep: LockstepParams::default(),
+                realtime: RealtimeLoopParams::default(),
                 stop_at_x: f64::INFINITY,
             }
         }
@@ -882,11 +1011,88 @@ mod tests {
         e.push(0, cmd(123, 1.0)).expect("push");
         e.push(0, cmd(5, f64::INFINITY)).expect("push");
         e.push(0, cmd(7, 6.0)).expect("push");
-        let logs = e.apply_arrivals();
+        let logs = e.apply_arrivals(0);
         assert_eq!(e.plant().u, 6.0, "the newest arrival wins, whatever its stamp");
         assert_eq!(logs.len(), 1);
         assert_eq!(e.counters().rejected, 1);
-        assert!(e.apply_arrivals().is_empty());
+        assert!(e.apply_arrivals(0).is_empty());
+    }
+
+    /// The watchdog on a fake monotonic clock: command period 2 ms (500 Hz), max age 3 periods =
+    /// 6 ms. Within 6 ms of the last arrival the command holds; beyond it the safe command (zero)
+    /// applies every tick, counted once as a trip, `/diagnostics` is ERROR naming the input; a fresh
+    /// command clears it (back to OK) and applies. Age is the arrival's, not the stamp's: a command
+    /// stamped an hour ago that just arrived is fresh.
+    #[test]
+    fn real_time_watchdog_zeroes_a_stale_command_until_a_fresh_one_arrives() {
+        const MS: i64 = 1_000_000;
+        let p = Params { mode: Mode::Realtime, sim_duration_s: 1.0, ..Params::default() };
+        let (mut e, _) = engine(p);
+        // Not armed before the first command: the plant runs on its initial zero.
+        assert!(e.apply_arrivals(-100 * MS).is_empty());
+        assert_eq!(e.counters().watchdog_trips, 0);
+        e.push(0, cmd(0, 2.0)).expect("push");
+        assert!(e.apply_arrivals(0).is_empty());
+        assert_eq!(e.plant().u, 2.0);
+        for now in [1, 3, 6] {
+            assert!(e.apply_arrivals(now * MS).is_empty(), "{now} ms: not yet stale");
+            assert_eq!(e.plant().u, 2.0);
+        }
+        assert_eq!(e.diagnostics(0, "p", 1.0).status[0].level, 0);
+        let logs = e.apply_arrivals(7 * MS);
+        assert_eq!(e.plant().u, 0.0, "7 ms > 6 ms: the watchdog's zero");
+        assert!(
+            matches!(&logs[..], [LogLine::Warn(w)] if w.contains("watchdog") && w.contains("command") && w.contains("0.007 s old")),
+            "{logs:?}"
+        );
+        assert!(e.apply_arrivals(8 * MS).is_empty(), "logged once per episode");
+        assert_eq!((e.counters().stale_ticks, e.counters().watchdog_trips), (2, 1));
+        let d = e.diagnostics(0, "p", 1.0);
+        assert_eq!(d.status[0].level, 2);
+        assert!(d.status[0].message.contains("command"), "{}", d.status[0].message);
+        assert_eq!(e.stale_inputs(), vec!["command"]);
+        // A fresh arrival with an ancient stamp (another host's wall clock): fresh by arrival.
+        e.push(0, cmd(-3_600_000 * MS, 5.0)).expect("push");
+        let logs = e.apply_arrivals(20 * MS);
+        assert_eq!(e.plant().u, 5.0);
+        assert!(matches!(&logs[..], [LogLine::Info(i)] if i.contains("watchdog cleared") && i.contains("0.013 s stale")), "{logs:?}");
+        assert_eq!(e.diagnostics(0, "p", 1.0).status[0].level, 0);
+        assert!(e.stale_inputs().is_empty());
+        assert!(e.apply_arrivals(26 * MS).is_empty(), "6 ms after the fresh one: still fresh");
+        e.apply_arrivals(27 * MS);
+        assert_eq!((e.plant().u, e.counters().watchdog_trips), (0.0, 2));
+        let s = e.summary(Map::new());
+        assert_eq!((s["stale_command_ticks"].as_u64(), s["watchdog_trips"].as_u64()), (Some(3), Some(2)));
+        // Trips are logged at 1, 2, 4, …: trip 2 and its end were; trip 3 is counted silently until it
+        // lasts 10 maximum ages (a dead sender, not a late sample), then logged once, and its end too.
+        e.push(0, cmd(0, 1.0)).expect("push");
+        assert!(matches!(&e.apply_arrivals(30 * MS)[..], [LogLine::Info(i)] if i.contains("watchdog cleared")));
+        assert!(e.apply_arrivals(37 * MS).is_empty(), "trip 3: counted, not logged");
+        assert_eq!(e.counters().watchdog_trips, 3);
+        assert!(e.apply_arrivals(90 * MS).is_empty(), "60 ms old: not yet 10 maximum ages");
+        let logs = e.apply_arrivals(91 * MS);
+        assert!(matches!(&logs[..], [LogLine::Warn(w)] if w.contains("trip 3 lasts") && w.contains("0.061 s old")), "{logs:?}");
+        assert!(e.apply_arrivals(100 * MS).is_empty(), "logged once");
+        e.push(0, cmd(0, 1.0)).expect("push");
+        assert!(matches!(&e.apply_arrivals(110 * MS)[..], [LogLine::Info(i)] if i.contains("after 0.073 s stale")));
+    }
+
+    /// `watchdog_command: hold_last` keeps the last command (count and report only); a maximum age
+    /// of 0 or NaN is refused.
+    #[test]
+    fn real_time_watchdog_hold_last_and_bad_ages() {
+        const MS: i64 = 1_000_000;
+        let rt = RealtimeLoopParams { watchdog_command: SafeCommand::HoldLast, ..RealtimeLoopParams::default() };
+        let (mut e, _) = engine(Params { mode: Mode::Realtime, realtime: rt, ..Params::default() });
+        e.push(0, cmd(0, 2.0)).expect("push");
+        e.apply_arrivals(0);
+        e.apply_arrivals(100 * MS);
+        assert_eq!((e.plant().u, e.counters().watchdog_trips), (2.0, 1));
+        for bad in [0.0, -1.0, f64::NAN, 2e6] {
+            let rt = RealtimeLoopParams { max_command_age_periods: bad, ..RealtimeLoopParams::default() };
+            let err = PlantEngine::<Integrator>::new(&Params { realtime: rt, ..Params::default() }, &mut Recorded::default()).unwrap_err();
+            assert!(err.contains("max_command_age_periods"), "{bad}: {err}");
+        }
     }
 
     #[test]

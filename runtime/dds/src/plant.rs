@@ -267,7 +267,8 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
             write_logs(&rt, logs);
         } else if lp.mode == Mode::Realtime {
             pump(&mut eng);
-            let logs = eng.apply_arrivals();
+            // The watchdog's clock: this process's monotonic time, taken right after the arrivals.
+            let logs = eng.apply_arrivals(i64::try_from(wall0.elapsed().as_nanos()).unwrap_or(i64::MAX));
             write_logs(&rt, logs);
         }
         eng.advance().map_err(anyhow::Error::msg)?;
