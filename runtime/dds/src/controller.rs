@@ -7,10 +7,7 @@
 //! `/diagnostics` once a second (wall), and in real time accounts command age and deadline misses and
 //! runs the watchdog. At the end it prints the summary.
 
-use std::{
-    any::Any,
-    time::{Duration, Instant},
-};
+use std::time::{Duration, Instant};
 
 use tendon_contract::{Backend, Controller, Engine, InputKind, InputSpec, LogLine, Msg, OutputKind, OutputSpec, Served};
 use tendon_msgs::{
@@ -18,7 +15,11 @@ use tendon_msgs::{
     std_msgs::msg::Header,
 };
 
-use crate::{ns_to_time, qos, NodeParams, Pub, Runtime, Sub};
+use crate::{
+    ns_to_time,
+    ports::{Input, Output},
+    qos, NodeParams, Runtime,
+};
 
 impl<C: Controller> NodeParams for Served<C> {
     fn validate(&self) -> Result<(), String> {
@@ -29,43 +30,6 @@ impl<C: Controller> NodeParams for Served<C> {
 /// A controller binary's whole `main`: `fn main() { tendon_runtime::controller::main::<MyNode>("my_node") }`.
 pub fn main<C: Controller>(exe: &str) {
     crate::run_main(exe, run::<C>);
-}
-
-trait Input {
-    fn drain(&self, idx: usize, sink: &mut dyn FnMut(usize, Box<dyn Any + Send>));
-    fn publishers(&self, node: &ros2_client::Node) -> usize;
-    fn topic(&self) -> &str;
-}
-impl<T: Msg> Input for Sub<T> {
-    fn drain(&self, idx: usize, sink: &mut dyn FnMut(usize, Box<dyn Any + Send>)) {
-        while let Some(m) = self.take() {
-            sink(idx, Box::new(m));
-        }
-    }
-    fn publishers(&self, node: &ros2_client::Node) -> usize {
-        self.inner.get_publisher_count(node)
-    }
-    fn topic(&self) -> &str {
-        Sub::topic(self)
-    }
-}
-
-trait Output {
-    fn publish_any(&self, m: Box<dyn Any + Send>) -> Result<(), String>;
-    fn readers(&self, node: &ros2_client::Node) -> usize;
-    fn topic(&self) -> &str;
-}
-impl<T: Msg> Output for Pub<T> {
-    fn publish_any(&self, m: Box<dyn Any + Send>) -> Result<(), String> {
-        let m = m.downcast::<T>().map_err(|_| format!("{}: message of the wrong type", self.topic()))?;
-        self.publish(*m).map_err(|e| e.to_string())
-    }
-    fn readers(&self, node: &ros2_client::Node) -> usize {
-        self.inner.get_subscription_count(node)
-    }
-    fn topic(&self) -> &str {
-        Pub::topic(self)
-    }
 }
 
 /// Creates the declared subscriptions and publishers on a node.

@@ -6,6 +6,7 @@ pub mod controller;
 pub mod discovery;
 pub mod graph;
 pub mod plant;
+mod ports;
 /// The lockstep contract lives in the pure `tendon-contract` crate; re-exported for the nodes.
 pub use tendon_contract::lockstep;
 pub mod names;

@@ -8,7 +8,6 @@
 //! and integration. At the end it prints the summary.
 
 use std::{
-    any::Any,
     fmt,
     time::{Duration, Instant},
 };
@@ -21,7 +20,11 @@ use tendon_contract::{
 };
 use tendon_msgs::{diagnostic_msgs::msg::DiagnosticArray, rosgraph_msgs::msg::Clock as ClockMsg};
 
-use crate::{ns_to_time, qos, Clock as _, NodeParams, Pub, Runtime, Sub, Wait, WallClock};
+use crate::{
+    ns_to_time,
+    ports::{Input, Output},
+    qos, Clock as _, NodeParams, Runtime, Wait, WallClock,
+};
 
 /// A plant binary's whole `main`: `fn main() { tendon_runtime::plant::main::<MyPlant>("my_plant") }`.
 pub fn main<P: Plant>(exe: &str) {
@@ -68,35 +71,6 @@ impl<P: Plant> JsonSchema for Served<P> {
 impl<P: Plant> NodeParams for Served<P> {
     fn validate(&self) -> Result<(), String> {
         validate(&self.0)
-    }
-}
-
-trait Input {
-    fn drain(&self, idx: usize, sink: &mut dyn FnMut(usize, Box<dyn Any + Send>));
-    fn publishers(&self, node: &ros2_client::Node) -> usize;
-    fn topic(&self) -> &str;
-}
-impl<T: Msg> Input for Sub<T> {
-    fn drain(&self, idx: usize, sink: &mut dyn FnMut(usize, Box<dyn Any + Send>)) {
-        while let Some(m) = self.take() {
-            sink(idx, Box::new(m));
-        }
-    }
-    fn publishers(&self, node: &ros2_client::Node) -> usize {
-        self.inner.get_publisher_count(node)
-    }
-    fn topic(&self) -> &str {
-        Sub::topic(self)
-    }
-}
-
-trait Output {
-    fn publish_any(&self, m: Box<dyn Any + Send>) -> Result<(), String>;
-}
-impl<T: Msg> Output for Pub<T> {
-    fn publish_any(&self, m: Box<dyn Any + Send>) -> Result<(), String> {
-        let m = m.downcast::<T>().map_err(|_| format!("{}: message of the wrong type", self.topic()))?;
-        self.publish(*m).map_err(|e| e.to_string())
     }
 }
 

@@ -471,21 +471,6 @@ fn motor_work(ctx: &mut Ctx) -> anyhow::Result<Results> {
 // ---------------------------------------------------------------------------------------------------
 // Experiment 4: stiffness tracking.
 
-/// A Python that imports rclpy and tendon_msgs, and the step script.
-fn rclpy_python(ctx: &Ctx) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
-    let root = ctx.launch_dir.join("..");
-    let script = root.join("examples/rclpy/amasc_stiffness_steps.py");
-    let py = std::env::var_os("TENDON_RCLPY_PYTHON").map(std::path::PathBuf::from).unwrap_or_else(|| root.join(".venv/bin/python3"));
-    let ok = script.is_file()
-        && std::process::Command::new(&py)
-            .args(["-c", "import rclpy, rosgraph_msgs.msg, tendon_msgs.msg"])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|st| st.success());
-    ok.then_some((py, script))
-}
-
 fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut r = Results::new("amasc_stiffness_tracking");
     // K* steps across the range (bench springs, x3 in [0.04, 0.12] m: ~350-2080 N/m) and beyond it,
@@ -526,7 +511,7 @@ fn stiffness_tracking(ctx: &mut Ctx) -> anyhow::Result<Results> {
     }
     // The same steps sent live from rclpy (examples/rclpy/amasc_stiffness_steps.py), when a Python with
     // rclpy and tendon_msgs is available (TENDON_RCLPY_PYTHON, else <repo>/.venv/bin/python3).
-    match rclpy_python(ctx) {
+    match ctx.rclpy_script("amasc_stiffness_steps.py", "import rosgraph_msgs.msg, tendon_msgs.msg") {
         Some((py, script)) => {
             let steps_arg = steps.map(s).join(",");
             let mut child = std::process::Command::new(&py)

@@ -302,27 +302,13 @@ fn in_place(ctx: &mut Ctx) -> anyhow::Result<Results> {
 // ---------------------------------------------------------------------------------------------------
 // Experiment 2: running, speed changed live from rclpy.
 
-/// A Python that imports rclpy and tendon_msgs (with HopCommand), and the script.
-fn rclpy_python(ctx: &Ctx) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
-    let root = ctx.launch_dir.join("..");
-    let script = root.join("examples/rclpy/hopper_speed_height.py");
-    let py = std::env::var_os("TENDON_RCLPY_PYTHON").map(std::path::PathBuf::from).unwrap_or_else(|| root.join(".venv/bin/python3"));
-    let ok = script.is_file()
-        && std::process::Command::new(&py)
-            .args(["-c", "import rclpy, rosgraph_msgs.msg; from tendon_msgs.msg import HopCommand"])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|st| st.success());
-    ok.then_some((py, script))
-}
-
 fn running(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let mut r = Results::new("hopper_running");
     let speeds = [1.0, 0.5, 1.5];
     let hold_s = 10.0;
     let dur = speeds.len() as f64 * hold_s;
-    let Some((py, script)) = rclpy_python(ctx) else {
+    let Some((py, script)) = ctx.rclpy_script("hopper_speed_height.py", "import rosgraph_msgs.msg; from tendon_msgs.msg import HopCommand")
+    else {
         bail!("no Python with rclpy and tendon_msgs.msg.HopCommand (set TENDON_RCLPY_PYTHON or run scripts/setup-venv.sh)");
     };
     let speeds_arg: Vec<String> = speeds.iter().map(|v| s(*v)).collect();

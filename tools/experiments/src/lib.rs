@@ -91,6 +91,23 @@ pub fn default_launch_dir() -> Result<PathBuf, tendon_share::ShareError> {
 }
 
 impl Ctx {
+    /// The example script `examples/rclpy/<script>` and a Python that can run it (`TENDON_RCLPY_PYTHON`,
+    /// else the project venv), if that Python imports rclpy and `imports` (a Python import statement);
+    /// `None` (the rclpy variant is skipped, and the experiment says so) otherwise.
+    pub fn rclpy_script(&self, script: &str, imports: &str) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
+        let root = self.launch_dir.join("..");
+        let script = root.join("examples/rclpy").join(script);
+        let py = std::env::var_os("TENDON_RCLPY_PYTHON").map(std::path::PathBuf::from).unwrap_or_else(|| root.join(".venv/bin/python3"));
+        let ok = script.is_file()
+            && std::process::Command::new(&py)
+                .args(["-c", &format!("import rclpy; {imports}")])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .status()
+                .is_ok_and(|st| st.success());
+        ok.then_some((py, script))
+    }
+
     pub fn new(out: PathBuf, launch_dir: PathBuf, verbose: bool) -> anyhow::Result<Self> {
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
         Ok(Ctx { out, launch_dir, verbose, runs: 0 })

@@ -494,22 +494,6 @@ fn settle_after(states: &[CpgState], t_switch: f64, tol: f64) -> f64 {
     last_above - t_switch
 }
 
-/// The rclpy example, with a Python that imports rclpy and tendon_msgs (TENDON_RCLPY_PYTHON, else
-/// <repo>/.venv/bin/python3).
-fn rclpy_switch_script(ctx: &Ctx) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
-    let root = ctx.launch_dir.join("..");
-    let script = root.join("examples/rclpy/cpg_switch_gait.py");
-    let py = std::env::var_os("TENDON_RCLPY_PYTHON").map(std::path::PathBuf::from).unwrap_or_else(|| root.join(".venv/bin/python3"));
-    let ok = script.is_file()
-        && std::process::Command::new(&py)
-            .args(["-c", "import rclpy, std_msgs.msg, tendon_msgs.msg"])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|st| st.success());
-    ok.then_some((py, script))
-}
-
 const PRONK_THETA: [f64; 4] = [0.0; 4];
 
 /// Max phase error to `theta` over the CPG states with stamp in [from, to).
@@ -654,7 +638,7 @@ fn gait_switch(ctx: &mut Ctx) -> anyhow::Result<Results> {
 
     // The switch sent live from rclpy (examples/rclpy/cpg_switch_gait.py), when a Python with rclpy exists.
     let mut rclpy_err: Vec<(f64, f64)> = Vec::new();
-    match rclpy_switch_script(ctx) {
+    match ctx.rclpy_script("cpg_switch_gait.py", "import std_msgs.msg, tendon_msgs.msg") {
         Some((py, script)) => {
             let (send_at, dur, after) = (2.0, 10.0, 2.0);
             let mut child = std::process::Command::new(&py)
