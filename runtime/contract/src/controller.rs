@@ -474,10 +474,16 @@ impl<T> fmt::Debug for In<T> {
     }
 }
 
-/// A typed handle to a declared output.
+/// A typed handle to a declared output (a controller's or a plant's).
 pub struct Out<T> {
-    idx: usize,
+    pub(crate) idx: usize,
     _t: PhantomData<fn() -> T>,
+}
+
+impl<T> Out<T> {
+    pub(crate) fn new(idx: usize) -> Self {
+        Out { idx, _t: PhantomData }
+    }
 }
 impl<T> Clone for Out<T> {
     fn clone(&self) -> Self {
@@ -555,7 +561,7 @@ impl<B: Backend> Binder<'_, B> {
         let idx = self.outputs.len();
         self.backend.advertise::<T>(idx, &spec, self.run.lockstep)?;
         self.outputs.push(spec);
-        Ok(Out { idx, _t: PhantomData })
+        Ok(Out::new(idx))
     }
 }
 

@@ -17,7 +17,7 @@
 //! Pure: no DDS, no clock. The DDS driver (`tendon_runtime::plant`) moves messages and wall time
 //! between topics and the engine, so an engine test here is a test of every plant's timing.
 
-use std::{any::Any, fmt, marker::PhantomData};
+use std::{any::Any, fmt};
 
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use serde_json::{json, Map, Value as Json};
@@ -258,22 +258,8 @@ pub trait Plant: Sized + 'static {
 // Declarations
 // ---------------------------------------------------------------------------------------------
 
-/// A typed handle to a declared output.
-pub struct Out<T> {
-    idx: usize,
-    _t: PhantomData<fn() -> T>,
-}
-impl<T> Clone for Out<T> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<T> Copy for Out<T> {}
-impl<T> fmt::Debug for Out<T> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "Out({})", self.idx)
-    }
-}
+/// A typed handle to a declared output: the controller contract's, as plants publish the same way.
+pub use crate::controller::Out;
 
 /// Where declarations go: the DDS driver creates the subscription or publisher (QoS by mode), a test
 /// backend records them.
@@ -329,7 +315,7 @@ impl<P: 'static, B: Backend> Binder<'_, P, B> {
         let idx = self.outputs.len();
         self.backend.advertise::<T>(idx, topic, self.mode)?;
         self.outputs.push(topic.to_string());
-        Ok(Out { idx, _t: PhantomData })
+        Ok(Out::new(idx))
     }
 
     /// A command input (QoS: lockstep or command, by mode). In lockstep every input is waited for at
