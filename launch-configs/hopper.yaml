@@ -5,9 +5,13 @@
 # Args: sim_duration_s, speed_m_per_s, apex_height_m, initial_speed_m_per_s, adaptation (the controller's own
 # terrain schedule), record, bag_dir. Speed and apex also on /hopper/hop_command (tendon_msgs/HopCommand:
 # examples/rclpy/hopper_speed_height.py, `tendon topic pub`) or `tendon param set /hopper/raibert command.*`.
+# Across hosts: --host NAME with plant_host, controller_host (both controllers), record_host (default robot).
 # Ideal knee: hopper_ideal.yaml; running: running.yaml; rigid -> soft ground: terrain.yaml.
 launch:
   - arg: {name: record, default: "true"}
+  - arg: {name: plant_host, default: robot}                # host: keys (used only with --host)
+  - arg: {name: controller_host, default: robot}
+  - arg: {name: record_host, default: robot}
   - arg: {name: bag_dir, default: ../bags/}
   - arg: {name: sim_duration_s, default: "10.0"}
   - arg: {name: speed_m_per_s, default: "0.0"}
@@ -18,6 +22,7 @@ launch:
       exec: hopper_plant
       name: plant
       namespace: /hopper
+      host: $(var plant_host)
       on_exit: shutdown
       param:
         - {name: mode, value: lockstep}
@@ -34,6 +39,7 @@ launch:
       exec: raibert_node
       name: raibert
       namespace: /hopper
+      host: $(var controller_host)
       param:
         - {name: rate_hz, value: 1000.0}
         - {name: knee, value: amasc}
@@ -45,6 +51,7 @@ launch:
       exec: amasc_setpoint_node
       name: setpoint_controller
       namespace: /hopper
+      host: $(var controller_host)
       param:
         - {name: rate_hz, value: 1000.0}
         - {name: impedance_source, value: upstream}
@@ -58,5 +65,6 @@ launch:
 duration_s: 600.0
 record:
   enabled: $(var record)
+  host: $(var record_host)
   topics: [/hopper/state, /hopper/command, /hopper/knee/impedance, /hopper/knee/command, /diagnostics]
   output: $(var bag_dir)

@@ -2,12 +2,18 @@
 # Every experiment of issue 5 that runs the SEA through the stack is this file with other args:
 #   tendon launch launch-configs/sea_bench.yaml spring:=low bend_angle_rad:=3.14159 mode:=force \
 #       excitation:=multisine excitation_target:=force_reference excitation_rms:=20.0 f_max_hz:=30.0
-# (inside a private network namespace: scripts/in-netns.sh). Friction on = the capstan/Stribeck
-# Bowden model of sim_plant::SeaEffects::bowden (bend 1.5708 = the 90°/0.8 m standard course,
+# (inside a private network namespace: scripts/in-netns.sh).
+# Across hosts (docs/architecture.md, "Deployment across hosts"): run the same file once per host,
+#   tendon launch launch-configs/sea_bench.yaml --host robot controller_host:=pc record_host:=laptop
+# on the robot, with --host pc and --host laptop on the others; without --host every node runs here.
+# Friction on = the capstan/Stribeck Bowden model of sim_plant::SeaEffects::bowden (bend 1.5708 = the 90°/0.8 m standard course,
 # 3.14159 = the 180°/0.4 m excessive one; 0 = friction off). Output impedance (§4.3.3, imposed motion):
 #   tendon launch launch-configs/sea_bench.yaml mode:=zero_force excitation:=none load:=imposed imposed_output:=multisine
 launch:
   - arg: {name: record, default: "true"}
+  - arg: {name: plant_host, default: robot}                # host: keys (used only with --host)
+  - arg: {name: controller_host, default: robot}
+  - arg: {name: record_host, default: robot}
   - arg: {name: bag_dir, default: ../bags/}
   - arg: {name: sim_duration_s, default: "12.0"}
   - arg: {name: spring, default: medium}                  # high | medium | low (seed 003 Table 1)
@@ -39,6 +45,7 @@ launch:
       exec: plant_simulator
       name: plant
       namespace: /sea
+      host: $(var plant_host)
       on_exit: shutdown
       param:
         - {name: mode, value: lockstep}
@@ -62,6 +69,7 @@ launch:
       exec: sea_impedance_node
       name: sea_controller
       namespace: /sea
+      host: $(var controller_host)
       param:
         - {name: rate_hz, value: 1000.0}
         - {name: mode, value: $(var mode)}
@@ -80,5 +88,6 @@ launch:
 duration_s: 300.0
 record:
   enabled: $(var record)
+  host: $(var record_host)
   topics: [/sea/state, /sea/command, /diagnostics]
   output: $(var bag_dir)

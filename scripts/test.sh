@@ -30,6 +30,7 @@ step "OS packages"
 missing=()
 command -v ip >/dev/null 2>&1 || missing+=(iproute2)
 command -v ping >/dev/null 2>&1 || missing+=(iputils-ping)   # harness veth test
+command -v nft >/dev/null 2>&1 || missing+=(nftables)       # packet loss and partitions on test links
 command -v unshare >/dev/null 2>&1 || missing+=(util-linux)
 command -v cmake >/dev/null 2>&1 || missing+=(cmake)
 { command -v cc && command -v c++ && command -v make; } >/dev/null 2>&1 || missing+=(build-essential)

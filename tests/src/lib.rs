@@ -25,6 +25,7 @@
 //! ```
 
 pub mod bins;
+pub mod hosts;
 pub mod netns;
 pub mod proc;
 pub mod python;

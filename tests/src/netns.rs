@@ -191,7 +191,40 @@ impl Netns {
         b.ip(&["link", "set", &link.b_if, "up"])?;
         Ok(link)
     }
+
+    /// Drops `percent` % of the packets this namespace sends out of `iface`, at random (nftables
+    /// `numgen random`; netem is not in these kernels), 100 = every packet (a partition). Replaces any
+    /// earlier rule of ours on the namespace; [`Self::clear_drops`] restores the link.
+    pub fn drop_outgoing(&self, iface: &str, percent: u32) -> Result<()> {
+        anyhow::ensure!(percent <= 100, "drop {percent} %?");
+        self.clear_drops()?;
+        let rule = if percent == 100 {
+            format!("oifname \"{iface}\" drop")
+        } else {
+            format!("oifname \"{iface}\" numgen random mod 100 < {percent} drop")
+        };
+        let script = format!(
+            "table inet {FAULT_TABLE} {{\n chain out {{\n  type filter hook output priority 0; policy accept;\n  {rule}\n }}\n}}\n"
+        );
+        let file = std::env::temp_dir().join(format!("{}-fault.nft", self.name));
+        std::fs::write(&file, script)?;
+        let r = self.run_checked("nft", &["-f", &file.display().to_string()]);
+        let _ = std::fs::remove_file(&file);
+        r.context("nft (apt-get install nftables)").map(drop)
+    }
+
+    /// Removes the rule of [`Self::drop_outgoing`], if any.
+    pub fn clear_drops(&self) -> Result<()> {
+        let tables = self.run_checked("nft", &["list", "tables"]).context("nft (apt-get install nftables)")?;
+        if tables.lines().any(|l| l.trim() == format!("table inet {FAULT_TABLE}")) {
+            self.run_checked("nft", &["delete", "table", "inet", FAULT_TABLE])?;
+        }
+        Ok(())
+    }
 }
+
+/// The nftables table [`Netns::drop_outgoing`] owns.
+const FAULT_TABLE: &str = "tendon_fault";
 
 impl Drop for Netns {
     fn drop(&mut self) {

@@ -10,6 +10,7 @@ mod ports;
 /// The lockstep contract lives in the pure `tendon-contract` crate; re-exported for the nodes.
 pub use tendon_contract::lockstep;
 pub mod names;
+pub mod network;
 pub mod node;
 pub mod param_client;
 pub mod params;

@@ -4,7 +4,6 @@
 
 use std::{
     marker::PhantomData,
-    net::IpAddr,
     sync::{
         atomic::{AtomicBool, Ordering},
         Arc,
@@ -134,22 +133,15 @@ pub fn domain_id() -> Result<u16, RuntimeError> {
     }
 }
 
-/// The interfaces DDS may use: `TENDON_DDS_NETWORKS` (comma-separated addresses), default loopback only.
-pub fn dds_networks() -> Result<Vec<IpAddr>, RuntimeError> {
-    let spec = std::env::var("TENDON_DDS_NETWORKS").unwrap_or_else(|_| "127.0.0.1".into());
-    spec.split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<IpAddr>().map_err(|_| RuntimeError::BadArgs(format!("TENDON_DDS_NETWORKS: '{s}' is not an IP address"))))
-        .collect()
-}
-
-/// A participant on `ROS_DOMAIN_ID`, restricted to [`dds_networks`].
+/// A participant on `ROS_DOMAIN_ID`, with the interfaces and peers of [`crate::network`]
+/// (`ROS_AUTOMATIC_DISCOVERY_RANGE`, `ROS_STATIC_PEERS`, `TENDON_DDS_NETWORKS`).
 pub fn context() -> Result<Context, RuntimeError> {
-    let dp = DomainParticipantBuilder::new(domain_id()?)
-        .with_only_networks(dds_networks()?)
-        .build()
-        .map_err(|e| RuntimeError::Dds(format!("participant: {e:?}")))?;
+    let (net, warnings) = crate::network::settings()?;
+    for w in warnings {
+        eprintln!("[warn] {w}");
+    }
+    let dp =
+        net.apply(DomainParticipantBuilder::new(domain_id()?)).build().map_err(|e| RuntimeError::Dds(format!("participant: {e:?}")))?;
     Context::from_domain_participant(dp).map_err(|e| RuntimeError::Dds(format!("context: {e:?}")))
 }
 

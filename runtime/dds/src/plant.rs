@@ -263,6 +263,7 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
     wall.insert("lockstep_speed_x_realtime".into(), speed.into());
     wall.insert("round_trip_p50_us".into(), quantile_us(&mut round_trip_ns, 0.5).into());
     wall.insert("round_trip_p99_us".into(), quantile_us(&mut round_trip_ns, 0.99).into());
+    wall.insert("round_trip_max_us".into(), quantile_us(&mut round_trip_ns, 1.0).into());
     rt.summary(&eng.summary(wall));
     rt.info(&format!("done: {sim_s:.3} s simulated in {wall_s:.3} s ({speed:.2}x real time), {} timeouts", eng.counters().timeouts));
     // Give reliable writers a moment to deliver the last samples before the participant goes away.

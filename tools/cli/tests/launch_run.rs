@@ -432,3 +432,54 @@ fn respawn_delay_must_be_seconds() {
         assert!(e.contains("respawn_delay") && e.contains("[0, 3600]"), "{bad}: {e}");
     }
 }
+
+/// `host:` places nodes (and the recorder) on hosts; `--host NAME` starts only that host's part.
+/// Without `--host` the same file runs every node here, which is the single-host reference run.
+#[test]
+fn host_selects_the_nodes_a_host_starts() {
+    let d = tempfile::tempdir().unwrap();
+    for s in ["p.sh", "c.sh", "bag_recorder"] {
+        script(d.path(), s, "exit 0");
+    }
+    // `record:` runs `bag_recorder`, looked up beside the running binary (here the test's) and then on
+    // PATH: put the stub first on PATH (no other test of this binary records).
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    let dirs = std::iter::once(d.path().to_path_buf()).chain(std::env::split_paths(&path));
+    std::env::set_var("PATH", std::env::join_paths(dirs).unwrap());
+    let text = "launch:\n  - node: {exec: ./p.sh, name: plant, namespace: /sea, host: robot}\n  - node: {exec: ./c.sh, name: ctrl, namespace: /sea, host: pc-2}\n\
+                record: {topics: [/sea/state], host: laptop.lab}\n";
+    let file = write(d.path(), "cfg.yaml", text);
+    let cfg = launch::load(&file, &[]).unwrap();
+    assert_eq!(cfg.hosts(), ["laptop.lab", "pc-2", "robot"]);
+    let on = |host: &str, params: Vec<(String, String, serde_yaml_ng::Value)>| {
+        let opts = LaunchOptions { host: Some(host.into()), extra_params: params, ..Default::default() };
+        launch::dry_run(&cfg, &opts)
+    };
+    let robot = on("robot", vec![("ctrl".into(), "rate_hz".into(), 500.0.into()), ("plant".into(), "mass_kg".into(), 2.0.into())]).unwrap();
+    assert!(robot.contains("# node plant (/sea/plant)") && robot.contains("host: robot"), "{robot}");
+    assert!(!robot.contains("/sea/ctrl") && !robot.contains("bag_recorder"), "{robot}");
+    assert!(robot.contains("mass_kg: 2.0") && !robot.contains("rate_hz"), "only this host's extra params: {robot}");
+    // The plant waits for the recorder, wherever it runs.
+    assert!(robot.contains("TENDON_EXTRA_READY=1"), "{robot}");
+    let laptop = on("laptop.lab", vec![]).unwrap();
+    assert!(laptop.contains("# node bag_recorder") && !laptop.contains("/sea/plant"), "{laptop}");
+    assert_eq!(cfg.for_host("laptop.lab").unwrap().recorder, Some(0));
+    // A misspelt node is an error on every host, also one it is not on.
+    let e = on("pc-2", vec![("plnat".into(), "x".into(), 1.into())]).unwrap_err().to_string();
+    assert!(e.contains("plnat"), "{e}");
+    let e = on("nas", vec![]).unwrap_err().to_string();
+    assert!(e.contains("no node runs on host 'nas'") && e.contains("laptop.lab, pc-2, robot"), "{e}");
+    // Every node on the full run.
+    let all = launch::dry_run(&cfg, &LaunchOptions::default()).unwrap();
+    assert!(all.contains("/sea/plant") && all.contains("/sea/ctrl") && all.contains("bag_recorder"), "{all}");
+
+    let half =
+        write(d.path(), "half.yaml", "launch:\n  - node: {exec: ./p.sh, name: plant, host: robot}\n  - node: {exec: ./c.sh, name: ctrl}\n");
+    let half = launch::load(&half, &[]).unwrap();
+    let e = launch::dry_run(&half, &LaunchOptions { host: Some("robot".into()), ..Default::default() }).unwrap_err().to_string();
+    assert!(e.contains("without `host:`") && e.contains("ctrl"), "{e}");
+    let e = launch::load(&write(d.path(), "bad.yaml", "launch:\n  - node: {exec: ./p.sh, name: plant, host: 'a b'}\n"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("invalid host 'a b'"), "{e}");
+}

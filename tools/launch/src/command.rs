@@ -32,6 +32,9 @@ pub struct LaunchArgs {
     /// Also write each node's raw output to DIR/<node>.log.
     #[arg(long, value_name = "DIR")]
     pub log_dir: Option<PathBuf>,
+    /// Start only the nodes with `host: NAME` (a distributed launch: run it once on each host).
+    #[arg(long, value_name = "NAME")]
+    pub host: Option<String>,
     /// Extra parameter, applied after the file's params (VALUE is YAML; PARAM may be dotted).
     #[arg(long = "param", short = 'p', value_name = "NODE:PARAM=VALUE")]
     pub params: Vec<String>,
@@ -90,6 +93,7 @@ pub fn run(a: &LaunchArgs) -> ExitCode {
         quiet: a.quiet,
         log_dir: a.log_dir.clone(),
         stop: Some(Arc::clone(&stop)),
+        host: a.host.clone(),
     };
     if a.dry_run {
         return match crate::dry_run(&cfg, &opts) {

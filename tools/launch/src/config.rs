@@ -29,6 +29,46 @@ pub struct LaunchConfig {
     pub recorder: Option<usize>,
 }
 
+impl LaunchConfig {
+    /// The hosts the file places nodes on, sorted (empty for a single-host launch).
+    pub fn hosts(&self) -> Vec<String> {
+        let mut h: Vec<String> = self.nodes.iter().filter_map(|n| n.host.clone()).collect();
+        h.sort();
+        h.dedup();
+        h
+    }
+
+    /// The part of the launch that runs on `host`: its nodes (and the recorder if it records there).
+    /// Every node must name a host once any does, so no node is started twice or never.
+    pub fn for_host(&self, host: &str) -> Result<LaunchConfig, LaunchError> {
+        let hosts = self.hosts();
+        let option = "--host";
+        if hosts.is_empty() {
+            return Err(LaunchError::InvalidOption {
+                option,
+                reason: format!("{} places no node on a host (add `host: NAME` to its nodes)", self.file.display()),
+            });
+        }
+        let unplaced: Vec<&str> = self.nodes.iter().filter(|n| n.host.is_none()).map(|n| n.label.as_str()).collect();
+        if !unplaced.is_empty() {
+            return Err(LaunchError::InvalidOption {
+                option,
+                reason: format!("nodes without `host:` in a launch that places nodes on hosts: {}", unplaced.join(", ")),
+            });
+        }
+        if !hosts.iter().any(|h| h == host) {
+            return Err(LaunchError::InvalidOption {
+                option,
+                reason: format!("no node runs on host '{host}' (hosts: {})", hosts.join(", ")),
+            });
+        }
+        let mut out = self.clone();
+        out.nodes.retain(|n| n.host.as_deref() == Some(host));
+        out.recorder = out.nodes.iter().position(|n| n.stop_last);
+        Ok(out)
+    }
+}
+
 /// One node of the launch, fully resolved.
 #[derive(Debug, Clone)]
 pub struct NodeSpec {
@@ -68,6 +108,9 @@ pub struct NodeSpec {
     /// Asked to stop only after every other node has exited (the recorder, so it records their
     /// final messages).
     pub stop_last: bool,
+    /// `host: NAME`: the machine it runs on in a distributed launch (`tendon launch --host NAME`
+    /// starts only that host's nodes); `None` runs wherever the launch runs.
+    pub host: Option<String>,
 }
 
 /// Top-level keys. `record` is parsed by [`parse_record`].
@@ -85,11 +128,12 @@ const RECORD_KEYS: &[&str] = &[
     "max_bag_duration_s",
     "discovery_settle_s",
     "include_hidden_topics",
+    "host",
 ];
 const ENTRY_KEYS: &[&str] = &["arg", "node"];
 const ARG_KEYS: &[&str] = &["name", "default", "description"];
 const NODE_KEYS: &[&str] =
-    &["pkg", "exec", "name", "namespace", "required", "on_exit", "respawn", "respawn_delay", "param", "remap", "env"];
+    &["pkg", "exec", "name", "namespace", "required", "on_exit", "respawn", "respawn_delay", "param", "remap", "env", "host"];
 
 struct Ctx<'a> {
     file: &'a Path,
@@ -276,6 +320,33 @@ fn list_or_none(items: &[String]) -> String {
     } else {
         items.join(", ")
     }
+}
+
+/// A host label: `[A-Za-z0-9][A-Za-z0-9_.-]*` (a host name or any tag the user runs `--host` with).
+fn check_host(host: &str) -> Result<(), String> {
+    match host.chars().next() {
+        None => Err("must not be empty".into()),
+        Some(c) if !c.is_ascii_alphanumeric() => Err("must start with a letter or digit".into()),
+        _ => match host.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-'))) {
+            Some(bad) => Err(format!("character '{bad}' is not allowed ([A-Za-z0-9_.-])")),
+            None => Ok(()),
+        },
+    }
+}
+
+/// The optional `host:` key of a node or of `record:`.
+fn parse_host(ctx: &Ctx<'_>, keys: &BTreeMap<&str, &Value>, at: &str) -> Result<Option<String>, LaunchError> {
+    let Some(v) = keys.get("host") else { return Ok(None) };
+    let hat = format!("{at}.host");
+    let host = ctx.string(v, &hat)?;
+    check_host(&host).map_err(|reason| LaunchError::InvalidName {
+        file: ctx.file(),
+        at: hat,
+        kind: "host",
+        value: host.clone(),
+        reason,
+    })?;
+    Ok(Some(host))
 }
 
 /// `[A-Za-z][A-Za-z0-9_]*`.
@@ -559,6 +630,7 @@ fn parse_node(ctx: &Ctx<'_>, at: &str, m: &Mapping, launch_dir: &Path) -> Result
     })?;
     let fq_name = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
     let required = keys.get("required").map(|v| ctx.bool(v, &format!("{at}.required"))).transpose()?.unwrap_or(true);
+    let host = parse_host(ctx, &keys, at)?;
     let respawn = keys.get("respawn").map(|v| ctx.bool(v, &format!("{at}.respawn"))).transpose()?.unwrap_or(false);
     let respawn_delay_s = match keys.get("respawn_delay") {
         None => 0.0,
@@ -690,6 +762,7 @@ fn parse_node(ctx: &Ctx<'_>, at: &str, m: &Mapping, launch_dir: &Path) -> Result
         at: at.to_string(),
         args: Vec::new(),
         stop_last: false,
+        host,
     })
 }
 
@@ -821,6 +894,7 @@ fn parse_record(ctx: &Ctx<'_>, v: &Value, launch_dir: &Path) -> Result<Option<No
         at: at.into(),
         args,
         stop_last: true,
+        host: parse_host(ctx, &keys, at)?,
     }))
 }
 

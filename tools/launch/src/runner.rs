@@ -39,11 +39,13 @@ pub struct LaunchOptions {
     pub log_dir: Option<PathBuf>,
     /// Set it to `true` (from a signal handler, another thread) to request a clean stop.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Start only the nodes placed on this host (`host:`); `None` starts every node here.
+    pub host: Option<String>,
 }
 
 impl Default for LaunchOptions {
     fn default() -> Self {
-        Self { grace_s: 5.0, duration_s: None, extra_params: Vec::new(), quiet: false, log_dir: None, stop: None }
+        Self { grace_s: 5.0, duration_s: None, extra_params: Vec::new(), quiet: false, log_dir: None, stop: None, host: None }
     }
 }
 
@@ -187,8 +189,27 @@ fn find_node(cfg: &LaunchConfig, node: &str, param: &str) -> Result<usize, Launc
     }
 }
 
+/// The launch as this host runs it: with `opts.host`, only that host's nodes, and only the extra
+/// parameters for them (each is still checked against the whole launch, so a misspelt node is an
+/// error on every host).
+fn on_this_host(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<(LaunchConfig, LaunchOptions), LaunchError> {
+    let Some(host) = &opts.host else { return Ok((cfg.clone(), opts.clone())) };
+    let local = cfg.for_host(host)?;
+    let mut o = opts.clone();
+    o.extra_params.clear();
+    for p in &opts.extra_params {
+        let i = find_node(cfg, &p.0, &p.1)?;
+        if cfg.nodes[i].host.as_deref() == Some(host.as_str()) {
+            o.extra_params.push(p.clone());
+        }
+    }
+    Ok((local, o))
+}
+
 /// The processes `run` would start, with params files placed in `params_dir`.
 pub fn plan(cfg: &LaunchConfig, opts: &LaunchOptions, params_dir: &Path, launch_id: &str) -> Result<Vec<PlannedNode>, LaunchError> {
+    let (cfg, opts) = on_this_host(cfg, opts)?;
+    let (cfg, opts) = (&cfg, &opts);
     let mut trees: Vec<serde_yaml_ng::Mapping> = cfg.nodes.iter().map(|n| n.params.clone()).collect();
     for (node, param, value) in &opts.extra_params {
         let i = find_node(cfg, node, param)?;
@@ -242,6 +263,8 @@ fn shell_quote(s: &str) -> String {
 /// params file, with `<params-dir>` standing for the private directory a real run creates.
 pub fn dry_run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<String, LaunchError> {
     validate_options(opts)?;
+    let (cfg, opts) = on_this_host(cfg, opts)?;
+    let (cfg, opts) = (&cfg, &opts);
     let planned = plan(cfg, opts, Path::new("<params-dir>"), "<launch-id>")?;
     let mut out = String::new();
     let duration = opts.duration_s.or(cfg.duration_s);
@@ -255,11 +278,12 @@ pub fn dry_run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<String, Launc
     }
     for (p, n) in planned.iter().zip(&cfg.nodes) {
         out.push_str(&format!(
-            "\n# node {} ({}), required: {}, on_exit: {}\n",
+            "\n# node {} ({}), required: {}, on_exit: {}{}\n",
             p.label,
             p.fq_name,
             n.required,
-            if n.shutdown_on_exit { "shutdown" } else { "-" }
+            if n.shutdown_on_exit { "shutdown" } else { "-" },
+            n.host.as_ref().map_or(String::new(), |h| format!(", host: {h}"))
         ));
         let env: Vec<String> = p.env.iter().map(|(k, v)| format!("{k}={}", shell_quote(v))).collect();
         let mut cmd = vec![shell_quote(&p.exe.display().to_string())];
@@ -401,6 +425,8 @@ fn signal_group(child: &Child, sig: Signal) {
 /// Runs the launch to its end. Blocks; must be called from a thread that outlives the launch.
 pub fn run(cfg: &LaunchConfig, opts: &LaunchOptions) -> Result<LaunchOutcome, LaunchError> {
     validate_options(opts)?;
+    let (cfg, opts) = on_this_host(cfg, opts)?;
+    let (cfg, opts) = (&cfg, &opts);
     let dir = tempfile::Builder::new().prefix("tendon-launch-").tempdir().map_err(LaunchError::TempDir)?;
     let launch_id = new_launch_id();
     let planned = plan(cfg, opts, dir.path(), &launch_id)?;

@@ -3,8 +3,11 @@
 //! offers, and writes every sample unchanged into a [`BagWriter`]. Channel QoS is what the
 //! discovered writers offered; the type hash is computed by tendon_bag from the definitions.
 //!
-//! Timing: log time = receive time (what `ros2 bag record` stores), publish time = the writer's
-//! source timestamp. Durability: tendon_bag closes a chunk at least every 50 ms of log time and
+//! Timing: log time = receive time (what `ros2 bag record` stores), never earlier than the topic's
+//! previous log time, publish time = the writer's source timestamp. A reliable reader withholds a
+//! sample received after a lost one until the lost one is repaired; stamped with its own receive
+//! time it would sort before the repaired one, and every reader that orders by log time (mcap,
+//! Foxglove, `tendon bag`) would show the topic out of order. Durability: tendon_bag closes a chunk at least every 50 ms of log time and
 //! `tick` is called every loop, so a SIGKILL loses at most the last 50 ms plus one loop period.
 //!
 //! Drops: per writer, sequence numbers skipped between received samples (a reliable writer that
@@ -255,6 +258,8 @@ struct Recorded {
     window_count: u64,
     writers_lost_seen: u64,
     suspected_tail_loss: u64,
+    /// Log time of the last message written on this topic, ns.
+    last_log_ns: u64,
 }
 
 fn now_ns() -> u64 {
@@ -317,7 +322,10 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                 }
                 let publish = m.source_timestamp_ns.unwrap_or(m.receive_time_ns);
                 let seq = (m.sequence_number & 0xFFFF_FFFF) as u32;
-                match writer.write(r.channel, m.receive_time_ns, publish, &m.data, seq) {
+                // Delivered after the samples before it: logged no earlier than them.
+                let log_ns = m.receive_time_ns.max(r.last_log_ns);
+                r.last_log_ns = log_ns;
+                match writer.write(r.channel, log_ns, publish, &m.data, seq) {
                     Ok(()) => r.messages += 1,
                     Err(e) => {
                         r.write_errors += 1;
@@ -410,6 +418,7 @@ pub fn run<P: NodeParams>(rt: &mut Runtime<P>, args: &RecordArgs) -> Result<Reco
                                 window_count: 0,
                                 writers_lost_seen: 0,
                                 suspected_tail_loss: 0,
+                                last_log_ns: 0,
                             },
                         );
                     }
