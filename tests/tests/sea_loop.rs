@@ -187,6 +187,11 @@ fn missing_answers_are_counted_and_replaced_by_the_safe_command() -> Result<()> 
     ensure!(st["level"] == 1, "diagnostic level {}", st["level"]);
     let n = st["values"].as_array().and_then(|v| v.iter().find(|kv| kv["key"] == "command_timeouts")).map(|kv| kv["value"].clone());
     ensure!(n == Some(Value::from("100")), "diagnostics counter {n:?}");
+    // The real-time figures are real time only: lockstep `/diagnostics` (hence bags) are as before.
+    for l in lines.iter().filter(|l| l["topic"] == "/diagnostics") {
+        let keys = l["msg"]["status"][0]["values"].as_array().map(|v| v.iter().filter_map(|kv| kv["key"].as_str()).collect::<Vec<_>>());
+        ensure!(keys.is_some_and(|k| !k.iter().any(|k| k.starts_with("tick_jitter") || k.starts_with("command_age"))), "{l}");
+    }
     ensure!(zeros == 100);
     Ok(())
 }

@@ -61,21 +61,44 @@ pub struct InputParams {
     pub rate_hz: f64,
 }
 
-/// Real-time hooks: command age and deadline accounting, and the watchdog.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+/// Real-time hooks: command age and deadline accounting, the watchdog, and the loop thread's
+/// scheduling (the same three names as every plant's `realtime.*`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RealtimeParams {
-    /// An answer published later than this after its state's stamp counts as a deadline miss, s (0 = off).
+    /// An answer whose command age (its lateness against the best-case arrival of its state, on this
+    /// node's monotonic clock) exceeds this counts as a deadline miss, s (0 = off).
     #[schemars(range(min = 0.0))]
     pub deadline_s: f64,
     /// No state for this long: publish the safe output (stamped with the wall clock), s (0 = off).
     #[schemars(range(min = 0.0))]
     pub watchdog_s: f64,
+    /// SCHED_FIFO priority of the loop thread (ros2_control's name), 1–99; 0 = off (normal
+    /// scheduling). Set before the loop starts; if refused, the node warns with the reason and goes on.
+    #[schemars(range(min = 0, max = 99), extend("readOnly" = true))]
+    pub thread_priority: i32,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts, so no page fault stalls a tick.
+    #[schemars(extend("readOnly" = true))]
+    pub lock_memory: bool,
+    /// CPUs the loop thread may run on (empty = any).
+    #[schemars(range(max = 1023), extend("readOnly" = true))]
+    pub cpu_affinity: Vec<u32>,
 }
 
 impl Default for RealtimeParams {
     fn default() -> Self {
-        RealtimeParams { deadline_s: 0.0, watchdog_s: 0.0 }
+        RealtimeParams { deadline_s: 0.0, watchdog_s: 0.0, thread_priority: 0, lock_memory: false, cpu_affinity: Vec::new() }
+    }
+}
+
+impl RealtimeParams {
+    /// What the loop thread asks of the OS.
+    pub fn sched(&self) -> crate::realtime::SchedRequest {
+        crate::realtime::SchedRequest {
+            thread_priority: self.thread_priority,
+            lock_memory: self.lock_memory,
+            cpu_affinity: self.cpu_affinity.clone(),
+        }
     }
 }
 
@@ -110,7 +133,7 @@ impl RunParams {
                 return Err(format!("{k} must be finite and >= 0 (0 = off), got {v}"));
             }
         }
-        Ok(())
+        self.realtime.sched().validate()
     }
 
     /// ns per tick (validated).
@@ -1353,7 +1376,10 @@ mod served_schema_tests {
                 "kp_v_per_n",
                 "lockstep",
                 "rate_hz",
+                "realtime.cpu_affinity",
                 "realtime.deadline_s",
+                "realtime.lock_memory",
+                "realtime.thread_priority",
                 "realtime.watchdog_s",
                 "startup_timeout_s",
                 "upstream_timeout_s",

@@ -10,6 +10,7 @@ pub mod controller;
 pub mod lockstep;
 pub mod plant;
 pub mod policy;
+pub mod realtime;
 pub mod schema;
 
 pub use controller::{

@@ -29,7 +29,9 @@ use tendon_msgs::{
 use crate::{
     controller::LogLine,
     lockstep::{period_ns, Inbox},
-    ns_to_time, Msg,
+    ns_to_time,
+    realtime::PlantRt,
+    Msg,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -90,11 +92,38 @@ pub struct RealtimeLoopParams {
     /// What the watchdog applies while a command is too old (`zero`: the plant's zero command;
     /// `hold_last`: keep the last one, i.e. count and report only).
     pub watchdog_command: SafeCommand,
+    /// SCHED_FIFO priority of the loop thread (ros2_control's name), 1–99; 0 = off (normal
+    /// scheduling). Set before the loop starts; if refused, the node warns with the reason and goes on.
+    #[schemars(range(min = 0, max = 99), extend("readOnly" = true))]
+    pub thread_priority: i32,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts, so no page fault stalls a tick.
+    #[schemars(extend("readOnly" = true))]
+    pub lock_memory: bool,
+    /// CPUs the loop thread may run on (empty = any).
+    #[schemars(range(max = 1023), extend("readOnly" = true))]
+    pub cpu_affinity: Vec<u32>,
 }
 
 impl Default for RealtimeLoopParams {
     fn default() -> Self {
-        RealtimeLoopParams { max_command_age_periods: 3.0, watchdog_command: SafeCommand::Zero }
+        RealtimeLoopParams {
+            max_command_age_periods: 3.0,
+            watchdog_command: SafeCommand::Zero,
+            thread_priority: 0,
+            lock_memory: false,
+            cpu_affinity: Vec::new(),
+        }
+    }
+}
+
+impl RealtimeLoopParams {
+    /// What the loop thread asks of the OS.
+    pub fn sched(&self) -> crate::realtime::SchedRequest {
+        crate::realtime::SchedRequest {
+            thread_priority: self.thread_priority,
+            lock_memory: self.lock_memory,
+            cpu_affinity: self.cpu_affinity.clone(),
+        }
     }
 }
 
@@ -180,7 +209,7 @@ impl LoopParams {
         if !(a.is_finite() && a > 0.0 && a <= 1e6) {
             return Err(format!("realtime.max_command_age_periods must be in (0, 1e6], got {a}"));
         }
-        Ok(())
+        self.realtime.sched().validate()
     }
 }
 
@@ -372,7 +401,8 @@ pub enum Applied {
 
 trait AnyCommand<P> {
     fn topic(&self) -> &str;
-    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<(), String>;
+    /// Queues an arrival; returns its stamp, ns.
+    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<i64, String>;
     fn has(&self, t_ns: i64) -> bool;
     /// Lockstep: applies the command stamped `t_ns`, or the safe command if it is missing or refused.
     fn apply_tick(&mut self, plant: &mut P, t_ns: i64, safe: SafeCommand) -> Applied;
@@ -397,15 +427,16 @@ impl<P, C: Msg> AnyCommand<P> for Command<P, C> {
     fn topic(&self) -> &str {
         &self.topic
     }
-    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<(), String> {
+    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<i64, String> {
         let m = *m.downcast::<C>().map_err(|_| format!("input {}: message of the wrong type", self.topic))?;
+        let stamp = m.stamp_ns();
         // Lockstep matches stamps; real time applies in arrival order.
         if self.lockstep {
             self.inbox.push(m);
         } else {
             self.fresh.push(m);
         }
-        Ok(())
+        Ok(stamp)
     }
     fn has(&self, t_ns: i64) -> bool {
         self.inbox.queue_has(t_ns)
@@ -480,6 +511,18 @@ struct Freshness {
     logged: bool,
 }
 
+/// Real time: one input as the figures see it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct RtInput {
+    /// A command arrived since this input's last command tick.
+    fresh: bool,
+    /// Has had a command (missing commands are counted from then on).
+    armed: bool,
+    /// t_k of the newest arrival (None: unmatched stamp) and of the command in effect.
+    newest_t_ns: Option<i64>,
+    in_effect_t_ns: Option<i64>,
+}
+
 /// Why the run ends.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum End {
@@ -502,6 +545,11 @@ pub struct PlantEngine<P: Plant> {
     finished: Option<String>,
     /// Real time: per input, its arrivals as the watchdog sees them.
     freshness: Vec<Freshness>,
+    /// Real time: per input, its arrivals as the figures see them, and the figures.
+    rt_inputs: Vec<RtInput>,
+    rt: PlantRt,
+    /// stamp − t_k of the outputs (the wall epoch in real time), to read a command's t_k.
+    stamp_offset_ns: i64,
 }
 
 impl<P: Plant> fmt::Debug for PlantEngine<P> {
@@ -521,7 +569,21 @@ impl<P: Plant> PlantEngine<P> {
         let plant = P::new(params, &mut b)?;
         let (inputs, outputs) = (b.inputs, b.outputs);
         let freshness = vec![Freshness::default(); inputs.len()];
-        Ok(PlantEngine { plant, lp, per, inputs, outputs, counters: PlantCounters::default(), k: 0, finished: None, freshness })
+        let rt_inputs = vec![RtInput::default(); inputs.len()];
+        Ok(PlantEngine {
+            plant,
+            lp,
+            per,
+            inputs,
+            outputs,
+            counters: PlantCounters::default(),
+            k: 0,
+            finished: None,
+            freshness,
+            rt_inputs,
+            rt: PlantRt::default(),
+            stamp_offset_ns: 0,
+        })
     }
 
     pub fn plant(&self) -> &P {
@@ -557,6 +619,7 @@ impl<P: Plant> PlantEngine<P> {
     /// The outputs for the current tick. An `Err` is counted as a publish failure (the driver logs it).
     pub fn outputs(&mut self, stamp_ns: i64) -> Result<Messages, String> {
         let tick = PlantTick { t_ns: self.t_ns(), stamp_ns };
+        self.stamp_offset_ns = stamp_ns - tick.t_ns;
         let mut out = Outbox::default();
         match self.plant.publish(&tick, &mut out) {
             Ok(()) => Ok(out.into_messages()),
@@ -596,9 +659,46 @@ impl<P: Plant> PlantEngine<P> {
     /// An arrival on input `idx` (the driver's message, boxed).
     pub fn push(&mut self, idx: usize, m: Box<dyn Any + Send>) -> Result<(), String> {
         match self.inputs.get_mut(idx) {
-            Some(i) => i.push(m),
+            Some(i) => i.push(m).map(|_| ()),
             None => Err(format!("no command input {idx}")),
         }
+    }
+
+    /// Real time: an arrival on input `idx` at `now_mono_ns` (the driver's monotonic clock, 0 at the
+    /// loop's start = t_0's scheduled time), for the figures ([`crate::realtime`]).
+    pub fn arrive(&mut self, idx: usize, m: Box<dyn Any + Send>, now_mono_ns: i64) -> Result<(), String> {
+        let stamp = match self.inputs.get_mut(idx) {
+            Some(i) => i.push(m)?,
+            None => return Err(format!("no command input {idx}")),
+        };
+        // Its t_k: on the grid of the ticks published so far, else unmatched.
+        let t = stamp - self.stamp_offset_ns;
+        let tick = (t >= 0 && t <= self.t_ns() && t % self.per.publish_ns == 0).then(|| (t / self.per.publish_ns, t));
+        self.rt.arrived(tick, now_mono_ns, self.per.command_ns);
+        if let Some(r) = self.rt_inputs.get_mut(idx) {
+            r.newest_t_ns = tick.map(|(_, t)| t);
+        }
+        Ok(())
+    }
+
+    /// Real time: this tick starts at `now_mono_ns` (its scheduled time is t_k).
+    pub fn tick_started(&mut self, now_mono_ns: i64) {
+        self.rt.tick_started(self.t_ns(), now_mono_ns);
+    }
+
+    /// Real time: this tick's outputs went out at `now_mono_ns`.
+    pub fn published(&mut self, now_mono_ns: i64) {
+        self.rt.published(self.k, now_mono_ns);
+    }
+
+    /// Real time: this tick's work (outputs, apply, integration) is done at `now_mono_ns`.
+    pub fn tick_done(&mut self, now_mono_ns: i64) {
+        self.rt.tick_done(now_mono_ns);
+    }
+
+    /// The real-time figures so far.
+    pub fn realtime(&self) -> &PlantRt {
+        &self.rt
     }
 
     /// Lockstep: has every input a command stamped `stamp_ns` queued?
@@ -646,9 +746,21 @@ impl<P: Plant> PlantEngine<P> {
         let t_s = self.t_ns() as f64 * 1e-9;
         let max_age_ns = (self.lp.realtime.max_command_age_periods * self.per.command_ns as f64).round() as i64;
         let wd = self.lp.realtime.watchdog_command;
+        let command_tick = self.t_ns() % self.per.command_ns == 0;
         let mut logs = Vec::new();
-        for (i, f) in self.inputs.iter_mut().zip(self.freshness.iter_mut()) {
+        for ((i, f), r) in self.inputs.iter_mut().zip(self.freshness.iter_mut()).zip(self.rt_inputs.iter_mut()) {
             let (refused, arrived) = i.apply_all(&mut self.plant, safe);
+            if arrived {
+                r.fresh = true;
+                r.in_effect_t_ns = r.newest_t_ns;
+            }
+            if command_tick {
+                if r.armed {
+                    self.rt.command_tick(r.fresh, r.in_effect_t_ns, now_mono_ns);
+                }
+                r.armed |= r.fresh;
+                r.fresh = false;
+            }
             for why in refused {
                 self.counters.rejected += 1;
                 logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
@@ -731,23 +843,22 @@ impl<P: Plant> PlantEngine<P> {
             1 => "controller answers missing or rejected".to_string(),
             _ => format!("watchdog: no fresh command on {} (applying {:?})", stale.join(", "), self.lp.realtime.watchdog_command),
         };
+        let mut values = vec![
+            kv("ticks", c.ticks.to_string()),
+            kv("command_timeouts", c.timeouts.to_string()),
+            kv("rejected_commands", c.rejected.to_string()),
+            kv("publish_failures", c.publish_failures.to_string()),
+            kv("stale_command_ticks", c.stale_ticks.to_string()),
+            kv("watchdog_trips", c.watchdog_trips.to_string()),
+            kv("sim_seconds_per_wall_second", format!("{sim_per_wall:.3}")),
+        ];
+        // Real time only: lockstep bags record `/diagnostics` and stay as they were.
+        if self.lp.mode == Mode::Realtime {
+            values.extend(self.rt.key_values().into_iter().map(|(k, v)| KeyValue { key: k, value: v }));
+        }
         DiagnosticArray {
             header: Header { stamp: ns_to_time(stamp_ns), frame_id: String::new() },
-            status: vec![DiagnosticStatus {
-                level,
-                name: format!("{node}: lockstep"),
-                message,
-                hardware_id: node.to_string(),
-                values: vec![
-                    kv("ticks", c.ticks.to_string()),
-                    kv("command_timeouts", c.timeouts.to_string()),
-                    kv("rejected_commands", c.rejected.to_string()),
-                    kv("publish_failures", c.publish_failures.to_string()),
-                    kv("stale_command_ticks", c.stale_ticks.to_string()),
-                    kv("watchdog_trips", c.watchdog_trips.to_string()),
-                    kv("sim_seconds_per_wall_second", format!("{sim_per_wall:.3}")),
-                ],
-            }],
+            status: vec![DiagnosticStatus { level, name: format!("{node}: lockstep"), message, hardware_id: node.to_string(), values }],
         }
     }
 
@@ -767,6 +878,7 @@ impl<P: Plant> PlantEngine<P> {
         if self.lp.mode == Mode::Realtime {
             m.insert("stale_command_ticks".into(), json!(self.counters.stale_ticks));
             m.insert("watchdog_trips".into(), json!(self.counters.watchdog_trips));
+            m.insert("realtime".into(), self.rt.summary());
         }
         m.insert("finished".into(), json!(self.finished));
         if let Json::Object(extra) = self.plant.summary() {

@@ -312,6 +312,11 @@ pub fn declarations_from(schema: &Json, value: &Json) -> Result<Vec<ParamDecl>, 
             let kind = Kind::of(&default).ok_or_else(|| format!("{name}: {default} is not a parameter value"))?;
             let path: Vec<&str> = name.split('.').collect();
             let found = walker.leaf(schema, value, &path).ok_or_else(|| format!("{name}: not in the schema"))?;
+            // An empty default says nothing of its elements: the schema's `items` does.
+            let kind = match (kind, found.item_kind) {
+                (Kind::DoubleArray, Some(k)) if default.as_array().is_some_and(Vec::is_empty) => k,
+                (k, _) => k,
+            };
             // A number's unit: `x-unit`, else its name's suffix, else its group's
             // (`hip_amplitude_rad.front_left` is in rad).
             let unit = match found.unit {
@@ -345,6 +350,8 @@ struct Found {
     choices: Vec<Choice>,
     read_only: bool,
     constraints: String,
+    /// An array's element kind as declared (`items.type`), for an empty default.
+    item_kind: Option<Kind>,
 }
 
 struct Walker<'a> {
@@ -508,6 +515,13 @@ impl<'a> Walker<'a> {
                 num_layers.push(self.deref(it));
             }
         }
+        f.item_kind = num_layers[layers.len()..].iter().find_map(|l| match l.get("type").and_then(Json::as_str) {
+            Some("integer") => Some(Kind::IntegerArray),
+            Some("boolean") => Some(Kind::BoolArray),
+            Some("string") => Some(Kind::StringArray),
+            Some("number") => Some(Kind::DoubleArray),
+            _ => None,
+        });
         let num = |k: &str| num_layers.iter().find_map(|l| l.get(k).and_then(Json::as_f64));
         f.min = match (num("minimum"), num("exclusiveMinimum")) {
             (Some(a), Some(b)) if b >= a => Some(Bound { value: b, exclusive: true }),

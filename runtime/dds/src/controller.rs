@@ -4,12 +4,14 @@
 //! for the plant, the answers' readers and the upstream writers, then feeds the pure
 //! [`Engine`]: inputs as they arrive, each state, and in lockstep the wait (≤ `upstream_timeout_s`)
 //! for upstream inputs stamped t_k. It publishes the answers, writes the engine's log lines, publishes
-//! `/diagnostics` once a second (wall), and in real time accounts command age and deadline misses and
-//! runs the watchdog. At the end it prints the summary.
+//! `/diagnostics` once a second (wall), and in real time applies the loop thread's scheduling
+//! (`realtime.thread_priority`, `lock_memory`, `cpu_affinity`), feeds the real-time figures
+//! ([`ControllerRt`]: tick jitter, command age, late and missing states, compute, deadline misses) on
+//! this process's monotonic clock, and runs the watchdog. At the end it prints the summary.
 
 use std::time::{Duration, Instant};
 
-use tendon_contract::{Backend, Controller, Engine, InputKind, InputSpec, LogLine, Msg, OutputKind, OutputSpec, Served};
+use tendon_contract::{realtime::ControllerRt, Backend, Controller, Engine, InputKind, InputSpec, LogLine, Msg, OutputKind, OutputSpec, Served};
 use tendon_msgs::{
     diagnostic_msgs::msg::{DiagnosticArray, DiagnosticStatus, KeyValue},
     std_msgs::msg::Header,
@@ -62,24 +64,9 @@ impl<P: NodeParams> Backend for Dds<'_, P> {
     }
 }
 
-/// Real-time accounting: how old a state is when its answer goes out, and deadline misses.
-#[derive(Debug, Default)]
-struct Age {
-    ages_us: Vec<u32>,
-    deadline_misses: u64,
-    watchdog_fires: u64,
-}
-
-impl Age {
-    fn pct(&self, q: f64) -> f64 {
-        if self.ages_us.is_empty() {
-            return f64::NAN;
-        }
-        let mut v = self.ages_us.clone();
-        v.sort_unstable();
-        let i = ((v.len() - 1) as f64 * q).round() as usize;
-        f64::from(v[i.min(v.len() - 1)])
-    }
+/// ns since `t0` on the monotonic clock.
+fn mono_ns(t0: Instant) -> i64 {
+    i64::try_from(t0.elapsed().as_nanos()).unwrap_or(i64::MAX)
 }
 
 fn wall_ns() -> i64 {
@@ -140,9 +127,21 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
         }
     }
 
+    // Real time: the loop thread's scheduling, once, before the loop; a refusal is a warning.
+    let sched_req = engine.params().run.realtime.sched();
+    let sched = (!lockstep && !sched_req.is_off()).then(|| crate::sched::apply(&sched_req));
+    if let Some(o) = &sched {
+        for w in o.warnings() {
+            rt.warn(&w);
+        }
+        rt.info(&format!("scheduling: {}", o.summary()["obtained"]));
+    }
+
     let node = rt.fully_qualified_name();
     let mut seen_version = rt.params().version();
-    let mut age = Age::default();
+    let mut figures = ControllerRt::default();
+    let mut watchdog_fires = 0u64;
+    let mono0 = Instant::now();
     let mut publish_failures = 0u64;
     let mut last_diag = Instant::now();
     let mut last_state_wall = Instant::now();
@@ -173,8 +172,12 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
         write_logs(&rt, engine.drain_logs());
         while let Some(s) = state_sub.take() {
             last_state_wall = Instant::now();
+            let stamp_ns = s.stamp_ns();
             if !engine.offer(s) {
                 continue;
+            }
+            if !lockstep {
+                figures.state(stamp_ns, mono_ns(mono0), engine.params().run.period_ns().unwrap_or(0));
             }
             if engine.waiting() {
                 let timeout = upstream_timeout(&engine);
@@ -205,20 +208,15 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
                 }
             }
             if !lockstep {
-                // Command age: from the state's stamp (the plant's wall clock) to this answer.
-                let a_ns = (wall_ns() - ans.t_ns).max(0);
-                age.ages_us.push(u32::try_from(a_ns / 1000).unwrap_or(u32::MAX));
-                let deadline = engine.params().run.realtime.deadline_s;
-                if deadline > 0.0 && a_ns as f64 > deadline * 1e9 {
-                    age.deadline_misses += 1;
-                }
+                let deadline_ns = (engine.params().run.realtime.deadline_s * 1e9).round() as i64;
+                figures.answered(mono_ns(mono0), deadline_ns);
             }
         }
         if !lockstep {
             let wd = engine.params().run.realtime.watchdog_s;
             let silent = last_state_wall.elapsed().as_secs_f64();
             if wd > 0.0 && silent > wd {
-                age.watchdog_fires += 1;
+                watchdog_fires += 1;
                 let ans = engine.watchdog(wall_ns(), silent);
                 write_logs(&rt, ans.logs);
                 for (idx, m) in ans.outputs {
@@ -232,40 +230,47 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
             let t = engine.pending_t_ns().unwrap_or_else(|| if lockstep { 0 } else { wall_ns() });
-            if diag_pub.publish(diagnostics(&node, t, &engine, &age, publish_failures)).is_err() {
+            if diag_pub.publish(diagnostics(&node, t, &engine, &figures, watchdog_fires, publish_failures)).is_err() {
                 publish_failures += 1;
             }
         }
     }
-    let _ = diag_pub.publish(diagnostics(&node, 0, &engine, &age, publish_failures));
+    let _ = diag_pub.publish(diagnostics(&node, 0, &engine, &figures, watchdog_fires, publish_failures));
     let mut summary = engine.summary();
     if let Some(m) = summary.as_object_mut() {
         m.insert("publish_failures".into(), publish_failures.into());
         if !lockstep {
-            m.insert(
-                "realtime".into(),
-                serde_json::json!({
-                    "command_age_p50_us": age.pct(0.5),
-                    "command_age_p99_us": age.pct(0.99),
-                    "deadline_misses": age.deadline_misses,
-                    "watchdog_fires": age.watchdog_fires,
-                }),
-            );
+            let mut r = figures.summary();
+            if let Some(o) = r.as_object_mut() {
+                o.insert("watchdog_fires".into(), watchdog_fires.into());
+            }
+            m.insert("realtime".into(), r);
+            // As the plant's: what the loop thread asked of the OS and what it got.
+            if let Some(sc) = &sched {
+                m.insert("scheduling".into(), sc.summary());
+            }
         }
     }
     rt.summary(&summary);
     Ok(())
 }
 
-fn diagnostics<C: Controller>(node: &str, t_ns: i64, e: &Engine<C>, age: &Age, publish_failures: u64) -> DiagnosticArray {
+fn diagnostics<C: Controller>(
+    node: &str,
+    t_ns: i64,
+    e: &Engine<C>,
+    figures: &ControllerRt,
+    watchdog_fires: u64,
+    publish_failures: u64,
+) -> DiagnosticArray {
     let kv = |k: String, v: String| KeyValue { key: k, value: v };
-    let faults = e.faults() + publish_failures + age.deadline_misses + age.watchdog_fires;
+    let faults = e.faults() + publish_failures + figures.deadline_misses + watchdog_fires;
     let mut values: Vec<KeyValue> = e.diagnostics().into_iter().map(|(k, v)| kv(k, v)).collect();
     values.push(kv("publish_failures".into(), publish_failures.to_string()));
+    // Real time only: lockstep bags record `/diagnostics` and stay as they were.
     if !e.lockstep() {
-        values.push(kv("command_age_p99_us".into(), format!("{:.0}", age.pct(0.99))));
-        values.push(kv("deadline_misses".into(), age.deadline_misses.to_string()));
-        values.push(kv("watchdog_fires".into(), age.watchdog_fires.to_string()));
+        values.extend(figures.key_values().into_iter().map(|(k, v)| kv(k, v)));
+        values.push(kv("watchdog_fires".into(), watchdog_fires.to_string()));
     }
     DiagnosticArray {
         header: Header { stamp: ns_to_time(t_ns), frame_id: String::new() },

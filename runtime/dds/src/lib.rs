@@ -15,6 +15,7 @@ pub mod param_client;
 pub mod params;
 pub mod qos;
 pub mod raw;
+pub mod sched;
 pub mod trigger;
 
 pub use clock::{ns_to_time, time_to_ns, Clock, SimClock, WallClock};

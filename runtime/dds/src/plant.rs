@@ -104,6 +104,11 @@ impl<Q: NodeParams> Backend for Dds<'_, Q> {
     }
 }
 
+/// ns since `wall0` on the monotonic clock.
+fn mono_ns(wall0: Instant) -> i64 {
+    i64::try_from(wall0.elapsed().as_nanos()).unwrap_or(i64::MAX)
+}
+
 /// The q-quantile of `v` (sorted in place), µs.
 fn quantile_us(v: &mut [u64], q: f64) -> f64 {
     if v.is_empty() {
@@ -172,21 +177,56 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
         }
     };
 
+    // Real time: every arrival is taken as it comes (also while waiting for the next tick), with its
+    // time on this process's monotonic clock (0 = t_0's scheduled time) for the figures.
+    let pump_rt = |eng: &mut PlantEngine<P>, wall0: Instant| {
+        for (i, inp) in inputs.iter().enumerate() {
+            inp.drain(i, &mut |idx, m| {
+                if let Err(e) = eng.arrive(idx, m, mono_ns(wall0)) {
+                    eprintln!("[warn] {e}");
+                }
+            });
+        }
+    };
+
+    // The loop thread's scheduling, once, before the loop (ros2_control's thread_priority,
+    // lock_memory, cpu_affinity); a refusal is a warning, not an end.
+    let sched_req = lp.realtime.sched();
+    let sched = (!sched_req.is_off()).then(|| crate::sched::apply(&sched_req));
+    if let Some(o) = &sched {
+        for w in o.warnings() {
+            rt.warn(&w);
+        }
+        rt.info(&format!("scheduling: {}", o.summary()["obtained"]));
+    }
+    let timer = match lp.mode {
+        Mode::Realtime => Some(crate::sched::TickTimer::new(&mut rt).map_err(anyhow::Error::msg)?),
+        Mode::Lockstep => None,
+    };
+
     let mut round_trip_ns: Vec<u64> = Vec::new();
     let wall0 = Instant::now();
     let wall_epoch_ns = WallClock.now_ns();
     let mut next_diag_ns = 0i64;
     loop {
         let t_ns = eng.t_ns();
-        let stamp_ns = match lp.mode {
-            Mode::Lockstep => t_ns,
-            Mode::Realtime => {
+        let stamp_ns = match (lp.mode, &timer) {
+            (Mode::Realtime, Some(timer)) => {
                 let target = wall0 + Duration::from_nanos(u64::try_from(t_ns).unwrap_or(0));
-                while Instant::now() < target && !rt.shutdown_requested() {
-                    rt.spin_once(target.saturating_duration_since(Instant::now()));
+                loop {
+                    pump_rt(&mut eng, wall0);
+                    let now = Instant::now();
+                    if now >= target || rt.shutdown_requested() {
+                        break;
+                    }
+                    // The timerfd wakes the poll on time; arrivals wake it before.
+                    timer.arm(target - now);
+                    rt.spin_once(target - now + Duration::from_millis(1));
                 }
+                eng.tick_started(mono_ns(wall0));
                 wall_epoch_ns + t_ns
             }
+            _ => t_ns,
         };
         if rt.shutdown_requested() {
             break;
@@ -207,6 +247,9 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
                     rt.warn(&format!("outputs for t = {:.6} s not published: {e}", t_ns as f64 * 1e-9));
                 }
             }
+        }
+        if lp.mode == Mode::Realtime {
+            eng.published(mono_ns(wall0));
         }
         if eng.clock_due() && clock_pub.publish(ClockMsg { clock: ns_to_time(stamp_ns) }).is_err() {
             eng.publish_failed();
@@ -240,12 +283,15 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
             let logs = eng.apply_tick(stamp_ns);
             write_logs(&rt, logs);
         } else if lp.mode == Mode::Realtime {
-            pump(&mut eng);
+            pump_rt(&mut eng, wall0);
             // The watchdog's clock: this process's monotonic time, taken right after the arrivals.
-            let logs = eng.apply_arrivals(i64::try_from(wall0.elapsed().as_nanos()).unwrap_or(i64::MAX));
+            let logs = eng.apply_arrivals(mono_ns(wall0));
             write_logs(&rt, logs);
         }
         eng.advance().map_err(anyhow::Error::msg)?;
+        if lp.mode == Mode::Realtime {
+            eng.tick_done(mono_ns(wall0));
+        }
     }
 
     let wall_s = wall0.elapsed().as_secs_f64();
@@ -263,6 +309,9 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
     wall.insert("lockstep_speed_x_realtime".into(), speed.into());
     wall.insert("round_trip_p50_us".into(), quantile_us(&mut round_trip_ns, 0.5).into());
     wall.insert("round_trip_p99_us".into(), quantile_us(&mut round_trip_ns, 0.99).into());
+    if let Some(o) = &sched {
+        wall.insert("scheduling".into(), o.summary());
+    }
     rt.summary(&eng.summary(wall));
     rt.info(&format!("done: {sim_s:.3} s simulated in {wall_s:.3} s ({speed:.2}x real time), {} timeouts", eng.counters().timeouts));
     // Give reliable writers a moment to deliver the last samples before the participant goes away.
