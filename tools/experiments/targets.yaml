@@ -925,81 +925,81 @@ quadruped_stiffness_schedule:
     source: "ours: the scheduler waits for eq. (6)'s ramp and 0.3 s of steady frequency; the change must follow within 1 s"
 
 # ---------------------------------------------------------------------------------------------------
-# Real time (issue 16): the nodes' own figures (tendon_contract::realtime), normal vs SCHED_FIFO
+# Real time (issue 16): the nodes' own figures (tendon_contract::realtime), idle vs CPU hog, normal vs SCHED_FIFO
 
 realtime_jitter:
+  - key: late_commands_idle
+    figure: "late commands (arrived after the next command tick was due), 2-process SEA at 1 kHz, idle, {sched}"
+    unit: "%"
+    kind: at_most
+    target: 0.1
+    source: "issue 16: goal for the 2-process SEA loop on an idle machine, under 0.1 % late commands at 1 kHz"
+  - key: late_commands_hog
+    figure: "late commands, 2-process SEA at 1 kHz, CPU hog, {sched}"
+    unit: "%"
+    kind: reported
+    source: "ours: what a busy-looping process per CPU does to the loop; shown for the table of issue 16, not judged"
   - key: plant_jitter_p50
-    figure: "plant tick jitter p50, {sched}"
+    figure: "plant tick jitter p50, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: actual − scheduled tick start on the plant's monotonic clock (timerfd wake-up); reported for the table of issue 16"
   - key: plant_jitter_p99
-    figure: "plant tick jitter p99, {sched}"
+    figure: "plant tick jitter p99, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: as p50; the tail is what a loaded machine changes"
   - key: plant_jitter_max
-    figure: "plant tick jitter max, {sched}"
+    figure: "plant tick jitter max, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: as p50; one stall of the machine sets it, so it is shown, not judged"
   - key: command_age_p50
-    figure: "command age at application p50, {sched}"
+    figure: "command age at application p50, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: time since t_k of the command in effect at each command tick; at least one period for an answer to t_k applied at t_k+1"
   - key: command_age_p99
-    figure: "command age at application p99, {sched}"
+    figure: "command age at application p99, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: as p50; above two periods means a command tick held an older command"
   - key: command_age_max
-    figure: "command age at application max, {sched}"
+    figure: "command age at application max, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: as p50; bounded by the watchdog's maximum age (3 periods) before the safe command takes over"
   - key: round_trip_p50
-    figure: "state → command round trip p50, {sched}"
+    figure: "state → command round trip p50, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: arrival of the command stamped t_k − publication of state t_k, both on the plant's clock"
   - key: round_trip_p99
-    figure: "state → command round trip p99, {sched}"
+    figure: "state → command round trip p99, {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: as p50"
-  - key: late_commands
-    figure: "late commands (arrived after the next command tick), normal scheduling"
-    unit: "%"
-    kind: reported
-    source: "ours: normal scheduling shares the CPU with everything else; shown against SCHED_FIFO, not judged"
-  - key: late_commands_fifo
-    figure: "late commands (arrived after the next command tick), SCHED_FIFO 50"
-    unit: "%"
-    kind: at_most
-    target: 1.0
-    source: "ours: with both loop threads at SCHED_FIFO a 1 kHz loop must act on time for 99 % of its ticks on a shared 2-core machine (issue 16's 0.1 % is for an idle one)"
   - key: missing_commands
-    figure: "missing commands (command ticks with nothing fresh), {sched}"
+    figure: "missing commands (command ticks with nothing fresh), {load}, {sched}"
     unit: "%"
     kind: reported
     source: "ours: the state topic is best-effort keep-last 1, so a late state or command shows up here (issue 16 measured ~10 % before the timerfd tick)"
   - key: compute_p99
-    figure: "plant compute per tick p99 (outputs, publish, apply, 5 RK4 steps), {sched}"
+    figure: "plant compute per tick p99 (outputs, publish, apply, 5 RK4 steps), {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: must stay well below the 1000 µs period; reported"
   - key: controller_jitter_p99
-    figure: "controller tick jitter p99 (state arrival against its best-case phase), {sched}"
+    figure: "controller tick jitter p99 (state arrival against its best-case phase), {load}, {sched}"
     unit: µs
     kind: reported
     source: "ours: the controller's own view of the same loop; includes the plant's jitter and the transport"
   - key: controller_late
-    figure: "controller late states (jitter above one period), {sched}"
+    figure: "controller late states (jitter above one period), {load}, {sched}"
     unit: "%"
     kind: reported
     source: "ours: reported beside the plant's late commands"
   - key: fifo_obtained
     figure: "SCHED_FIFO 50 and mlockall obtained by plant and controller"
     kind: flag
-    source: "ours: these machines grant SCHED_FIFO to root (shared/NOTES.md); a refusal would make the FIFO column meaningless"
+    source: "ours: these machines grant SCHED_FIFO to root (shared/NOTES.md); a refusal would make the FIFO cells meaningless"

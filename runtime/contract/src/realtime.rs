@@ -402,6 +402,9 @@ pub struct SchedOutcome {
     pub lock_memory: Result<bool, String>,
     /// The CPUs the loop thread may run on after the request.
     pub cpu_affinity: Result<Vec<u32>, String>,
+    /// With `thread_priority`: how many of the process's other threads (the DDS threads that receive
+    /// and deliver the loop's samples) were also put at SCHED_FIFO, or why not.
+    pub helper_threads: Result<usize, String>,
 }
 
 impl SchedOutcome {
@@ -422,11 +425,13 @@ impl SchedOutcome {
                 "thread_priority": self.policy.as_ref().ok().map(|p| p.1),
                 "lock_memory": self.lock_memory.as_ref().ok().copied().unwrap_or(false),
                 "cpu_affinity": self.cpu_affinity.as_ref().ok(),
+                "helper_threads_fifo": self.helper_threads.as_ref().ok(),
             },
             "errors": {
                 "thread_priority": err(&self.policy),
                 "lock_memory": err(&self.lock_memory),
                 "cpu_affinity": err(&self.cpu_affinity),
+                "helper_threads": err(&self.helper_threads),
             },
         })
     }
@@ -448,6 +453,9 @@ impl SchedOutcome {
         match &self.cpu_affinity {
             Err(e) if !r.cpu_affinity.is_empty() => w.push(format!("cpu_affinity {:?}: refused ({e}); running on any CPU", r.cpu_affinity)),
             _ => {}
+        }
+        if let Err(e) = &self.helper_threads {
+            w.push(format!("thread_priority {}: DDS threads not at SCHED_FIFO ({e}); samples may wait behind other work", r.thread_priority));
         }
         w
     }
@@ -644,6 +652,7 @@ mod tests {
             policy: Err("Operation not permitted (EPERM)".into()),
             lock_memory: Ok(true),
             cpu_affinity: Ok(vec![0]),
+            helper_threads: Ok(0),
         };
         assert_eq!(o.warnings(), ["thread_priority 50: SCHED_FIFO refused (Operation not permitted (EPERM)); running with normal scheduling"]);
         let s = o.summary();
@@ -651,8 +660,12 @@ mod tests {
         assert_eq!(s["obtained"]["policy"], Json::Null);
         assert_eq!(s["obtained"]["lock_memory"], json!(true));
         assert_eq!(s["errors"]["thread_priority"], json!("Operation not permitted (EPERM)"));
-        let ok = SchedOutcome { requested: req, policy: Ok(("SCHED_FIFO".into(), 50)), lock_memory: Ok(true), cpu_affinity: Ok(vec![0]) };
+        let ok = SchedOutcome { requested: req, policy: Ok(("SCHED_FIFO".into(), 50)), lock_memory: Ok(true), cpu_affinity: Ok(vec![0]), helper_threads: Ok(3) };
         assert!(ok.warnings().is_empty());
         assert_eq!(ok.summary()["obtained"]["thread_priority"], json!(50));
+        assert_eq!(ok.summary()["obtained"]["helper_threads_fifo"], json!(3));
+        let helpers = SchedOutcome { helper_threads: Err("No such process (ESRCH)".into()), ..ok };
+        assert_eq!(helpers.warnings().len(), 1);
+        assert!(helpers.warnings()[0].contains("DDS threads not at SCHED_FIFO (No such process (ESRCH))"));
     }
 }

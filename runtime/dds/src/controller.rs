@@ -172,7 +172,7 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
         write_logs(&rt, engine.drain_logs());
         while let Some(s) = state_sub.take() {
             last_state_wall = Instant::now();
-            let stamp_ns = s.stamp_ns();
+            let stamp_ns = tendon_msgs::Stamped::stamp_ns(&s);
             if !engine.offer(s) {
                 continue;
             }

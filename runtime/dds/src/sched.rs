@@ -55,7 +55,37 @@ pub fn apply(req: &SchedRequest) -> SchedOutcome {
     } else {
         current_policy()
     };
-    SchedOutcome { requested: req.clone(), policy, lock_memory, cpu_affinity }
+    // The loop waits on samples that RustDDS's own threads receive and deliver: at normal priority
+    // they queue behind any busy process, so they get the loop's priority too.
+    let helper_threads = if req.thread_priority > 0 && policy.is_ok() { fifo_other_threads(req.thread_priority) } else { Ok(0) };
+    SchedOutcome { requested: req.clone(), policy, lock_memory, cpu_affinity, helper_threads }
+}
+
+/// Puts every other thread of this process (`/proc/self/task`) at SCHED_FIFO `prio`; threads
+/// created later inherit the creator's policy. Returns how many were set.
+fn fifo_other_threads(prio: i32) -> Result<usize, String> {
+    // SAFETY: gettid takes no arguments.
+    let me = unsafe { libc::gettid() };
+    let tasks = std::fs::read_dir("/proc/self/task").map_err(|e| format!("/proc/self/task: {e}"))?;
+    let mut n = 0;
+    for t in tasks.flatten() {
+        let Some(tid) = t.file_name().to_str().and_then(|s| s.parse::<libc::pid_t>().ok()) else { continue };
+        if tid == me {
+            continue;
+        }
+        let param = libc::sched_param { sched_priority: prio };
+        // SAFETY: a thread id of this process and a valid param; a thread that exited meanwhile
+        // gives ESRCH, which is no failure.
+        if unsafe { libc::sched_setscheduler(tid, libc::SCHED_FIFO, &param) } == 0 {
+            n += 1;
+        } else {
+            let e = std::io::Error::last_os_error();
+            if e.raw_os_error() != Some(libc::ESRCH) {
+                return Err(format!("thread {tid}: {e}"));
+            }
+        }
+    }
+    Ok(n)
 }
 
 fn current_policy() -> Result<(String, i32), String> {

@@ -70,6 +70,9 @@ pub struct Ctx {
     /// Print launcher progress and node output.
     pub verbose: bool,
     runs: usize,
+    /// `--duration-s`: seconds per run, for the experiments that take one ([`Ctx::duration_s`]).
+    duration_s: Option<f64>,
+    duration_used: bool,
 }
 
 /// One finished run of the stack.
@@ -112,7 +115,13 @@ impl Ctx {
 
     pub fn new(out: PathBuf, launch_dir: PathBuf, verbose: bool) -> anyhow::Result<Self> {
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-        Ok(Ctx { out, launch_dir, verbose, runs: 0 })
+        Ok(Ctx { out, launch_dir, verbose, runs: 0, duration_s: None, duration_used: false })
+    }
+
+    /// `--duration-s` if given; marks it used (an experiment that never asks gets a warning).
+    pub fn duration_s(&mut self) -> Option<f64> {
+        self.duration_used = true;
+        self.duration_s
     }
 
     /// Runs `config` (a file in the launch folder) to its end with launch `args` (`name`, value) and extra
@@ -251,6 +260,9 @@ pub struct ExperimentArgs {
     /// Forward node output and launcher progress.
     #[arg(long, short)]
     pub verbose: bool,
+    /// Seconds per run, for experiments that take one (`realtime_jitter`: per cell, default 10).
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
 }
 
 /// Exit codes: 0 every figure holds; 1 the experiment ran and some figure does not hold (or it failed);
@@ -300,8 +312,13 @@ pub fn run(a: &ExperimentArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    ctx.duration_s = a.duration_s;
     let t0 = std::time::Instant::now();
-    match (e.run)(&mut ctx) {
+    let result = (e.run)(&mut ctx);
+    if a.duration_s.is_some() && !ctx.duration_used {
+        eprintln!("tendon experiment {}: --duration-s is ignored (this experiment has a fixed length)", e.name);
+    }
+    match result {
         Ok(mut r) => {
             r.data("wall_s", t0.elapsed().as_secs_f64());
             r.data("stack_runs", ctx.runs);
