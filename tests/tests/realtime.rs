@@ -1,9 +1,12 @@
 //! Real-time figures through real processes (issue 16): the SEA plant and `sea_impedance_node` in real
-//! time at 1 kHz, both asking for SCHED_FIFO 50 and mlockall. Each reports tick jitter, command age,
-//! late and missing commands (states, for the controller) and compute time per tick, in its summary
-//! (`realtime`, `scheduling`) and on `/diagnostics` (key-values). The assertions are consistency
-//! checks that hold on any machine, loaded or not (counts add up, quantiles are ordered, what the OS
-//! granted is what the summary says), plus one number from physics: a 4 s run at 1 kHz has 4001 ticks.
+//! time at 1 kHz, both asking for SCHED_FIFO 50 and mlockall; then the hopper graph (hopper plant,
+//! Raibert controller, AMASC set-point law), so the figures are every plant's and controller's, not
+//! only the SEA's. Each node reports tick jitter, command age, late and missing commands (states, for
+//! a controller) and compute time per tick, in its summary (`realtime`, `scheduling`) and on
+//! `/diagnostics` (key-values). The assertions are consistency checks that hold on any machine (counts
+//! add up, quantiles are ordered, what the OS granted is what the summary says), the tick count (a 3 s
+//! run at 1 kHz has 3001 ticks), and bounds generous enough for a loaded 2-core CI machine: jitter p99
+//! under 10 periods, the command in effect younger than 2 periods at the median.
 
 use std::time::Duration;
 
@@ -11,7 +14,11 @@ use anyhow::{ensure, Context, Result};
 use serde_json::Value;
 use tendon_tests::{bin, Netns, Proc, TestDir};
 
-const SIM_S: f64 = 4.0;
+const SIM_S: f64 = 3.0;
+/// Jitter p99 bound, µs: 10 periods, far above an idle machine's (tens of µs) but not a stall.
+const JITTER_P99_MAX_US: f64 = 10_000.0;
+/// Command age p50 bound, µs: an answer to t_k is applied at t_k+1, so one period and a bit.
+const AGE_P50_MAX_US: f64 = 2_000.0;
 const RATE_HZ: f64 = 1000.0;
 
 fn config() -> String {
@@ -64,8 +71,26 @@ fn ordered(v: &Value, name: &str, count: f64) -> Result<()> {
     Ok(())
 }
 
+/// The generous numeric bounds (see the module doc), for a plant's or a controller's figures.
+fn bounds(v: &Value, node: &str) -> Result<()> {
+    let j99 = n(v, "tick_jitter.p99_us")?;
+    ensure!((0.0..JITTER_P99_MAX_US).contains(&j99), "{node}: tick jitter p99 {j99} µs: {v}");
+    let a50 = n(v, "command_age.p50_us")?;
+    ensure!((0.0..AGE_P50_MAX_US).contains(&a50), "{node}: command age p50 {a50} µs: {v}");
+    let c99 = n(v, "compute.p99_us")?;
+    ensure!(c99 > 0.0 && c99 < 1e6 / RATE_HZ, "{node}: compute p99 {c99} µs within the period: {v}");
+    // Most ticks got their command (state, for a controller): lost best-effort samples are few.
+    let missing = n(v, "missing_fraction")?;
+    ensure!((0.0..0.5).contains(&missing), "{node}: missing fraction {missing}: {v}");
+    let late = n(v, "late_fraction")?;
+    ensure!((0.0..0.5).contains(&late), "{node}: late fraction {late}: {v}");
+    Ok(())
+}
+
 fn is_root() -> bool {
-    nix::unistd::geteuid().is_root()
+    // /proc/self belongs to the effective user.
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata("/proc/self").is_ok_and(|m| m.uid() == 0)
 }
 
 /// The scheduling the node asked for, and what it got: SCHED_FIFO 50 and locked memory as root;
@@ -144,6 +169,8 @@ fn realtime_plant_and_controller_report_consistent_figures_and_get_sched_fifo() 
     // A command stamped t_k is applied at the next tick or later, after it came back: its age when
     // applied is at least its own round trip.
     ensure!(n(&p, "command_age.p50_us")? >= n(&p, "command_round_trip.p50_us")?, "age vs round trip: {p}");
+    bounds(&p, "plant")?;
+    ensure!(n(&p, "command_age.p50_us")? >= 1e6 / RATE_HZ, "a command is applied one tick after its state at the earliest: {p}");
 
     // The controller: every state it answered started a tick; states it never saw are missing.
     let c = summary_json(&out, "sea_controller", "realtime")?;
@@ -157,6 +184,7 @@ fn realtime_plant_and_controller_report_consistent_figures_and_get_sched_fifo() 
     ensure!(states + c_missing <= ticks, "answered {states} + missing {c_missing} > {ticks} published states");
     // Age = jitter + compute per answer, so its max is at least either's.
     ensure!(n(&c, "command_age.max_us")? >= n(&c, "tick_jitter.max_us")?.max(n(&c, "compute.max_us")?), "{c}");
+    bounds(&c, "sea_controller")?;
 
     check_scheduling(&out, &err, "plant")?;
     check_scheduling(&out, &err, "sea_controller")?;
@@ -186,5 +214,49 @@ fn realtime_plant_and_controller_report_consistent_figures_and_get_sched_fifo() 
         p["compute"]["p99_us"],
         c["tick_jitter"]["p99_us"],
     );
+    Ok(())
+}
+
+/// The hopper graph (`launch-configs/hopper.yaml`) in real time: the hopper plant and both its
+/// controllers (Raibert: hip torque and knee impedance; the AMASC set-point law chained after it) each
+/// report the same figures, with SCHED_FIFO 50 asked by every node.
+#[test]
+fn the_hopper_plant_and_its_two_controllers_report_realtime_figures_too() -> Result<()> {
+    let dir = TestDir::new("realtime_hopper")?;
+    let ns = Netns::new("rthopper")?;
+    ns.assert_isolated()?;
+    let cfg = tendon_tests::repo_root().join("launch-configs/hopper.yaml");
+    let mut cmd = ns.command(bin("tendon"));
+    cmd.arg("launch").arg(&cfg).args(["record:=false", &format!("sim_duration_s:={SIM_S}")]);
+    cmd.args(["-p", "plant:mode=realtime", "-p", "raibert:lockstep=false", "-p", "setpoint_controller:lockstep=false"]);
+    for node in ["plant", "raibert", "setpoint_controller"] {
+        cmd.args(["-p", &format!("{node}:realtime.thread_priority=50"), "-p", &format!("{node}:realtime.lock_memory=true")]);
+    }
+    let mut l = Proc::spawn(&dir, "launch", cmd)?;
+    l.wait_success(Duration::from_secs(60))?;
+    let (out, err) = (l.stdout()?, l.stderr()?);
+    let p = summary_json(&out, "plant", "realtime")?;
+    let ticks = n(&p, "tick_jitter.count")?;
+    ensure!((ticks - (SIM_S * RATE_HZ + 1.0)).abs() <= 2.0, "hopper: {ticks} ticks in {SIM_S} s at {RATE_HZ} Hz");
+    ordered(&p, "tick_jitter", ticks)?;
+    ordered(&p, "compute", ticks)?;
+    let commands = n(&p, "commands")?;
+    // Two command inputs (hip torque from Raibert, knee motor from the set-point law), each at most
+    // one answer per state.
+    ensure!(commands <= 2.0 * ticks && commands >= 0.5 * ticks, "hopper: {commands} commands for {ticks} ticks");
+    ordered(&p, "command_age", n(&p, "command_ticks")?)?;
+    bounds(&p, "hopper plant")?;
+    check_scheduling(&out, &err, "plant")?;
+    for node in ["raibert", "setpoint_controller"] {
+        let c = summary_json(&out, node, "realtime")?;
+        let states = n(&c, "states")?;
+        ensure!(states >= 0.5 * ticks && states <= ticks, "{node}: {states} states of {ticks} ticks");
+        for h in ["tick_jitter", "command_age", "compute"] {
+            ordered(&c, h, states)?;
+        }
+        bounds(&c, node)?;
+        check_scheduling(&out, &err, node)?;
+    }
+    eprintln!("hopper plant: {p}");
     Ok(())
 }
