@@ -755,10 +755,11 @@ impl<P: Plant> PlantEngine<P> {
                 r.in_effect_t_ns = r.newest_t_ns;
             }
             if command_tick {
+                // Counted from the input's first command on, that tick included.
+                r.armed |= r.fresh;
                 if r.armed {
                     self.rt.command_tick(r.fresh, r.in_effect_t_ns, now_mono_ns);
                 }
-                r.armed |= r.fresh;
                 r.fresh = false;
             }
             for why in refused {

@@ -534,10 +534,10 @@ mod tests {
             if k == 60 {
                 rt.arrived(None, apply_at, per);
             }
+            armed |= fresh;
             if armed {
                 rt.command_tick(fresh, in_effect, apply_at);
             }
-            armed |= fresh;
             rt.tick_done(start + 80 * US);
             match k {
                 10 => pending.push((k, t + 1500 * US)),
@@ -571,7 +571,8 @@ mod tests {
         assert!((a["p50_us"].as_f64().unwrap() - 1050.0).abs() < 10.0, "{a}");
         assert_eq!(a["max_us"], json!(3050.0));
         let c = rt.summary()["compute"].clone();
-        assert_eq!((c["p50_us"].clone(), c["max_us"].clone()), (json!(60.0), json!(60.0)));
+        // Tick start → done: 80 µs every tick.
+        assert_eq!((c["p50_us"].clone(), c["max_us"].clone()), (json!(80.0), json!(80.0)));
         let kv = rt.key_values();
         assert!(kv.contains(&("late_commands".to_string(), "1".to_string())));
         assert!(kv.contains(&("tick_jitter.max_us".to_string(), "300.0".to_string())));
@@ -598,9 +599,10 @@ mod tests {
             };
             let now = offset + k * per + delay;
             let j = rt.state(stamp, now, per);
+            // Less the floor's 100 ppm creep since its last anchor (one period: 100 ns).
             match k {
-                30 => assert_eq!(j, 1200 * US),
-                31 => assert_eq!(j, 500 * US),
+                30 => assert_eq!(j, 1200 * US - 100),
+                31 => assert_eq!(j, 500 * US - 200),
                 _ => assert!(j < US, "tick {k}: jitter {j} (only the 100 ppm creep)"),
             }
             rt.answered(now + 25 * US, 500 * US);
@@ -610,10 +612,10 @@ mod tests {
         // Age = jitter + 25 µs: tick 30's 1225 µs and tick 31's 525 µs are beyond the 500 µs deadline.
         assert_eq!(rt.deadline_misses, 2);
         let s = rt.summary();
-        assert_eq!(s["command_age"]["max_us"], json!(1225.0));
+        assert_eq!(s["command_age"]["max_us"], json!(1224.9));
         assert!((s["command_age"]["p50_us"].as_f64().unwrap() - 25.0).abs() < 1.0, "{s}");
         assert_eq!(s["compute"]["max_us"], json!(25.0));
-        assert_eq!(s["tick_jitter"]["max_us"], json!(1200.0));
+        assert_eq!(s["tick_jitter"]["max_us"], json!(1199.9));
         assert!((s["missing_fraction"].as_f64().unwrap() - 0.03).abs() < 1e-12);
     }
 
