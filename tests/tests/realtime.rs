@@ -150,7 +150,8 @@ fn realtime_plant_and_controller_report_consistent_figures_and_get_sched_fifo() 
     let expected = SIM_S * RATE_HZ + 1.0;
     ensure!((ticks - expected).abs() <= 2.0, "{ticks} ticks in {SIM_S} s at {RATE_HZ} Hz");
     ordered(&p, "tick_jitter", ticks)?;
-    ordered(&p, "compute", ticks)?;
+    // The last tick only publishes (the run ends there): no compute sample.
+    ordered(&p, "compute", ticks - 1.0)?;
     ensure!(n(&p, "compute.p50_us")? > 0.0, "a tick (5 RK4 steps, publish) takes time: {p}");
     let (commands, late, unmatched) = (n(&p, "commands")?, n(&p, "late_commands")?, n(&p, "unmatched_commands")?);
     let (command_ticks, missing) = (n(&p, "command_ticks")?, n(&p, "missing_commands")?);
@@ -239,7 +240,8 @@ fn the_hopper_plant_and_its_two_controllers_report_realtime_figures_too() -> Res
     let ticks = n(&p, "tick_jitter.count")?;
     ensure!((ticks - (SIM_S * RATE_HZ + 1.0)).abs() <= 2.0, "hopper: {ticks} ticks in {SIM_S} s at {RATE_HZ} Hz");
     ordered(&p, "tick_jitter", ticks)?;
-    ordered(&p, "compute", ticks)?;
+    // The last tick only publishes (the run ends there): no compute sample.
+    ordered(&p, "compute", ticks - 1.0)?;
     let commands = n(&p, "commands")?;
     // Two command inputs (hip torque from Raibert, knee motor from the set-point law), each at most
     // one answer per state.
