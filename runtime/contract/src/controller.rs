@@ -73,8 +73,9 @@ pub struct RealtimeParams {
     /// No state for this long: publish the safe output (stamped with the wall clock), s (0 = off).
     #[schemars(range(min = 0.0))]
     pub watchdog_s: f64,
-    /// SCHED_FIFO priority of the loop thread (ros2_control's name), 1–99; 0 = off (normal
-    /// scheduling). Set before the loop starts; if refused, the node warns with the reason and goes on.
+    /// SCHED_FIFO priority (ros2_control's name) of the loop thread and the DDS threads that feed it,
+    /// 1–99; 0 = off (normal scheduling). Set before the loop starts; if refused, the node warns with
+    /// the reason and goes on.
     #[schemars(range(min = 0, max = 99), extend("readOnly" = true))]
     pub thread_priority: i32,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts, so no page fault stalls a tick.

@@ -92,8 +92,9 @@ pub struct RealtimeLoopParams {
     /// What the watchdog applies while a command is too old (`zero`: the plant's zero command;
     /// `hold_last`: keep the last one, i.e. count and report only).
     pub watchdog_command: SafeCommand,
-    /// SCHED_FIFO priority of the loop thread (ros2_control's name), 1–99; 0 = off (normal
-    /// scheduling). Set before the loop starts; if refused, the node warns with the reason and goes on.
+    /// SCHED_FIFO priority (ros2_control's name) of the loop thread and the DDS threads that feed it,
+    /// 1–99; 0 = off (normal scheduling). Set before the loop starts; if refused, the node warns with
+    /// the reason and goes on.
     #[schemars(range(min = 0, max = 99), extend("readOnly" = true))]
     pub thread_priority: i32,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts, so no page fault stalls a tick.
