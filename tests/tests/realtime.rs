@@ -59,7 +59,7 @@ fn summary_json(out: &str, node: &str, key: &str) -> Result<Value> {
 }
 
 fn n(v: &Value, path: &str) -> Result<f64> {
-    path.split('.').fold(Some(v), |v, k| v?.get(k)).and_then(Value::as_f64).with_context(|| format!("{path} in {v}"))
+    path.split('.').try_fold(v, |v, k| v.get(k)).and_then(Value::as_f64).with_context(|| format!("{path} in {v}"))
 }
 
 /// A histogram summary `{count, p50_us, p99_us, max_us}`: ordered, non-negative, as many as `count`.

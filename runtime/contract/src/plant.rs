@@ -1177,6 +1177,73 @@ mod tests {
         assert!(matches!(&e.apply_arrivals(110 * MS)[..], [LogLine::Info(i)] if i.contains("after 0.073 s stale")));
     }
 
+    /// The real-time figures through the engine, at 1 kHz with commands at 1 kHz, on a scripted
+    /// monotonic clock (wall stamps start at an epoch of 1.7e18 ns): every tick starts 10 µs late and is
+    /// done 40 µs later; the answer to t_j arrives 300 µs after t_j (285 µs after its state went out),
+    /// except t_5's (at t_5 + 1.2 ms: late, applied at tick 7), t_8's (never) and t_19's (after the
+    /// end); at tick 12 a command with an off-grid stamp arrives too (unmatched).
+    #[test]
+    fn real_time_figures_count_late_missing_and_ages_through_the_engine() {
+        const US: i64 = 1_000;
+        const EPOCH: i64 = 1_700_000_000 * 1_000_000_000;
+        let p = Params { mode: Mode::Realtime, command_rate_hz: 1000.0, sim_duration_s: 1.0, ..Params::default() };
+        let (mut e, _) = engine(p);
+        let arrival = |j: i64| match j {
+            5 => Some(5 * MS + 1200 * US),
+            8 => None,
+            _ => Some(j * MS + 300 * US),
+        };
+        let mut drained = 0i64;
+        for k in 0..20i64 {
+            let start = k * MS + 10 * US;
+            e.tick_started(start);
+            e.outputs(EPOCH + k * MS).expect("outputs");
+            e.published(start + 5 * US);
+            let apply_at = start + 20 * US;
+            // Answers that came before this tick's apply, in stamp order.
+            while drained < k {
+                match arrival(drained) {
+                    Some(at) if at <= apply_at => e.arrive(0, cmd(EPOCH + drained * MS, 1.0), at).expect("arrive"),
+                    Some(_) => break,
+                    None => {}
+                }
+                drained += 1;
+            }
+            if k == 12 {
+                e.arrive(0, cmd(EPOCH + 12 * MS + 1, 1.0), start + 15 * US).expect("arrive");
+            }
+            e.apply_arrivals(apply_at);
+            e.advance().expect("advance");
+            e.tick_done(start + 40 * US);
+        }
+        let rt = e.realtime();
+        // t_0..t_18 answered but for t_8: 18 matched; t_5's 1.2 ms > one period.
+        assert_eq!((rt.commands, rt.late, rt.unmatched), (18, 1, 1));
+        // Command ticks from tick 1 (t_0's answer) to 19: 19; nothing fresh at tick 6 (t_5 still on
+        // its way) and tick 9 (t_8 lost).
+        assert_eq!((rt.command_ticks, rt.missing), (19, 2));
+        let s = e.summary(Map::new());
+        let r = &s["realtime"];
+        assert_eq!(r["late_commands"], json!(1));
+        assert!((r["late_fraction"].as_f64().expect("late") - 1.0 / 18.0).abs() < 1e-12);
+        assert!((r["missing_fraction"].as_f64().expect("missing") - 2.0 / 19.0).abs() < 1e-12);
+        assert_eq!((r["tick_jitter"]["count"].clone(), r["tick_jitter"]["max_us"].clone()), (json!(20), json!(10.0)));
+        assert_eq!((r["compute"]["p50_us"].clone(), r["compute"]["max_us"].clone()), (json!(40.0), json!(40.0)));
+        assert_eq!(r["command_round_trip"]["count"], json!(18));
+        assert_eq!(r["command_round_trip"]["p50_us"], json!(285.0));
+        assert_eq!(r["command_round_trip"]["max_us"], json!(1185.0));
+        // Age at apply (t_k + 30 µs) of the command in effect: t_{k−1}'s, 1030 µs; ticks 6 and 9 hold
+        // t_{k−2}'s (2030 µs); tick 12's newest is the unmatched one (no age): 18 samples.
+        assert_eq!(r["command_age"]["count"], json!(18));
+        assert_eq!(r["command_age"]["p50_us"], json!(1030.0));
+        assert_eq!(r["command_age"]["max_us"], json!(2030.0));
+        // Real time only: the same figures as /diagnostics key-values.
+        let d = e.diagnostics(EPOCH, "p", 1.0);
+        let kv = |k: &str| d.status[0].values.iter().find(|v| v.key == k).map(|v| v.value.clone());
+        assert_eq!((kv("late_commands"), kv("missing_commands")), (Some("1".into()), Some("2".into())));
+        assert_eq!(kv("command_age.p50_us"), Some("1030.0".into()));
+    }
+
     /// `watchdog_command: hold_last` keeps the last command (count and report only); a maximum age
     /// of 0 or NaN is refused.
     #[test]

@@ -44,7 +44,7 @@ pub const EXPERIMENTS: &[Experiment] = &[Experiment {
 const CELL_S: f64 = 10.0;
 
 fn num(v: &Value, path: &str) -> anyhow::Result<f64> {
-    path.split('.').fold(Some(v), |v, k| v?.get(k)).and_then(Value::as_f64).with_context(|| format!("no {path} in {v}"))
+    path.split('.').try_fold(v, |v, k| v.get(k)).and_then(Value::as_f64).with_context(|| format!("no {path} in {v}"))
 }
 
 /// One busy-looping `sh` per CPU at normal priority, killed (and reaped) when dropped.
