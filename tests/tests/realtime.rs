@@ -54,7 +54,8 @@ duration_s: 60.0
 
 /// `node: key = {json}` from the launcher's summary block.
 fn summary_json(out: &str, node: &str, key: &str) -> Result<Value> {
-    let line = out.lines().find_map(|l| l.strip_prefix(&format!("{node}: {key} = "))).with_context(|| format!("no {node} {key} in:\n{out}"))?;
+    let line =
+        out.lines().find_map(|l| l.strip_prefix(&format!("{node}: {key} = "))).with_context(|| format!("no {node} {key} in:\n{out}"))?;
     serde_json::from_str(line.trim()).with_context(|| format!("{node} {key}: {line}"))
 }
 
@@ -193,14 +194,20 @@ fn realtime_plant_and_controller_report_consistent_figures_and_get_sched_fifo() 
     // /diagnostics: the same figures as key-values (the last message of each node is its final one).
     let lines: Vec<Value> = std::fs::read_to_string(&diag)?.lines().filter_map(|s| serde_json::from_str(s).ok()).collect();
     let pd = |k: &str| -> Result<f64> { diag_value(&lines, ": lockstep", k)?.parse::<f64>().with_context(|| k.to_string()) };
-    ensure!(pd("command_ticks")? == command_ticks && pd("late_commands")? == late && pd("missing_commands")? == missing, "plant diagnostics");
+    ensure!(
+        pd("command_ticks")? == command_ticks && pd("late_commands")? == late && pd("missing_commands")? == missing,
+        "plant diagnostics"
+    );
     ensure!(pd("tick_jitter.p50_us")? <= pd("tick_jitter.p99_us")? && pd("tick_jitter.p99_us")? <= pd("tick_jitter.max_us")?);
     for k in ["command_age.p99_us", "command_round_trip.p50_us", "compute.max_us", "unmatched_commands"] {
         ensure!(pd(k)?.is_finite(), "plant {k}");
     }
     let cd = |k: &str| -> Result<f64> { diag_value(&lines, ": controller", k)?.parse::<f64>().with_context(|| k.to_string()) };
     // The controller's last status may be its final one (sent as it stops) or the one a second before.
-    ensure!(cd("late_states")? <= c_late && cd("missing_states")? <= c_missing && cd("deadline_misses")? <= misses, "controller diagnostics");
+    ensure!(
+        cd("late_states")? <= c_late && cd("missing_states")? <= c_missing && cd("deadline_misses")? <= misses,
+        "controller diagnostics"
+    );
     for k in ["tick_jitter.p99_us", "command_age.p50_us", "compute.p99_us", "watchdog_fires"] {
         ensure!(cd(k)?.is_finite(), "controller {k}");
     }

@@ -441,7 +441,9 @@ impl SchedOutcome {
         let mut w = Vec::new();
         let r = &self.requested;
         match &self.policy {
-            Err(e) if r.thread_priority > 0 => w.push(format!("thread_priority {}: SCHED_FIFO refused ({e}); running with normal scheduling", r.thread_priority)),
+            Err(e) if r.thread_priority > 0 => {
+                w.push(format!("thread_priority {}: SCHED_FIFO refused ({e}); running with normal scheduling", r.thread_priority))
+            }
             Ok((p, prio)) if r.thread_priority > 0 && (p != "SCHED_FIFO" || *prio != r.thread_priority) => {
                 w.push(format!("thread_priority {}: asked SCHED_FIFO, have {p} {prio}", r.thread_priority))
             }
@@ -455,7 +457,10 @@ impl SchedOutcome {
             _ => {}
         }
         if let Err(e) = &self.helper_threads {
-            w.push(format!("thread_priority {}: DDS threads not at SCHED_FIFO ({e}); samples may wait behind other work", r.thread_priority));
+            w.push(format!(
+                "thread_priority {}: DDS threads not at SCHED_FIFO ({e}); samples may wait behind other work",
+                r.thread_priority
+            ));
         }
         w
     }
@@ -656,13 +661,22 @@ mod tests {
             cpu_affinity: Ok(vec![0]),
             helper_threads: Ok(0),
         };
-        assert_eq!(o.warnings(), ["thread_priority 50: SCHED_FIFO refused (Operation not permitted (EPERM)); running with normal scheduling"]);
+        assert_eq!(
+            o.warnings(),
+            ["thread_priority 50: SCHED_FIFO refused (Operation not permitted (EPERM)); running with normal scheduling"]
+        );
         let s = o.summary();
         assert_eq!(s["requested"]["thread_priority"], json!(50));
         assert_eq!(s["obtained"]["policy"], Json::Null);
         assert_eq!(s["obtained"]["lock_memory"], json!(true));
         assert_eq!(s["errors"]["thread_priority"], json!("Operation not permitted (EPERM)"));
-        let ok = SchedOutcome { requested: req, policy: Ok(("SCHED_FIFO".into(), 50)), lock_memory: Ok(true), cpu_affinity: Ok(vec![0]), helper_threads: Ok(3) };
+        let ok = SchedOutcome {
+            requested: req,
+            policy: Ok(("SCHED_FIFO".into(), 50)),
+            lock_memory: Ok(true),
+            cpu_affinity: Ok(vec![0]),
+            helper_threads: Ok(3),
+        };
         assert!(ok.warnings().is_empty());
         assert_eq!(ok.summary()["obtained"]["thread_priority"], json!(50));
         assert_eq!(ok.summary()["obtained"]["helper_threads_fifo"], json!(3));

@@ -11,7 +11,9 @@
 
 use std::time::{Duration, Instant};
 
-use tendon_contract::{realtime::ControllerRt, Backend, Controller, Engine, InputKind, InputSpec, LogLine, Msg, OutputKind, OutputSpec, Served};
+use tendon_contract::{
+    realtime::ControllerRt, Backend, Controller, Engine, InputKind, InputSpec, LogLine, Msg, OutputKind, OutputSpec, Served,
+};
 use tendon_msgs::{
     diagnostic_msgs::msg::{DiagnosticArray, DiagnosticStatus, KeyValue},
     std_msgs::msg::Header,

@@ -76,7 +76,8 @@ impl Drop for Hog {
 }
 
 fn cell_seconds(ctx: &mut Ctx) -> anyhow::Result<f64> {
-    let env = std::env::var("TENDON_RT_CELL_S").ok().map(|s| s.parse::<f64>().with_context(|| format!("TENDON_RT_CELL_S={s}"))).transpose()?;
+    let env =
+        std::env::var("TENDON_RT_CELL_S").ok().map(|s| s.parse::<f64>().with_context(|| format!("TENDON_RT_CELL_S={s}"))).transpose()?;
     let s = ctx.duration_s().or(env).unwrap_or(CELL_S);
     anyhow::ensure!(s.is_finite() && (1.0..=3600.0).contains(&s), "seconds per cell must be in [1, 3600], got {s}");
     Ok(s)
@@ -85,7 +86,8 @@ fn cell_seconds(ctx: &mut Ctx) -> anyhow::Result<f64> {
 fn jitter(ctx: &mut Ctx) -> anyhow::Result<Results> {
     let cell_s = cell_seconds(ctx)?;
     let mut r = Results::new("realtime_jitter");
-    let mut jitter_chart = Chart::new("Plant tick jitter (actual − scheduled start), 1 kHz", "quantile [%] (100 = max)", "jitter [µs]").log_y();
+    let mut jitter_chart =
+        Chart::new("Plant tick jitter (actual − scheduled start), 1 kHz", "quantile [%] (100 = max)", "jitter [µs]").log_y();
     let mut age_chart =
         Chart::new("Age of the command in effect at each command tick, 1 kHz", "quantile [%] (100 = max)", "command age [µs]").log_y();
     let mut fifo_ok = true;
