@@ -933,7 +933,7 @@ realtime_jitter:
     unit: "%"
     kind: at_most
     target: 0.1
-    source: "issue 16: goal for the 2-process SEA loop on an idle machine, under 0.1 % late commands at 1 kHz"
+    source: "ours: issue 16's goal for the 2-process SEA loop on an idle machine, under 0.1 % late commands at 1 kHz"
   - key: late_commands_hog
     figure: "late commands, 2-process SEA at 1 kHz, CPU hog, {sched}"
     unit: "%"
@@ -978,7 +978,7 @@ realtime_jitter:
     figure: "state → command round trip p99, {load}, {sched}"
     unit: µs
     kind: reported
-    source: "ours: as p50"
+    source: "ours: as p50, the tail of the same round trip"
   - key: missing_commands
     figure: "missing commands (command ticks with nothing fresh), {load}, {sched}"
     unit: "%"
