@@ -162,7 +162,13 @@ fn realtime_plant_and_controller_report_consistent_figures_and_get_sched_fifo() 
     // Command ticks start at the first command (armed): fresh + missing = command ticks, and a tick is
     // fresh only with at least one new command.
     ensure!(command_ticks < ticks && missing <= command_ticks, "missing {missing} of {command_ticks} command ticks");
-    ensure!(command_ticks - missing <= commands, "fresh ticks {} > commands {commands}", command_ticks - missing);
+    // (Start-up backlog: answers queued before the link matched, arriving in one burst, apart from late.)
+    let backlog = n(&p, "backlog_commands")?;
+    ensure!(
+        command_ticks - missing <= commands + backlog,
+        "fresh ticks {} > commands {commands} + backlog {backlog}",
+        command_ticks - missing
+    );
     ensure!((n(&p, "missing_fraction")? - missing / command_ticks).abs() < 1e-12, "{p}");
     // Every matched command has a round trip (its state was among the last 4096 published); every
     // command tick holds a matched command and ages it.

@@ -521,6 +521,8 @@ struct RtInput {
     armed: bool,
     /// t_k of the newest arrival (None: unmatched stamp) and of the command in effect.
     newest_t_ns: Option<i64>,
+    /// When its first command arrived (monotonic, ns).
+    first_arrival_ns: Option<i64>,
     in_effect_t_ns: Option<i64>,
 }
 
@@ -675,10 +677,15 @@ impl<P: Plant> PlantEngine<P> {
         // Its t_k: on the grid of the ticks published so far, else unmatched.
         let t = stamp - self.stamp_offset_ns;
         let tick = (t >= 0 && t <= self.t_ns() && t % self.per.publish_ns == 0).then(|| (t / self.per.publish_ns, t));
-        self.rt.arrived(tick, now_mono_ns, self.per.command_ns);
-        if let Some(r) = self.rt_inputs.get_mut(idx) {
-            r.newest_t_ns = tick.map(|(_, t)| t);
+        let Some(r) = self.rt_inputs.get_mut(idx) else { return Ok(()) };
+        // Answers to states older than the input's first arrival by more than a period were queued
+        // before the link worked (discovery): start-up backlog, counted apart from late ones.
+        let first = *r.first_arrival_ns.get_or_insert(now_mono_ns);
+        match tick {
+            Some((_, t)) if t + self.per.command_ns < first => self.rt.backlog += 1,
+            _ => self.rt.arrived(tick, now_mono_ns, self.per.command_ns),
         }
+        r.newest_t_ns = tick.map(|(_, t)| t);
         Ok(())
     }
 
@@ -1242,6 +1249,22 @@ mod tests {
         let kv = |k: &str| d.status[0].values.iter().find(|v| v.key == k).map(|v| v.value.clone());
         assert_eq!((kv("late_commands"), kv("missing_commands")), (Some("1".into()), Some("2".into())));
         assert_eq!(kv("command_age.p50_us"), Some("1030.0".into()));
+        assert_eq!(r["backlog_commands"], json!(0));
+
+        // Start-up backlog: the input's first arrival (at 5.5 ms) brings answers to t_1 and t_2, queued
+        // while the link was matching: backlog, not late; t_5's (0.5 ms after the first) counts.
+        let p = Params { mode: Mode::Realtime, command_rate_hz: 1000.0, sim_duration_s: 1.0, ..Params::default() };
+        let (mut e, _) = engine(p);
+        for k in 0..6 {
+            e.outputs(EPOCH + k * MS).expect("outputs");
+            if k < 5 {
+                e.advance().expect("advance");
+            }
+        }
+        for j in [1, 2, 5] {
+            e.arrive(0, cmd(EPOCH + j * MS, 1.0), 5 * MS + 500 * US).expect("arrive");
+        }
+        assert_eq!((e.realtime().backlog, e.realtime().commands, e.realtime().late), (2, 1, 0));
     }
 
     /// `watchdog_command: hold_last` keeps the last command (count and report only); a maximum age

@@ -12,7 +12,9 @@
 //!   - late: a command stamped t_k that arrives after t_k + one command period (when the next command
 //!     tick is due); missing: a command tick with no fresh command since the last one (per input,
 //!     counted from the input's first command); unmatched: a command whose stamp is no tick of this
-//!     run (a controller watchdog's own stamp), left out of round trip and age;
+//!     run (a controller watchdog's own stamp), left out of round trip and age; backlog: a command
+//!     answering a state more than one command period older than its input's first arrival (queued
+//!     while discovery matched the link), left out of late and round trip;
 //!   - compute: outputs + publish + apply + integration of one tick.
 //! * controller ([`ControllerRt`]), on the controller's monotonic clock: its states carry the plant's
 //!   grid in their stamps, so `arrival − stamp` is constant up to the clocks' offset plus the delay.
@@ -151,8 +153,11 @@ pub struct PlantRt {
     pub round_trip: Histogram,
     pub command_age: Histogram,
     pub compute: Histogram,
-    /// Commands that arrived stamped with a tick of this run.
+    /// Commands that arrived stamped with a tick of this run (backlog excluded).
     pub commands: u64,
+    /// Start-up backlog: commands answering states more than a command period older than their
+    /// input's first arrival (queued while discovery matched the link), left out of late and round trip.
+    pub backlog: u64,
     pub late: u64,
     pub unmatched: u64,
     /// Command ticks × armed inputs.
@@ -171,6 +176,7 @@ impl Default for PlantRt {
             command_age: Histogram::default(),
             compute: Histogram::default(),
             commands: 0,
+            backlog: 0,
             late: 0,
             unmatched: 0,
             command_ticks: 0,
@@ -243,6 +249,7 @@ impl PlantRt {
         m.insert("late_commands".into(), json!(self.late));
         m.insert("late_fraction".into(), fraction(self.late, self.commands));
         m.insert("unmatched_commands".into(), json!(self.unmatched));
+        m.insert("backlog_commands".into(), json!(self.backlog));
         m.insert("command_ticks".into(), json!(self.command_ticks));
         m.insert("missing_commands".into(), json!(self.missing));
         m.insert("missing_fraction".into(), fraction(self.missing, self.command_ticks));
@@ -260,6 +267,7 @@ impl PlantRt {
         v.push(("missing_commands".into(), self.missing.to_string()));
         v.push(("command_ticks".into(), self.command_ticks.to_string()));
         v.push(("unmatched_commands".into(), self.unmatched.to_string()));
+        v.push(("backlog_commands".into(), self.backlog.to_string()));
         v
     }
 }
