@@ -29,7 +29,9 @@ use tendon_msgs::{
 use crate::{
     controller::LogLine,
     lockstep::{period_ns, Inbox},
-    ns_to_time, Msg,
+    ns_to_time,
+    realtime::PlantRt,
+    Msg,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -90,11 +92,39 @@ pub struct RealtimeLoopParams {
     /// What the watchdog applies while a command is too old (`zero`: the plant's zero command;
     /// `hold_last`: keep the last one, i.e. count and report only).
     pub watchdog_command: SafeCommand,
+    /// SCHED_FIFO priority (ros2_control's name) of the loop thread and the DDS threads that feed it,
+    /// 1–99; 0 = off (normal scheduling). Set before the loop starts; if refused, the node warns with
+    /// the reason and goes on.
+    #[schemars(range(min = 0, max = 99), extend("readOnly" = true))]
+    pub thread_priority: i32,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts, so no page fault stalls a tick.
+    #[schemars(extend("readOnly" = true))]
+    pub lock_memory: bool,
+    /// CPUs the loop thread may run on (empty = any).
+    #[schemars(range(max = 1023), extend("readOnly" = true))]
+    pub cpu_affinity: Vec<u32>,
 }
 
 impl Default for RealtimeLoopParams {
     fn default() -> Self {
-        RealtimeLoopParams { max_command_age_periods: 3.0, watchdog_command: SafeCommand::Zero }
+        RealtimeLoopParams {
+            max_command_age_periods: 3.0,
+            watchdog_command: SafeCommand::Zero,
+            thread_priority: 0,
+            lock_memory: false,
+            cpu_affinity: Vec::new(),
+        }
+    }
+}
+
+impl RealtimeLoopParams {
+    /// What the loop thread asks of the OS.
+    pub fn sched(&self) -> crate::realtime::SchedRequest {
+        crate::realtime::SchedRequest {
+            thread_priority: self.thread_priority,
+            lock_memory: self.lock_memory,
+            cpu_affinity: self.cpu_affinity.clone(),
+        }
     }
 }
 
@@ -180,7 +210,7 @@ impl LoopParams {
         if !(a.is_finite() && a > 0.0 && a <= 1e6) {
             return Err(format!("realtime.max_command_age_periods must be in (0, 1e6], got {a}"));
         }
-        Ok(())
+        self.realtime.sched().validate()
     }
 }
 
@@ -372,7 +402,8 @@ pub enum Applied {
 
 trait AnyCommand<P> {
     fn topic(&self) -> &str;
-    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<(), String>;
+    /// Queues an arrival; returns its stamp, ns.
+    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<i64, String>;
     fn has(&self, t_ns: i64) -> bool;
     /// Lockstep: applies the command stamped `t_ns`, or the safe command if it is missing or refused.
     fn apply_tick(&mut self, plant: &mut P, t_ns: i64, safe: SafeCommand) -> Applied;
@@ -397,15 +428,16 @@ impl<P, C: Msg> AnyCommand<P> for Command<P, C> {
     fn topic(&self) -> &str {
         &self.topic
     }
-    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<(), String> {
+    fn push(&mut self, m: Box<dyn Any + Send>) -> Result<i64, String> {
         let m = *m.downcast::<C>().map_err(|_| format!("input {}: message of the wrong type", self.topic))?;
+        let stamp = m.stamp_ns();
         // Lockstep matches stamps; real time applies in arrival order.
         if self.lockstep {
             self.inbox.push(m);
         } else {
             self.fresh.push(m);
         }
-        Ok(())
+        Ok(stamp)
     }
     fn has(&self, t_ns: i64) -> bool {
         self.inbox.queue_has(t_ns)
@@ -480,6 +512,20 @@ struct Freshness {
     logged: bool,
 }
 
+/// Real time: one input as the figures see it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct RtInput {
+    /// A command arrived since this input's last command tick.
+    fresh: bool,
+    /// Has had a command (missing commands are counted from then on).
+    armed: bool,
+    /// t_k of the newest arrival (None: unmatched stamp) and of the command in effect.
+    newest_t_ns: Option<i64>,
+    /// When its first command arrived (monotonic, ns).
+    first_arrival_ns: Option<i64>,
+    in_effect_t_ns: Option<i64>,
+}
+
 /// Why the run ends.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum End {
@@ -502,6 +548,11 @@ pub struct PlantEngine<P: Plant> {
     finished: Option<String>,
     /// Real time: per input, its arrivals as the watchdog sees them.
     freshness: Vec<Freshness>,
+    /// Real time: per input, its arrivals as the figures see them, and the figures.
+    rt_inputs: Vec<RtInput>,
+    rt: PlantRt,
+    /// stamp − t_k of the outputs (the wall epoch in real time), to read a command's t_k.
+    stamp_offset_ns: i64,
 }
 
 impl<P: Plant> fmt::Debug for PlantEngine<P> {
@@ -521,7 +572,21 @@ impl<P: Plant> PlantEngine<P> {
         let plant = P::new(params, &mut b)?;
         let (inputs, outputs) = (b.inputs, b.outputs);
         let freshness = vec![Freshness::default(); inputs.len()];
-        Ok(PlantEngine { plant, lp, per, inputs, outputs, counters: PlantCounters::default(), k: 0, finished: None, freshness })
+        let rt_inputs = vec![RtInput::default(); inputs.len()];
+        Ok(PlantEngine {
+            plant,
+            lp,
+            per,
+            inputs,
+            outputs,
+            counters: PlantCounters::default(),
+            k: 0,
+            finished: None,
+            freshness,
+            rt_inputs,
+            rt: PlantRt::default(),
+            stamp_offset_ns: 0,
+        })
     }
 
     pub fn plant(&self) -> &P {
@@ -557,6 +622,7 @@ impl<P: Plant> PlantEngine<P> {
     /// The outputs for the current tick. An `Err` is counted as a publish failure (the driver logs it).
     pub fn outputs(&mut self, stamp_ns: i64) -> Result<Messages, String> {
         let tick = PlantTick { t_ns: self.t_ns(), stamp_ns };
+        self.stamp_offset_ns = stamp_ns - tick.t_ns;
         let mut out = Outbox::default();
         match self.plant.publish(&tick, &mut out) {
             Ok(()) => Ok(out.into_messages()),
@@ -596,9 +662,51 @@ impl<P: Plant> PlantEngine<P> {
     /// An arrival on input `idx` (the driver's message, boxed).
     pub fn push(&mut self, idx: usize, m: Box<dyn Any + Send>) -> Result<(), String> {
         match self.inputs.get_mut(idx) {
-            Some(i) => i.push(m),
+            Some(i) => i.push(m).map(|_| ()),
             None => Err(format!("no command input {idx}")),
         }
+    }
+
+    /// Real time: an arrival on input `idx` at `now_mono_ns` (the driver's monotonic clock, 0 at the
+    /// loop's start = t_0's scheduled time), for the figures ([`crate::realtime`]).
+    pub fn arrive(&mut self, idx: usize, m: Box<dyn Any + Send>, now_mono_ns: i64) -> Result<(), String> {
+        let stamp = match self.inputs.get_mut(idx) {
+            Some(i) => i.push(m)?,
+            None => return Err(format!("no command input {idx}")),
+        };
+        // Its t_k: on the grid of the ticks published so far, else unmatched.
+        let t = stamp - self.stamp_offset_ns;
+        let tick = (t >= 0 && t <= self.t_ns() && t % self.per.publish_ns == 0).then(|| (t / self.per.publish_ns, t));
+        let Some(r) = self.rt_inputs.get_mut(idx) else { return Ok(()) };
+        // Answers to states older than the input's first arrival by more than a period were queued
+        // before the link worked (discovery): start-up backlog, counted apart from late ones.
+        let first = *r.first_arrival_ns.get_or_insert(now_mono_ns);
+        match tick {
+            Some((_, t)) if t + self.per.command_ns < first => self.rt.backlog += 1,
+            _ => self.rt.arrived(tick, now_mono_ns, self.per.command_ns),
+        }
+        r.newest_t_ns = tick.map(|(_, t)| t);
+        Ok(())
+    }
+
+    /// Real time: this tick starts at `now_mono_ns` (its scheduled time is t_k).
+    pub fn tick_started(&mut self, now_mono_ns: i64) {
+        self.rt.tick_started(self.t_ns(), now_mono_ns);
+    }
+
+    /// Real time: this tick's outputs went out at `now_mono_ns`.
+    pub fn published(&mut self, now_mono_ns: i64) {
+        self.rt.published(self.k, now_mono_ns);
+    }
+
+    /// Real time: this tick's work (outputs, apply, integration) is done at `now_mono_ns`.
+    pub fn tick_done(&mut self, now_mono_ns: i64) {
+        self.rt.tick_done(now_mono_ns);
+    }
+
+    /// The real-time figures so far.
+    pub fn realtime(&self) -> &PlantRt {
+        &self.rt
     }
 
     /// Lockstep: has every input a command stamped `stamp_ns` queued?
@@ -646,9 +754,22 @@ impl<P: Plant> PlantEngine<P> {
         let t_s = self.t_ns() as f64 * 1e-9;
         let max_age_ns = (self.lp.realtime.max_command_age_periods * self.per.command_ns as f64).round() as i64;
         let wd = self.lp.realtime.watchdog_command;
+        let command_tick = self.t_ns() % self.per.command_ns == 0;
         let mut logs = Vec::new();
-        for (i, f) in self.inputs.iter_mut().zip(self.freshness.iter_mut()) {
+        for ((i, f), r) in self.inputs.iter_mut().zip(self.freshness.iter_mut()).zip(self.rt_inputs.iter_mut()) {
             let (refused, arrived) = i.apply_all(&mut self.plant, safe);
+            if arrived {
+                r.fresh = true;
+                r.in_effect_t_ns = r.newest_t_ns;
+            }
+            if command_tick {
+                // Counted from the input's first command on, that tick included.
+                r.armed |= r.fresh;
+                if r.armed {
+                    self.rt.command_tick(r.fresh, r.in_effect_t_ns, now_mono_ns);
+                }
+                r.fresh = false;
+            }
             for why in refused {
                 self.counters.rejected += 1;
                 logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
@@ -731,23 +852,22 @@ impl<P: Plant> PlantEngine<P> {
             1 => "controller answers missing or rejected".to_string(),
             _ => format!("watchdog: no fresh command on {} (applying {:?})", stale.join(", "), self.lp.realtime.watchdog_command),
         };
+        let mut values = vec![
+            kv("ticks", c.ticks.to_string()),
+            kv("command_timeouts", c.timeouts.to_string()),
+            kv("rejected_commands", c.rejected.to_string()),
+            kv("publish_failures", c.publish_failures.to_string()),
+            kv("stale_command_ticks", c.stale_ticks.to_string()),
+            kv("watchdog_trips", c.watchdog_trips.to_string()),
+            kv("sim_seconds_per_wall_second", format!("{sim_per_wall:.3}")),
+        ];
+        // Real time only: lockstep bags record `/diagnostics` and stay as they were.
+        if self.lp.mode == Mode::Realtime {
+            values.extend(self.rt.key_values().into_iter().map(|(k, v)| KeyValue { key: k, value: v }));
+        }
         DiagnosticArray {
             header: Header { stamp: ns_to_time(stamp_ns), frame_id: String::new() },
-            status: vec![DiagnosticStatus {
-                level,
-                name: format!("{node}: lockstep"),
-                message,
-                hardware_id: node.to_string(),
-                values: vec![
-                    kv("ticks", c.ticks.to_string()),
-                    kv("command_timeouts", c.timeouts.to_string()),
-                    kv("rejected_commands", c.rejected.to_string()),
-                    kv("publish_failures", c.publish_failures.to_string()),
-                    kv("stale_command_ticks", c.stale_ticks.to_string()),
-                    kv("watchdog_trips", c.watchdog_trips.to_string()),
-                    kv("sim_seconds_per_wall_second", format!("{sim_per_wall:.3}")),
-                ],
-            }],
+            status: vec![DiagnosticStatus { level, name: format!("{node}: lockstep"), message, hardware_id: node.to_string(), values }],
         }
     }
 
@@ -767,6 +887,7 @@ impl<P: Plant> PlantEngine<P> {
         if self.lp.mode == Mode::Realtime {
             m.insert("stale_command_ticks".into(), json!(self.counters.stale_ticks));
             m.insert("watchdog_trips".into(), json!(self.counters.watchdog_trips));
+            m.insert("realtime".into(), self.rt.summary());
         }
         m.insert("finished".into(), json!(self.finished));
         if let Json::Object(extra) = self.plant.summary() {
@@ -1061,6 +1182,89 @@ mod tests {
         assert!(e.apply_arrivals(100 * MS).is_empty(), "logged once");
         e.push(0, cmd(0, 1.0)).expect("push");
         assert!(matches!(&e.apply_arrivals(110 * MS)[..], [LogLine::Info(i)] if i.contains("after 0.073 s stale")));
+    }
+
+    /// The real-time figures through the engine, at 1 kHz with commands at 1 kHz, on a scripted
+    /// monotonic clock (wall stamps start at an epoch of 1.7e18 ns): every tick starts 10 µs late and is
+    /// done 40 µs later; the answer to t_j arrives 300 µs after t_j (285 µs after its state went out),
+    /// except t_5's (at t_5 + 1.2 ms: late, applied at tick 7), t_8's (never) and t_19's (after the
+    /// end); at tick 12 a command with an off-grid stamp arrives too (unmatched).
+    #[test]
+    fn real_time_figures_count_late_missing_and_ages_through_the_engine() {
+        const US: i64 = 1_000;
+        const EPOCH: i64 = 1_700_000_000 * 1_000_000_000;
+        let p = Params { mode: Mode::Realtime, command_rate_hz: 1000.0, sim_duration_s: 1.0, ..Params::default() };
+        let (mut e, _) = engine(p);
+        let arrival = |j: i64| match j {
+            5 => Some(5 * MS + 1200 * US),
+            8 => None,
+            _ => Some(j * MS + 300 * US),
+        };
+        let mut drained = 0i64;
+        for k in 0..20i64 {
+            let start = k * MS + 10 * US;
+            e.tick_started(start);
+            e.outputs(EPOCH + k * MS).expect("outputs");
+            e.published(start + 5 * US);
+            let apply_at = start + 20 * US;
+            // Answers that came before this tick's apply, in stamp order.
+            while drained < k {
+                match arrival(drained) {
+                    Some(at) if at <= apply_at => e.arrive(0, cmd(EPOCH + drained * MS, 1.0), at).expect("arrive"),
+                    Some(_) => break,
+                    None => {}
+                }
+                drained += 1;
+            }
+            if k == 12 {
+                e.arrive(0, cmd(EPOCH + 12 * MS + 1, 1.0), start + 15 * US).expect("arrive");
+            }
+            e.apply_arrivals(apply_at);
+            e.advance().expect("advance");
+            e.tick_done(start + 40 * US);
+        }
+        let rt = e.realtime();
+        // t_0..t_18 answered but for t_8: 18 matched; t_5's 1.2 ms > one period.
+        assert_eq!((rt.commands, rt.late, rt.unmatched), (18, 1, 1));
+        // Command ticks from tick 1 (t_0's answer) to 19: 19; nothing fresh at tick 6 (t_5 still on
+        // its way) and tick 9 (t_8 lost).
+        assert_eq!((rt.command_ticks, rt.missing), (19, 2));
+        let s = e.summary(Map::new());
+        let r = &s["realtime"];
+        assert_eq!(r["late_commands"], json!(1));
+        assert!((r["late_fraction"].as_f64().expect("late") - 1.0 / 18.0).abs() < 1e-12);
+        assert!((r["missing_fraction"].as_f64().expect("missing") - 2.0 / 19.0).abs() < 1e-12);
+        assert_eq!((r["tick_jitter"]["count"].clone(), r["tick_jitter"]["max_us"].clone()), (json!(20), json!(10.0)));
+        assert_eq!((r["compute"]["p50_us"].clone(), r["compute"]["max_us"].clone()), (json!(40.0), json!(40.0)));
+        assert_eq!(r["command_round_trip"]["count"], json!(18));
+        assert_eq!(r["command_round_trip"]["p50_us"], json!(285.0));
+        assert_eq!(r["command_round_trip"]["max_us"], json!(1185.0));
+        // Age at apply (t_k + 30 µs) of the command in effect: t_{k−1}'s, 1030 µs; ticks 6 and 9 hold
+        // t_{k−2}'s (2030 µs); tick 12's newest is the unmatched one (no age): 18 samples.
+        assert_eq!(r["command_age"]["count"], json!(18));
+        assert_eq!(r["command_age"]["p50_us"], json!(1030.0));
+        assert_eq!(r["command_age"]["max_us"], json!(2030.0));
+        // Real time only: the same figures as /diagnostics key-values.
+        let d = e.diagnostics(EPOCH, "p", 1.0);
+        let kv = |k: &str| d.status[0].values.iter().find(|v| v.key == k).map(|v| v.value.clone());
+        assert_eq!((kv("late_commands"), kv("missing_commands")), (Some("1".into()), Some("2".into())));
+        assert_eq!(kv("command_age.p50_us"), Some("1030.0".into()));
+        assert_eq!(r["backlog_commands"], json!(0));
+
+        // Start-up backlog: the input's first arrival (at 5.5 ms) brings answers to t_1 and t_2, queued
+        // while the link was matching: backlog, not late; t_5's (0.5 ms after the first) counts.
+        let p = Params { mode: Mode::Realtime, command_rate_hz: 1000.0, sim_duration_s: 1.0, ..Params::default() };
+        let (mut e, _) = engine(p);
+        for k in 0..6 {
+            e.outputs(EPOCH + k * MS).expect("outputs");
+            if k < 5 {
+                e.advance().expect("advance");
+            }
+        }
+        for j in [1, 2, 5] {
+            e.arrive(0, cmd(EPOCH + j * MS, 1.0), 5 * MS + 500 * US).expect("arrive");
+        }
+        assert_eq!((e.realtime().backlog, e.realtime().commands, e.realtime().late), (2, 1, 0));
     }
 
     /// `watchdog_command: hold_last` keeps the last command (count and report only); a maximum age

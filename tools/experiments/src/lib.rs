@@ -4,7 +4,8 @@
 //! (every figure it states, its target, whether it holds, the target's source; `tendon_report::Results`)
 //! into DIR. The `tendon` binary only dispatches here.
 //!
-//! One module per system (`amasc`, `sea`, `quadruped`, `hopper`), each a `pub const EXPERIMENTS`.
+//! One module per system (`amasc`, `sea`, `quadruped`, `hopper`) and one for real time (`realtime`),
+//! each a `pub const EXPERIMENTS`.
 //! Every target lives in `targets.yaml` ([`targets`]): the code records a figure by its row's key.
 //! DDS runs only inside a private network namespace: `tendon experiment` re-executes itself under
 //! `unshare -n` with loopback only unless it already runs in one (`TENDON_ONLY_LOOPBACK=1`).
@@ -14,6 +15,7 @@ pub mod targets;
 pub mod amasc;
 pub mod hopper;
 pub mod quadruped;
+pub mod realtime;
 pub mod sea;
 
 use std::path::{Path, PathBuf};
@@ -47,7 +49,7 @@ pub struct Experiment {
 /// Every experiment, in issue order.
 pub fn all() -> Vec<&'static Experiment> {
     let mut v: Vec<&'static Experiment> = Vec::new();
-    for set in [amasc::EXPERIMENTS, sea::EXPERIMENTS, quadruped::EXPERIMENTS, hopper::EXPERIMENTS] {
+    for set in [amasc::EXPERIMENTS, sea::EXPERIMENTS, quadruped::EXPERIMENTS, hopper::EXPERIMENTS, realtime::EXPERIMENTS] {
         v.extend(set.iter());
     }
     v.sort_by_key(|e| e.issue);
@@ -68,6 +70,9 @@ pub struct Ctx {
     /// Print launcher progress and node output.
     pub verbose: bool,
     runs: usize,
+    /// `--duration-s`: seconds per run, for the experiments that take one ([`Ctx::duration_s`]).
+    duration_s: Option<f64>,
+    duration_used: bool,
 }
 
 /// One finished run of the stack.
@@ -110,7 +115,13 @@ impl Ctx {
 
     pub fn new(out: PathBuf, launch_dir: PathBuf, verbose: bool) -> anyhow::Result<Self> {
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-        Ok(Ctx { out, launch_dir, verbose, runs: 0 })
+        Ok(Ctx { out, launch_dir, verbose, runs: 0, duration_s: None, duration_used: false })
+    }
+
+    /// `--duration-s` if given; marks it used (an experiment that never asks gets a warning).
+    pub fn duration_s(&mut self) -> Option<f64> {
+        self.duration_used = true;
+        self.duration_s
     }
 
     /// Runs `config` (a file in the launch folder) to its end with launch `args` (`name`, value) and extra
@@ -249,6 +260,9 @@ pub struct ExperimentArgs {
     /// Forward node output and launcher progress.
     #[arg(long, short)]
     pub verbose: bool,
+    /// Seconds per run, for experiments that take one (`realtime_jitter`: per cell, default 10).
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
 }
 
 /// Exit codes: 0 every figure holds; 1 the experiment ran and some figure does not hold (or it failed);
@@ -298,8 +312,13 @@ pub fn run(a: &ExperimentArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    ctx.duration_s = a.duration_s;
     let t0 = std::time::Instant::now();
-    match (e.run)(&mut ctx) {
+    let result = (e.run)(&mut ctx);
+    if a.duration_s.is_some() && !ctx.duration_used {
+        eprintln!("tendon experiment {}: --duration-s is ignored (this experiment has a fixed length)", e.name);
+    }
+    match result {
         Ok(mut r) => {
             r.data("wall_s", t0.elapsed().as_secs_f64());
             r.data("stack_runs", ctx.runs);
@@ -360,11 +379,12 @@ mod tests {
     use super::*;
 
     /// The experiment modules' sources, to check what the code records (no DDS, no run).
-    const SOURCES: [(&str, &str, &[Experiment]); 4] = [
+    const SOURCES: [(&str, &str, &[Experiment]); 5] = [
         ("amasc", include_str!("amasc.rs"), amasc::EXPERIMENTS),
         ("sea", include_str!("sea.rs"), sea::EXPERIMENTS),
         ("quadruped", include_str!("quadruped.rs"), quadruped::EXPERIMENTS),
         ("hopper", include_str!("hopper.rs"), hopper::EXPERIMENTS),
+        ("realtime", include_str!("realtime.rs"), realtime::EXPERIMENTS),
     ];
 
     /// The string literals that follow `pattern` in `src`, across whitespace as rustfmt may break the
@@ -377,7 +397,7 @@ mod tests {
     fn each_experiment_lists_exactly_its_rows_of_the_table() {
         let table = targets::table().unwrap();
         let names: BTreeSet<&str> = all().iter().map(|e| e.name).collect();
-        assert_eq!(names.len(), 21, "21 experiments");
+        assert_eq!(names.len(), 22, "22 experiments");
         for name in table.experiments.keys() {
             assert!(names.contains(name.as_str()), "targets.yaml has rows for {name}, which is no experiment");
         }
