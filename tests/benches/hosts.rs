@@ -14,7 +14,7 @@
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use tendon_tests::hosts::{args, config, pair, plant_summary, run_split, Host};
+use tendon_tests::hosts::{args, config, pair, plant_summary, plant_summary_json, run_split, Host};
 use tendon_tests::{bin, Netns, Proc, TestDir};
 
 fn one_host(dir: &TestDir, a: &[String]) -> Result<String> {
@@ -62,38 +62,67 @@ fn main() -> Result<()> {
             rows.push((mode, format!("veth, {loss} % loss each way"), out?));
         }
     }
+    // Real time: the plant's `realtime` figures (command round trip, age, late and missing commands).
+    let rt = |out: &str, path: &[&str]| {
+        let mut v = plant_summary_json(out, "realtime").unwrap_or_default();
+        for p in path {
+            v = v[*p].clone();
+        }
+        v.as_f64().unwrap_or(f64::NAN)
+    };
+    let cells: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|(mode, link, out)| {
+            let realtime = *mode == "realtime";
+            let (p50, p99, max) = if realtime {
+                (
+                    rt(out, &["command_round_trip", "p50_us"]),
+                    rt(out, &["command_round_trip", "p99_us"]),
+                    rt(out, &["command_round_trip", "max_us"]),
+                )
+            } else {
+                (get(out, "round_trip_p50_us"), get(out, "round_trip_p99_us"), get(out, "round_trip_max_us"))
+            };
+            serde_json::json!({
+                "bench": "hosts", "mode": mode, "link": link, "sim_s": sim_s,
+                "lockstep_speed_x_realtime": get(out, "lockstep_speed_x_realtime"),
+                "round_trip_p50_us": p50, "round_trip_p99_us": p99, "round_trip_max_us": max,
+                "command_timeouts": get(out, "command_timeouts"),
+                "force_tracking_rms_error_n": get(out, "force_tracking_rms_error_n"),
+                "late_percent": rt(out, &["late_fraction"]) * 100.0,
+                "missing_percent": rt(out, &["missing_fraction"]) * 100.0,
+                "command_age_p99_us": rt(out, &["command_age", "p99_us"]),
+                "stale_command_ticks": get(out, "stale_command_ticks"),
+                "watchdog_trips": get(out, "watchdog_trips"),
+            })
+        })
+        .collect();
     println!("SEA loop, 1 kHz control, {sim_s} s simulated per cell, not recorded\n");
-    println!("| mode | link | speed (x real time) | round trip p50 / p99 / max (us) | timeouts | force RMS error (N) | stale ticks | watchdog trips |");
-    println!("|---|---|---|---|---|---|---|---|");
-    for (mode, link, out) in &rows {
+    println!(
+        "| mode | link | speed (x real time) | round trip p50 / p99 / max (us) | timeouts | force RMS error (N) | late / missing (%) | command age p99 (us) | stale ticks | watchdog trips |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let f = |c: &serde_json::Value, k: &str| c[k].as_f64().unwrap_or(f64::NAN);
+    for c in &cells {
         println!(
-            "| {mode} | {link} | {:.2} | {:.0} / {:.0} / {:.0} | {} | {:.3} | {} | {} |",
-            get(out, "lockstep_speed_x_realtime"),
-            get(out, "round_trip_p50_us"),
-            get(out, "round_trip_p99_us"),
-            get(out, "round_trip_max_us"),
-            get(out, "command_timeouts"),
-            get(out, "force_tracking_rms_error_n"),
-            get(out, "stale_command_ticks"),
-            get(out, "watchdog_trips"),
+            "| {} | {} | {:.2} | {:.0} / {:.0} / {:.0} | {} | {:.3} | {:.2} / {:.2} | {:.0} | {} | {} |",
+            c["mode"].as_str().unwrap_or("?"),
+            c["link"].as_str().unwrap_or("?"),
+            f(c, "lockstep_speed_x_realtime"),
+            f(c, "round_trip_p50_us"),
+            f(c, "round_trip_p99_us"),
+            f(c, "round_trip_max_us"),
+            f(c, "command_timeouts"),
+            f(c, "force_tracking_rms_error_n"),
+            f(c, "late_percent"),
+            f(c, "missing_percent"),
+            f(c, "command_age_p99_us"),
+            f(c, "stale_command_ticks"),
+            f(c, "watchdog_trips"),
         );
     }
-    for (mode, link, out) in &rows {
-        let keys = [
-            "lockstep_speed_x_realtime",
-            "round_trip_p50_us",
-            "round_trip_p99_us",
-            "round_trip_max_us",
-            "command_timeouts",
-            "force_tracking_rms_error_n",
-            "stale_command_ticks",
-            "watchdog_trips",
-        ];
-        let mut j = serde_json::json!({"bench": "hosts", "mode": mode, "link": link, "sim_s": sim_s});
-        for k in keys {
-            j[k] = serde_json::json!(get(out, k));
-        }
-        println!("{j}");
+    for c in &cells {
+        println!("{c}");
     }
     Ok(())
 }

@@ -138,6 +138,11 @@ pub fn plant_summary(out: &str, key: &str) -> Option<f64> {
     out.lines().find_map(|l| l.strip_prefix(&format!("plant: {key} = "))?.trim().parse().ok())
 }
 
+/// `plant: KEY = {json}` from a launch's stdout (e.g. `realtime`, the real-time figures).
+pub fn plant_summary_json(out: &str, key: &str) -> Option<serde_json::Value> {
+    out.lines().find_map(|l| serde_json::from_str(l.strip_prefix(&format!("plant: {key} = "))?.trim()).ok())
+}
+
 /// Runs `cfg` with `args` on every host (`--host NAME`), the plant's host last; waits for the plant's
 /// end (its launch ends: `on_exit: shutdown`), then stops the other hosts' launches with SIGINT, as a
 /// user would. Returns the plant host's stdout.
