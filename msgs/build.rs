@@ -779,7 +779,14 @@ fn generate(sets: &[PackageSet], extern_sets: &[PackageSet], registry: &str, vis
     for (_, path) in &registry_items {
         let _ = writeln!(out, "    (<{path} as ::tendon_msgs::RosMessage>::TYPE_NAME, <{path} as ::tendon_msgs::RosMessage>::DEFINITION),");
     }
-    let _ = writeln!(out, "];");
+    let _ = writeln!(out, "];\n");
+    let _ = writeln!(out, "/// Calls `v.visit::<T>()` for every generated type, sorted by type name.");
+    let _ = writeln!(out, "#[allow(non_snake_case, dead_code)]");
+    let _ = writeln!(out, "{vis} fn {registry}_VISIT<V: ::tendon_msgs::TypeVisitor>(v: &mut V) {{");
+    for (_, path) in &registry_items {
+        let _ = writeln!(out, "    v.visit::<{path}>();");
+    }
+    let _ = writeln!(out, "}}");
     Ok(out)
 }
 

@@ -203,6 +203,17 @@ pub fn all_types() -> &'static [TypeInfo] {
     GENERATED_TYPES
 }
 
+/// Code generic over a message type, run for each generated type by [`visit_all_types`].
+pub trait TypeVisitor {
+    fn visit<T: RosMessage>(&mut self);
+}
+
+/// Runs `v` for every generated type (sorted by type name), so a test over "every message" covers a
+/// new `.msg` without being edited.
+pub fn visit_all_types<V: TypeVisitor>(v: &mut V) {
+    GENERATED_VISIT(v)
+}
+
 /// The registry entry of "pkg/msg/Type" or "pkg/Type".
 pub fn type_info(type_name: &str) -> Option<&'static TypeInfo> {
     let (pkg, name) = split_type_name(type_name)?;

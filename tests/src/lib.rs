@@ -7,6 +7,7 @@
 //! - [`Proc`] / [`TestDir`]: children with output in files, bounded waits, log tails in errors.
 //! - [`venv_python`] / [`run_python_in`]: real rclpy from the venv made by `scripts/setup-venv.sh`;
 //!   [`venv_python_or_skip`]: skip without it, except under `TENDON_REQUIRE_VENV` (scripts/test.sh).
+//! - [`run_experiment`]: `tendon experiment NAME` in a namespace; fails on any figure that does not hold.
 //!
 //! Needs root (`ip netns`), as the test machines and CI are.
 //!
@@ -25,11 +26,13 @@
 //! ```
 
 pub mod bins;
+pub mod experiment;
 pub mod netns;
 pub mod proc;
 pub mod python;
 
 pub use bins::{bin, profile_dir, repo_root, target_dir, try_bin};
+pub use experiment::{figure, run_experiment};
 pub use netns::{Netns, VethLink};
 pub use proc::{wait_until, Proc, TestDir};
 pub use python::{require_venv_python, run_python_in, venv_dir, venv_python, venv_python_or_skip, venv_required};

@@ -923,3 +923,86 @@ quadruped_stiffness_schedule:
     kind: at_most
     target: 1.0
     source: "ours: the scheduler waits for eq. (6)'s ramp and 0.3 s of steady frequency; the change must follow within 1 s"
+
+fault_malformed_cdr:
+  - key: undecodable_counted
+    figure: "plant's undecodable_samples vs the {sent} truncated / huge-length samples the rogue sent"
+    kind: within
+    target: "{sent}"
+    tolerance: 0
+    source: "ours: issue 16 (bad network input): every malformed sample is refused and counted; reliable QoS and the rogue's wait for acknowledgments make the count exact"
+  - key: nan_refused
+    figure: "plant's rejected_commands vs the {sent} NaN commands the rogue sent"
+    kind: within
+    target: "{sent}"
+    tolerance: 0
+    source: "ours: issue 16: a NaN voltage decodes but is refused by the plant adapter, counted, and the safe command applies"
+  - key: clean_run_refused
+    figure: "samples refused in the clean run (undecodable + rejected)"
+    kind: at_most
+    target: 0
+    source: "ours: the counters must count only bad input: the same loop without the rogue refuses nothing"
+  - key: refusal_log_lines
+    figure: "log lines about refusals, for {refusals} refused samples"
+    kind: at_most
+    target: 24
+    source: "ours: each counter logs its refusals 1, 2, 4, ... (about log2 n lines each, two counters): a rogue at 400 Hz must not flood the log"
+  - key: applied_finite
+    figure: "every motor command the plant applied was finite ({n} states)"
+    kind: flag
+    source: "ours: issue 16: nothing non-finite reaches the plant"
+  - key: rms_with_rogue
+    figure: "force-tracking RMS error with the rogue (clean run {clean:.2} N)"
+    unit: N
+    kind: at_most
+    target: "{limit}"
+    describe: "<= 1.5 x clean + 1 N = {limit:.2} N"
+    source: "ours: a refused sample changes nothing (the last good command holds); 1.5 x + 1 N covers the spread of real-time runs on a shared 2-core machine"
+  - key: peak_u_with_rogue
+    figure: "peak applied |u| with the rogue (clean run {clean:.3} V)"
+    unit: V
+    kind: at_most
+    target: "{limit}"
+    describe: "<= 1.2 x clean + 0.1 V = {limit:.3} V"
+    source: "ours: a malformed or NaN command must never drive the motor harder than the clean loop does"
+  - key: no_panic
+    figure: "no node panicked (clean and rogue runs)"
+    kind: flag
+    source: "ours: issue 16: bad network input must never panic a node"
+
+fault_plant_crash:
+  - key: said_after
+    figure: "{mode}: the controller says it stopped commanding, after the plant's SIGKILL (silence limit {limit} s)"
+    unit: s
+    kind: between
+    target: ["{lo}", "{hi}"]
+    source: "ours: issue 16 (plant crash): controllers stop commanding and say why, once the silence exceeds the limit (real time: realtime.watchdog_s; lockstep: 2 x upstream_timeout_s), checked every 50 ms"
+  - key: silences
+    figure: "{mode}: state silences the controller counted"
+    kind: within
+    target: 1
+    tolerance: 0
+    source: "ours: one silence, logged once when it starts (not once per watchdog fire)"
+  - key: safe_after_kill
+    figure: "{mode}: largest |u| commanded more than 50 ms after the kill ({n} commands)"
+    unit: V
+    kind: at_most
+    target: 0
+    source: "ours: after the plant died only the safe output (0 V) goes out: the watchdog's in real time, none in lockstep"
+  - key: dead_node_named
+    figure: "{mode}: the launcher names the dead plant and its signal"
+    kind: flag
+    source: "ours: issue 16: the launcher names the dead node"
+  - key: launch_clean
+    figure: "{mode}: the launch ends at its duration and every other node exits on SIGINT"
+    kind: flag
+    source: "ours: issue 16: nothing hangs (no node needs SIGKILL after the grace)"
+  - key: bag_finished
+    figure: "{mode}: the recorder's bag is finished ({files} files, every one read through its summary and indexes)"
+    kind: flag
+    source: "ours: the recorder stops on SIGINT and writes the footer, so the bag opens in seeking readers (Foxglove)"
+  - key: states_recorded
+    figure: "{mode}: states recorded (before the kill)"
+    kind: at_least
+    target: 1000
+    source: "ours: the 2 s before the kill at 1 kHz are in the bag (real time about 2000 states; lockstep more)"

@@ -90,6 +90,9 @@ pub enum Upstream<T> {
     Shutdown,
 }
 
+/// Most messages an [`Inbox`] holds; the oldest queued goes first.
+pub const INBOX_CAP: usize = 1024;
+
 /// Keeps the messages of one input that are not yet consumed, so the waiting side can ask
 /// "has the message for t_k arrived?" regardless of the order it was drained in.
 #[derive(Debug)]
@@ -107,25 +110,24 @@ impl<T> Default for Inbox<T> {
 
 impl<T: RosMessage + Stamped> Inbox<T> {
     pub fn push(&mut self, m: T) {
+        // Bounded: samples stamped ahead of every tick (a rogue writer's wall-clock stamps) never
+        // match and would pile up; an honest sender is never more than a few ticks ahead.
+        if self.queue.len() >= INBOX_CAP {
+            self.queue.pop_front();
+        }
         self.queue.push_back(m);
     }
 
     /// Removes and returns the message stamped exactly `t_ns`, dropping older ones (late answers to a tick
-    /// already given up on). Newer ones stay queued.
+    /// already given up on). Newer ones stay queued. Searched, not only at the front: a sample stamped
+    /// in the future (a second writer, a rogue one) queued before the answer for t_k must not hide it
+    /// for this and every later tick (what [`Self::queue_has`] says is there, this takes).
     pub fn take_for(&mut self, t_ns: i64) -> Option<T> {
-        while let Some(front) = self.queue.front() {
-            let s = front.stamp_ns();
-            if s < t_ns {
-                self.queue.pop_front();
-            } else if s == t_ns {
-                let m = self.queue.pop_front();
-                self.last.clone_from(&m);
-                return m;
-            } else {
-                return None;
-            }
-        }
-        None
+        self.queue.retain(|m| m.stamp_ns() >= t_ns);
+        let i = self.queue.iter().position(|m| m.stamp_ns() == t_ns)?;
+        let m = self.queue.remove(i);
+        self.last.clone_from(&m);
+        m
     }
 
     /// The outcome of waiting (the DDS runtime's `wait_for_stamped`) for the message stamped `t_ns`:
@@ -224,6 +226,21 @@ mod tests {
         assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(4));
     }
 
+    /// A rogue writer's sample stamped far in the future (its wall clock, ~1.7e18 ns) reaches the
+    /// inbox first: every tick's answer is still found, and the rogue one only waits (it is dropped
+    /// once t_k passes it, or never matches).
+    #[test]
+    fn a_future_stamped_sample_in_front_does_not_hide_later_answers() {
+        let mut ib = Inbox::default();
+        ib.push(cmd(1_700_000_000_000_000_000));
+        for t in 0..5 {
+            ib.push(cmd(t));
+            assert!(ib.queue_has(t));
+            assert_eq!(ib.take_for(t).map(|c| c.stamp_ns()), Some(t), "tick {t}");
+        }
+        assert_eq!(ib.len(), 1, "only the rogue sample waits");
+    }
+
     #[test]
     fn wait_outcome_gives_the_tick_only_when_the_wait_found_it() {
         let mut ib = Inbox::default();
@@ -233,10 +250,12 @@ mod tests {
         assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(2));
         assert!(ib.is_empty(), "the stale t = 1 is dropped");
         assert_eq!(ib.after_wait(Wait::Timeout, 3).map_stamp(), Upstream::Missing);
-        // Out of order: t = 5 is queued but t = 6 stands in front; the consumer holds the last.
+        // Out of order: t = 6 stands in front of t = 5; t = 5 is still found, t = 6 stays for later.
         ib.push(cmd(6));
         ib.push(cmd(5));
-        assert_eq!(ib.after_wait(Wait::Ready, 5).map_stamp(), Upstream::Missing);
+        assert_eq!(ib.after_wait(Wait::Ready, 5).map_stamp(), Upstream::Got(5));
+        assert_eq!(ib.len(), 1);
+        ib.take_for(6);
         ib.push(cmd(7));
         assert_eq!(ib.after_wait(Wait::Shutdown, 7).map_stamp(), Upstream::Shutdown);
         assert_eq!(ib.last.as_ref().map(Stamped::stamp_ns), Some(7), "taken even on shutdown, as before");

@@ -376,7 +376,8 @@ trait AnyCommand<P> {
     fn has(&self, t_ns: i64) -> bool;
     /// Lockstep: applies the command stamped `t_ns`, or the safe command if it is missing or refused.
     fn apply_tick(&mut self, plant: &mut P, t_ns: i64, safe: SafeCommand) -> Applied;
-    /// Real time: applies every arrival in order; returns the refusals and whether any arrived.
+    /// Real time: applies every arrival in order; returns the refusals and whether any was accepted
+    /// (only an accepted command feeds the watchdog: a flood of refused ones must not keep it quiet).
     fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> (Vec<String>, bool);
     /// The plant's safe command for this input.
     fn apply_safe(&mut self, plant: &mut P, safe: SafeCommand);
@@ -427,15 +428,17 @@ impl<P, C: Msg> AnyCommand<P> for Command<P, C> {
     }
     fn apply_all(&mut self, plant: &mut P, safe: SafeCommand) -> (Vec<String>, bool) {
         let mut refused = Vec::new();
-        let fresh = std::mem::take(&mut self.fresh);
-        let arrived = !fresh.is_empty();
-        for c in fresh {
-            if let Err(why) = (self.apply)(plant, &c) {
-                (self.safe)(plant, safe);
-                refused.push(why);
+        let mut accepted = false;
+        for c in std::mem::take(&mut self.fresh) {
+            match (self.apply)(plant, &c) {
+                Ok(()) => accepted = true,
+                Err(why) => {
+                    (self.safe)(plant, safe);
+                    refused.push(why);
+                }
             }
         }
-        (refused, arrived)
+        (refused, accepted)
     }
     fn apply_safe(&mut self, plant: &mut P, safe: SafeCommand) {
         (self.safe)(plant, safe);
@@ -455,6 +458,9 @@ pub struct PlantCounters {
     pub timeouts: u64,
     /// Commands refused by the adapter.
     pub rejected: u64,
+    /// Samples on the command inputs that did not decode (the driver counts them; refused before
+    /// the engine sees them).
+    pub undecodable: u64,
     /// Output (or `/clock`, `/diagnostics`) publications that failed.
     pub publish_failures: u64,
     /// Real time: ticks at which an input's newest command was older than the maximum age (one per
@@ -478,6 +484,16 @@ struct Freshness {
     stale_since_ns: Option<i64>,
     /// This episode was logged (at its start, or once it had lasted [`LONG_STALE_PERIODS`] max ages).
     logged: bool,
+}
+
+/// The n-th refused command's log line: 1, 2, 4, … (a rogue or broken sender at 1 kHz must not
+/// flood the log; every refusal is counted).
+fn refusal_log(n: u64, topic: &str, t_s: f64, why: &str, safe: SafeCommand) -> Option<LogLine> {
+    n.is_power_of_two().then(|| {
+        LogLine::Warn(format!(
+            "refused command on {topic} at t = {t_s:.6} s ({why}); applying {safe:?} ({n} refused so far, logged at 1, 2, 4, ...)"
+        ))
+    })
 }
 
 /// Why the run ends.
@@ -601,6 +617,11 @@ impl<P: Plant> PlantEngine<P> {
         }
     }
 
+    /// The driver's count of undecodable samples on the command inputs so far (summary, diagnostics).
+    pub fn set_undecodable(&mut self, n: u64) {
+        self.counters.undecodable = n;
+    }
+
     /// Lockstep: has every input a command stamped `stamp_ns` queued?
     pub fn ready(&self, stamp_ns: i64) -> bool {
         self.inputs.iter().all(|i| i.has(stamp_ns))
@@ -628,7 +649,9 @@ impl<P: Plant> PlantEngine<P> {
                 ))),
                 Applied::Refused(why) => {
                     self.counters.rejected += 1;
-                    logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
+                    if let Some(l) = refusal_log(self.counters.rejected, i.topic(), t_s, &why, safe) {
+                        logs.push(l);
+                    }
                 }
             }
         }
@@ -651,7 +674,9 @@ impl<P: Plant> PlantEngine<P> {
             let (refused, arrived) = i.apply_all(&mut self.plant, safe);
             for why in refused {
                 self.counters.rejected += 1;
-                logs.push(LogLine::Warn(format!("refused command on {} at t = {t_s:.6} s ({why}); applying {safe:?}", i.topic())));
+                if let Some(l) = refusal_log(self.counters.rejected, i.topic(), t_s, &why, safe) {
+                    logs.push(l);
+                }
             }
             if arrived {
                 f.last_arrival_ns = Some(now_mono_ns);
@@ -721,7 +746,7 @@ impl<P: Plant> PlantEngine<P> {
         // ERROR while the watchdog holds an input (REP 107 levels: 0 OK, 1 WARN, 2 ERROR).
         let level = if !stale.is_empty() {
             2
-        } else if c.timeouts > 0 || c.rejected > 0 || c.publish_failures > 0 {
+        } else if c.timeouts > 0 || c.rejected > 0 || c.undecodable > 0 || c.publish_failures > 0 {
             1
         } else {
             0
@@ -742,6 +767,7 @@ impl<P: Plant> PlantEngine<P> {
                     kv("ticks", c.ticks.to_string()),
                     kv("command_timeouts", c.timeouts.to_string()),
                     kv("rejected_commands", c.rejected.to_string()),
+                    kv("undecodable_samples", c.undecodable.to_string()),
                     kv("publish_failures", c.publish_failures.to_string()),
                     kv("stale_command_ticks", c.stale_ticks.to_string()),
                     kv("watchdog_trips", c.watchdog_trips.to_string()),
@@ -763,6 +789,7 @@ impl<P: Plant> PlantEngine<P> {
         m.insert("simulated_s".into(), json!(self.simulated_s()));
         m.insert("command_timeouts".into(), json!(self.counters.timeouts));
         m.insert("rejected_commands".into(), json!(self.counters.rejected));
+        m.insert("undecodable_samples".into(), json!(self.counters.undecodable));
         m.insert("publish_failures".into(), json!(self.counters.publish_failures));
         if self.lp.mode == Mode::Realtime {
             m.insert("stale_command_ticks".into(), json!(self.counters.stale_ticks));
@@ -964,7 +991,7 @@ mod tests {
         let logs = e.apply_tick(2 * MS);
         assert_eq!(e.plant().u, 0.0);
         assert_eq!(e.counters().rejected, 1);
-        assert_eq!(logs, [LogLine::Warn("refused command on command at t = 0.002000 s (non-finite NaN); applying Zero".into())]);
+        assert_eq!(logs, [LogLine::Warn("refused command on command at t = 0.002000 s (non-finite NaN); applying Zero (1 refused so far, logged at 1, 2, 4, ...)".into())]);
         let d = e.diagnostics(2 * MS, "/plant", 1.0);
         assert_eq!(d.status[0].level, 1);
         assert_eq!(d.status[0].values[2].value, "1");
@@ -1002,6 +1029,42 @@ mod tests {
         assert_eq!(logs.len(), 1);
         assert_eq!(e.counters().rejected, 1);
         assert!(e.apply_arrivals(0).is_empty());
+    }
+
+    /// A rogue writer flooding NaN commands (real time, safe command `hold_last`): every one is
+    /// refused and counted, the last good command stays, only refusals 1, 2, 4, 8 are logged, and
+    /// the refusals do not feed the watchdog: 3 periods after the last good command it trips.
+    #[test]
+    fn refused_commands_keep_the_last_good_one_are_logged_sparsely_and_do_not_feed_the_watchdog() {
+        const MS: i64 = 1_000_000;
+        let p = Params { mode: Mode::Realtime, command_rate_hz: 1000.0, ..Params::default() };
+        let (mut e, _) = engine(p);
+        e.push(0, cmd(0, 2.0)).expect("push");
+        assert!(e.apply_arrivals(0).is_empty());
+        let mut refusals_logged = 0;
+        let mut watchdog_logged = 0;
+        for k in 1..=10 {
+            e.push(0, cmd(0, f64::NAN)).expect("push");
+            for l in e.apply_arrivals(k * MS) {
+                match l {
+                    LogLine::Warn(w) if w.starts_with("refused command") => refusals_logged += 1,
+                    LogLine::Warn(w) if w.starts_with("watchdog") => watchdog_logged += 1,
+                    other => panic!("unexpected {other:?}"),
+                }
+            }
+            if k <= 3 {
+                assert_eq!(e.plant().u, 2.0, "{k} ms: the last good command holds");
+            } else {
+                assert_eq!(e.plant().u, 0.0, "{k} ms: only NaN for > 3 ms: the watchdog's zero");
+            }
+        }
+        assert_eq!(e.counters().rejected, 10);
+        assert_eq!(refusals_logged, 4, "1, 2, 4, 8");
+        assert_eq!((e.counters().watchdog_trips, watchdog_logged), (1, 1));
+        e.set_undecodable(3);
+        let d = e.diagnostics(0, "p", 1.0);
+        assert!(d.status[0].values.iter().any(|kv| kv.key == "undecodable_samples" && kv.value == "3"));
+        assert_eq!(e.summary(Map::new())["undecodable_samples"], 3);
     }
 
     /// The watchdog on a fake monotonic clock: command period 2 ms (500 Hz), max age 3 periods =

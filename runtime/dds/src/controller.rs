@@ -146,6 +146,8 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
     let mut publish_failures = 0u64;
     let mut last_diag = Instant::now();
     let mut last_state_wall = Instant::now();
+    // The state stopped (plant dead, stalled or cut off): said once per episode, with why and since when.
+    let mut quiet = Quiet::default();
     let upstream_timeout = |e: &Engine<C>| Duration::from_secs_f64(e.params().run.upstream_timeout_s);
 
     let pump = |engine: &mut Engine<C>| {
@@ -173,6 +175,9 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
         write_logs(&rt, engine.drain_logs());
         while let Some(s) = state_sub.take() {
             last_state_wall = Instant::now();
+            if let Some(line) = quiet.state_arrived(state_sub.topic()) {
+                rt.info(&line);
+            }
             if !engine.offer(s) {
                 continue;
             }
@@ -219,8 +224,12 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
             let silent = last_state_wall.elapsed().as_secs_f64();
             if wd > 0.0 && silent > wd {
                 age.watchdog_fires += 1;
+                quiet.fires += 1;
                 let ans = engine.watchdog(wall_ns(), silent);
-                write_logs(&rt, ans.logs);
+                // Fires 1, 2, 4, … of an episode (the episode's own line says how long it lasts).
+                if quiet.fires.is_power_of_two() {
+                    write_logs(&rt, ans.logs);
+                }
                 for (idx, m) in ans.outputs {
                     if let Some((o, _)) = outputs.get(idx) {
                         let _ = o.publish_any(m);
@@ -228,6 +237,15 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
                 }
                 last_state_wall = Instant::now();
             }
+        }
+        let p = &engine.params().run;
+        let what = if !lockstep && p.realtime.watchdog_s > 0.0 {
+            format!("publishing the safe output every realtime.watchdog_s = {} s", p.realtime.watchdog_s)
+        } else {
+            "no commands until it returns (this controller answers states only)".to_string()
+        };
+        if let Some(line) = quiet.check(state_sub.topic(), quiet_after_s(lockstep, p), &what) {
+            rt.warn(&line);
         }
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
@@ -241,6 +259,10 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
     let mut summary = engine.summary();
     if let Some(m) = summary.as_object_mut() {
         m.insert("publish_failures".into(), publish_failures.into());
+        // Refused before the engine saw them (Sub::take logs each kind's reason at 1, 2, 4, ...).
+        let undecodable = state_sub.undecodable() + inputs.iter().map(|(i, _)| i.undecodable()).sum::<u64>();
+        m.insert("undecodable_samples".into(), undecodable.into());
+        m.insert("state_silences".into(), quiet.episodes.into());
         if !lockstep {
             m.insert(
                 "realtime".into(),
@@ -255,6 +277,53 @@ pub fn run<C: Controller>() -> anyhow::Result<()> {
     }
     rt.summary(&summary);
     Ok(())
+}
+
+/// How long without a state counts as the state having stopped, s: the watchdog's time when it is on
+/// (real time), else twice the upstream timeout (a lockstep plant may wait one timeout for a late
+/// peer before its next state, so one is normal).
+fn quiet_after_s(lockstep: bool, p: &tendon_contract::controller::RunParams) -> f64 {
+    if !lockstep && p.realtime.watchdog_s > 0.0 {
+        p.realtime.watchdog_s
+    } else {
+        2.0 * p.upstream_timeout_s
+    }
+}
+
+/// Episodes of no state: the first state arms it; each silence longer than the limit is logged
+/// once when it starts and once when the state returns.
+#[derive(Debug, Default)]
+struct Quiet {
+    /// The newest state's arrival (the watchdog's own timer restarts at each fire; this does not).
+    last: Option<Instant>,
+    /// Logged as stopped (this episode).
+    since: Option<Instant>,
+    episodes: u64,
+    /// Watchdog fires in this episode.
+    fires: u64,
+}
+
+impl Quiet {
+    fn state_arrived(&mut self, topic: &str) -> Option<String> {
+        self.last = Some(Instant::now());
+        self.fires = 0;
+        let since = self.since.take()?;
+        Some(format!("state on {topic} is back after {:.3} s without", since.elapsed().as_secs_f64()))
+    }
+    fn check(&mut self, topic: &str, after_s: f64, what: &str) -> Option<String> {
+        let last = self.last?;
+        let silent_s = last.elapsed().as_secs_f64();
+        if self.since.is_some() || silent_s <= after_s {
+            return None;
+        }
+        self.since = Some(last);
+        self.episodes += 1;
+        Some(format!(
+            "stopped commanding: no state on {topic} for {silent_s:.3} s (the plant died, stalled or is cut off); {what} \
+             (silence {})",
+            self.episodes
+        ))
+    }
 }
 
 fn diagnostics<C: Controller>(node: &str, t_ns: i64, e: &Engine<C>, age: &Age, publish_failures: u64) -> DiagnosticArray {

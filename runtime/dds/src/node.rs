@@ -95,6 +95,9 @@ impl<T: RosMessage> Pub<T> {
 pub struct Sub<T: RosMessage> {
     pub(crate) inner: Subscription<T>,
     topic: String,
+    /// Samples that did not decode as `T` (truncated, a length past the payload, a wrong type under
+    /// the same name): refused, counted, logged at 1, 2, 4, ….
+    undecodable: std::sync::atomic::AtomicU64,
 }
 
 impl<T: RosMessage> std::fmt::Debug for Sub<T> {
@@ -104,18 +107,30 @@ impl<T: RosMessage> std::fmt::Debug for Sub<T> {
 }
 
 impl<T: RosMessage> Sub<T> {
-    /// Next received message, if any. A sample that does not deserialize is skipped with an error
-    /// (malformed input must not stop the loop).
+    /// Next received message, if any. A sample that does not deserialize is refused: counted
+    /// ([`Self::undecodable`]), logged with the decoder's reason at 1, 2, 4, … (a rogue writer at
+    /// 1 kHz must not flood the log) and skipped, so malformed input never stops the loop.
     pub fn take(&self) -> Option<T> {
         loop {
             match self.inner.take() {
                 Ok(Some((m, _))) => return Some(m),
                 Ok(None) => return None,
                 Err(e) => {
-                    eprintln!("[error] dropping undecodable sample on {}: {e:?}", self.topic);
+                    let n = self.undecodable.fetch_add(1, Ordering::Relaxed) + 1;
+                    if n.is_power_of_two() {
+                        eprintln!(
+                            "[warn] refused an undecodable sample on {} ({}): {e}; {n} so far (logged at 1, 2, 4, ...)",
+                            self.topic,
+                            T::TYPE_NAME
+                        );
+                    }
                 }
             }
         }
+    }
+    /// Samples refused so far because they did not decode (see [`Self::take`]).
+    pub fn undecodable(&self) -> u64 {
+        self.undecodable.load(Ordering::Relaxed)
     }
     pub fn topic(&self) -> &str {
         &self.topic
@@ -390,7 +405,7 @@ impl<P: NodeParams> Runtime<P> {
             .registry()
             .register(&mut inner, t, Interest::READABLE)
             .map_err(|e| RuntimeError::Dds(format!("register {resolved}: {e}")))?;
-        Ok(Sub { inner, topic: resolved })
+        Ok(Sub { inner, topic: resolved, undecodable: Default::default() })
     }
 
     pub fn shutdown_requested(&self) -> bool {

@@ -170,6 +170,7 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
                 }
             });
         }
+        eng.set_undecodable(inputs.iter().map(|i| i.undecodable()).sum());
     };
 
     let mut round_trip_ns: Vec<u64> = Vec::new();

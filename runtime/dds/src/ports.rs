@@ -14,6 +14,8 @@ pub(crate) trait Input {
     /// Matched writers (the start barrier waits for them).
     fn publishers(&self, node: &ros2_client::Node) -> usize;
     fn topic(&self) -> &str;
+    /// Samples refused so far because they did not decode.
+    fn undecodable(&self) -> u64;
 }
 
 impl<T: Msg> Input for Sub<T> {
@@ -27,6 +29,9 @@ impl<T: Msg> Input for Sub<T> {
     }
     fn topic(&self) -> &str {
         Sub::topic(self)
+    }
+    fn undecodable(&self) -> u64 {
+        Sub::undecodable(self)
     }
 }
 

@@ -4,7 +4,8 @@
 //! (every figure it states, its target, whether it holds, the target's source; `tendon_report::Results`)
 //! into DIR. The `tendon` binary only dispatches here.
 //!
-//! One module per system (`amasc`, `sea`, `quadruped`, `hopper`), each a `pub const EXPERIMENTS`.
+//! One module per system (`amasc`, `sea`, `quadruped`, `hopper`), and `faults` (issue 16), each a
+//! `pub const EXPERIMENTS`.
 //! Every target lives in `targets.yaml` ([`targets`]): the code records a figure by its row's key.
 //! DDS runs only inside a private network namespace: `tendon experiment` re-executes itself under
 //! `unshare -n` with loopback only unless it already runs in one (`TENDON_ONLY_LOOPBACK=1`).
@@ -12,6 +13,7 @@
 pub mod targets;
 
 pub mod amasc;
+pub mod faults;
 pub mod hopper;
 pub mod quadruped;
 pub mod sea;
@@ -47,7 +49,7 @@ pub struct Experiment {
 /// Every experiment, in issue order.
 pub fn all() -> Vec<&'static Experiment> {
     let mut v: Vec<&'static Experiment> = Vec::new();
-    for set in [amasc::EXPERIMENTS, sea::EXPERIMENTS, quadruped::EXPERIMENTS, hopper::EXPERIMENTS] {
+    for set in [amasc::EXPERIMENTS, sea::EXPERIMENTS, quadruped::EXPERIMENTS, hopper::EXPERIMENTS, faults::EXPERIMENTS] {
         v.extend(set.iter());
     }
     v.sort_by_key(|e| e.issue);
@@ -360,11 +362,12 @@ mod tests {
     use super::*;
 
     /// The experiment modules' sources, to check what the code records (no DDS, no run).
-    const SOURCES: [(&str, &str, &[Experiment]); 4] = [
+    const SOURCES: [(&str, &str, &[Experiment]); 5] = [
         ("amasc", include_str!("amasc.rs"), amasc::EXPERIMENTS),
         ("sea", include_str!("sea.rs"), sea::EXPERIMENTS),
         ("quadruped", include_str!("quadruped.rs"), quadruped::EXPERIMENTS),
         ("hopper", include_str!("hopper.rs"), hopper::EXPERIMENTS),
+        ("faults", include_str!("faults.rs"), faults::EXPERIMENTS),
     ];
 
     /// The string literals that follow `pattern` in `src`, across whitespace as rustfmt may break the
@@ -377,7 +380,7 @@ mod tests {
     fn each_experiment_lists_exactly_its_rows_of_the_table() {
         let table = targets::table().unwrap();
         let names: BTreeSet<&str> = all().iter().map(|e| e.name).collect();
-        assert_eq!(names.len(), 21, "21 experiments");
+        assert_eq!(names.len(), 23, "23 experiments");
         for name in table.experiments.keys() {
             assert!(names.contains(name.as_str()), "targets.yaml has rows for {name}, which is no experiment");
         }
