@@ -27,6 +27,7 @@
 
 pub mod bins;
 pub mod experiment;
+pub mod hosts;
 pub mod netns;
 pub mod proc;
 pub mod python;

@@ -10,11 +10,13 @@ mod ports;
 /// The lockstep contract lives in the pure `tendon-contract` crate; re-exported for the nodes.
 pub use tendon_contract::lockstep;
 pub mod names;
+pub mod network;
 pub mod node;
 pub mod param_client;
 pub mod params;
 pub mod qos;
 pub mod raw;
+pub mod sched;
 pub mod trigger;
 
 pub use clock::{ns_to_time, time_to_ns, Clock, SimClock, WallClock};
