@@ -66,7 +66,7 @@ fn run(tag: &str, rogue: Option<&str>) -> Result<RealtimeRun> {
     if let Some(kinds) = rogue {
         l.wait_for_output("started node 'sea_controller'", Duration::from_secs(30))?;
         let mut c = ns.command(bin("tendon_rogue"));
-        c.args(["--kinds", kinds, "--rate-hz", "400", "--start-s", "1", "--duration-s", "3"]).args(["--ros-args", "-r", "__node:=rogue"]);
+        c.args(["--ros-args", "-r", "__node:=rogue", "-r", "__ns:=/sea", "-p", &format!("kinds:={kinds}"), "-p", "rate_hz:=400.0", "-p", "start_s:=1.0", "-p", "duration_s:=3.0"]);
         r = Some(Proc::spawn(&dir, "rogue", c)?);
     }
     l.wait_success(Duration::from_secs(90))?;

@@ -69,7 +69,7 @@ fn a_required_plant_killed_mid_run_stops_the_launch_naming_it_in_real_time_and_l
 }
 
 /// default.yaml's two nodes with the plant not required and the launch bounded by `duration_s`.
-fn unrequired_config(realtime: bool) -> String {
+fn unrequired_config(realtime: bool, bag: &std::path::Path) -> String {
     let (mode, lockstep) = if realtime { ("realtime", "false") } else { ("lockstep", "true") };
     format!(
         "launch:
@@ -93,7 +93,12 @@ fn unrequired_config(realtime: bool) -> String {
         - {{name: lockstep, value: {lockstep}}}
         - {{name: realtime.watchdog_s, value: 0.2}}
 duration_s: 9.0
-"
+record:
+  enabled: true
+  topics: [/sea/state, /sea/command]
+  output: {}
+",
+        bag.display()
     )
 }
 
@@ -106,7 +111,8 @@ fn a_controller_whose_plant_died_says_why_it_stopped_commanding_within_its_silen
         let ns = Netns::new(tag)?;
         ns.assert_isolated()?;
         let cfg = dir.path().join("plant_crash.yaml");
-        std::fs::write(&cfg, unrequired_config(realtime))?;
+        let bag = dir.path().join("bag");
+        std::fs::write(&cfg, unrequired_config(realtime, &bag))?;
         let mut cmd = ns.command(bin("tendon"));
         cmd.arg("launch").arg(&cfg);
         let (mut l, killed) = start_and_kill(&dir, "launch", cmd, 2.5)?;
@@ -132,6 +138,14 @@ fn a_controller_whose_plant_died_says_why_it_stopped_commanding_within_its_silen
         if realtime {
             ensure!(err.contains("watchdog: no state for"), "{tag}: the safe output is published and said:\n{err}");
         }
+        // The recorder stopped on SIGINT and finished its bag: every file opens through its summary
+        // and indexes, and the states before the kill (about 2.5 s at 1 kHz) are in it.
+        let b = tendon_bag::Bag::open(&bag).map_err(|e| anyhow::anyhow!("{tag}: bag {}: {e}", bag.display()))?;
+        let files = &b.info().files;
+        ensure!(!files.is_empty() && files.iter().all(|f| f.state == tendon_bag::FileState::Indexed), "{tag}: bag not finished: {files:?}");
+        let filter = tendon_bag::MessageFilter { topics: Some(vec!["/sea/state".into()]), ..Default::default() };
+        let states = b.messages(&filter).map_err(|e| anyhow::anyhow!("{e}"))?.count();
+        ensure!(states >= 1000, "{tag}: {states} states in the bag");
         eprintln!("{tag}: controller said why {said_after:?} after the plant's SIGKILL (limit {limit_s} s)");
     }
     Ok(())

@@ -188,6 +188,7 @@ pub fn run<P: Plant>() -> anyhow::Result<()> {
                 }
             });
         }
+        eng.set_undecodable(inputs.iter().map(|i| i.undecodable()).sum());
     };
 
     // The loop thread's scheduling, once, before the loop (ros2_control's thread_priority,

@@ -387,7 +387,7 @@ mod tests {
     use super::*;
 
     /// The experiment modules' sources, to check what the code records (no DDS, no run).
-    const SOURCES: [(&str, &str, &[Experiment]); 5] = [
+    const SOURCES: [(&str, &str, &[Experiment]); 6] = [
         ("amasc", include_str!("amasc.rs"), amasc::EXPERIMENTS),
         ("sea", include_str!("sea.rs"), sea::EXPERIMENTS),
         ("quadruped", include_str!("quadruped.rs"), quadruped::EXPERIMENTS),
