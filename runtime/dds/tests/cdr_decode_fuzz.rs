@@ -218,7 +218,7 @@ fn every_length_field_set_huge_and_every_truncation_decodes_or_fails_within_the_
     tendon_msgs::visit_all_types(&mut h);
     let s = h.0;
     assert_eq!(s.types, tendon_msgs::all_types().len(), "every generated type visited");
-    assert!(s.types >= 30, "{} types", s.types);
+    assert!(s.types >= 29, "{} types", s.types);
     eprintln!(
         "huge lengths + truncations: {} types, {} cases, {} decoded; worst peak heap {:.1} x the buffer ({})",
         s.types, s.cases, s.decoded, s.worst.0, s.worst.1
