@@ -19,7 +19,8 @@ pub fn run_experiment(name: &str, timeout: Duration) -> Result<Value> {
     cmd.args(["experiment", name, "--out"]).arg(&out);
     let mut p = Proc::spawn(&dir, name, cmd)?;
     let status = p.wait_timeout(timeout)?;
-    let text = std::fs::read_to_string(out.join("results.json")).with_context(|| format!("{name}: no results.json ({status}); {}", p.tails()))?;
+    let text =
+        std::fs::read_to_string(out.join("results.json")).with_context(|| format!("{name}: no results.json ({status}); {}", p.tails()))?;
     let results: Value = serde_json::from_str(&text)?;
     let figures = results["figures"].as_array().context("figures")?;
     ensure!(!figures.is_empty(), "{name}: no figures");

@@ -66,7 +66,21 @@ fn run(tag: &str, rogue: Option<&str>) -> Result<RealtimeRun> {
     if let Some(kinds) = rogue {
         l.wait_for_output("started node 'sea_controller'", Duration::from_secs(30))?;
         let mut c = ns.command(bin("tendon_rogue"));
-        c.args(["--ros-args", "-r", "__node:=rogue", "-r", "__ns:=/sea", "-p", &format!("kinds:={kinds}"), "-p", "rate_hz:=400.0", "-p", "start_s:=1.0", "-p", "duration_s:=3.0"]);
+        c.args([
+            "--ros-args",
+            "-r",
+            "__node:=rogue",
+            "-r",
+            "__ns:=/sea",
+            "-p",
+            &format!("kinds:={kinds}"),
+            "-p",
+            "rate_hz:=400.0",
+            "-p",
+            "start_s:=1.0",
+            "-p",
+            "duration_s:=3.0",
+        ]);
         r = Some(Proc::spawn(&dir, "rogue", c)?);
     }
     l.wait_success(Duration::from_secs(90))?;
@@ -110,7 +124,8 @@ fn malformed_commands_are_refused_with_a_reason_and_the_loop_tracks_as_in_a_clea
     ensure!(logged <= 2 * 12, "{logged} refusal lines for {} refusals: not rate-limited", undecodable + rejected);
 
     // The last good command holds: tracking as in the clean run, every applied command finite.
-    let (rms_clean, rms_bad) = (plant_summary(&clean.out, "force_tracking_rms_error_n")?, plant_summary(&bad.out, "force_tracking_rms_error_n")?);
+    let (rms_clean, rms_bad) =
+        (plant_summary(&clean.out, "force_tracking_rms_error_n")?, plant_summary(&bad.out, "force_tracking_rms_error_n")?);
     let peak = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     ensure!(bad.applied_v.iter().all(|u| u.is_finite()), "a non-finite applied command");
     ensure!(bad.applied_v.len() as f64 >= SIM_S * 1000.0 * 0.5, "{} states recorded", bad.applied_v.len());

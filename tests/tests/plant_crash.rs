@@ -40,10 +40,7 @@ fn start_and_kill(dir: &TestDir, name: &str, cmd: std::process::Command, after_s
 #[test]
 fn a_required_plant_killed_mid_run_stops_the_launch_naming_it_in_real_time_and_lockstep() -> Result<()> {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for (tag, extra) in [
-        ("crash_rt", &["-p", "plant:mode=realtime", "-p", "sea_controller:lockstep=false"][..]),
-        ("crash_ls", &[][..]),
-    ] {
+    for (tag, extra) in [("crash_rt", &["-p", "plant:mode=realtime", "-p", "sea_controller:lockstep=false"][..]), ("crash_ls", &[][..])] {
         let dir = TestDir::new(tag)?;
         let ns = Netns::new(tag)?;
         ns.assert_isolated()?;

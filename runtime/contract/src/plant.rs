@@ -1115,7 +1115,13 @@ mod tests {
         let logs = e.apply_tick(2 * MS);
         assert_eq!(e.plant().u, 0.0);
         assert_eq!(e.counters().rejected, 1);
-        assert_eq!(logs, [LogLine::Warn("refused command on command at t = 0.002000 s (non-finite NaN); applying Zero (1 refused so far, logged at 1, 2, 4, ...)".into())]);
+        assert_eq!(
+            logs,
+            [LogLine::Warn(
+                "refused command on command at t = 0.002000 s (non-finite NaN); applying Zero (1 refused so far, logged at 1, 2, 4, ...)"
+                    .into()
+            )]
+        );
         let d = e.diagnostics(2 * MS, "/plant", 1.0);
         assert_eq!(d.status[0].level, 1);
         assert_eq!(d.status[0].values[2].value, "1");

@@ -50,14 +50,9 @@ pub struct Experiment {
 /// Every experiment, in issue order.
 pub fn all() -> Vec<&'static Experiment> {
     let mut v: Vec<&'static Experiment> = Vec::new();
-    for set in [
-        amasc::EXPERIMENTS,
-        sea::EXPERIMENTS,
-        quadruped::EXPERIMENTS,
-        hopper::EXPERIMENTS,
-        realtime::EXPERIMENTS,
-        faults::EXPERIMENTS,
-    ] {
+    for set in
+        [amasc::EXPERIMENTS, sea::EXPERIMENTS, quadruped::EXPERIMENTS, hopper::EXPERIMENTS, realtime::EXPERIMENTS, faults::EXPERIMENTS]
+    {
         v.extend(set.iter());
     }
     v.sort_by_key(|e| e.issue);
