@@ -9,7 +9,7 @@
 //!   the dead node, and the recorder's bag is finished (indexed) and shows the gap.
 
 use std::io::Read as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{anyhow, bail, ensure, Context as _};
@@ -205,7 +205,7 @@ fn crash_run(
     r: &mut Results,
     child: &mut std::process::Child,
     err_path: &Path,
-    bag: &PathBuf,
+    bag: &Path,
     mode: &str,
     limit_s: f64,
 ) -> anyhow::Result<()> {
