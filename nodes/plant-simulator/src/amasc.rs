@@ -418,22 +418,24 @@ mod tests {
 
     #[test]
     fn bad_commands_are_refused_and_zero_holds_x3_with_no_torque() {
-        let mut r = Rig::<AmascPlantNode>::new(&zero_safe());
-        r.tick(Some(command(0.2, 0.1)));
+        // One rig per case: refusals are logged at 1, 2, 4, … (all counted), so each is the first.
         for (c, why) in [
             (command(f64::NAN, 0.1), "motor_torque_n_m NaN is not finite"),
             (command(0.2, 0.5), "pretension_command_m 0.5 outside [0, 0.12] m"),
             (AmascCommand { joint: "hip".into(), ..command(0.2, 0.1) }, "command for joint 'hip', this plant is 'knee'"),
         ] {
+            let mut r = Rig::<AmascPlantNode>::new(&zero_safe());
+            r.tick(Some(command(0.2, 0.1)));
             r.tick(Some(command(0.2, 0.1)));
             let logs = r.tick(Some(c));
             assert!(format!("{logs:?}").contains(why), "{logs:?}");
             let n = r.engine.plant();
             assert_eq!(n.torque_n_m, 0.0);
             assert_eq!(n.pretension_command_m, n.plant.state().pretension_m);
+            assert_eq!(r.engine.counters().rejected, 1);
         }
-        assert_eq!(r.engine.counters().rejected, 3);
         // An empty joint name is any joint.
+        let mut r = Rig::<AmascPlantNode>::new(&zero_safe());
         r.tick(Some(AmascCommand { joint: String::new(), ..command(0.1, 0.1) }));
         assert_eq!(r.engine.plant().torque_n_m, 0.1);
     }
